@@ -1,0 +1,2 @@
+//! The robcal host: plugin discovery and loading, job files, the calibration pipeline.
+//! The `robcal` binary is a thin layer over this library.

@@ -1,0 +1,1 @@
+//! Bounded trust-region Gauss-Newton solver, each step a Clarabel QP/SOCP

@@ -1,0 +1,1 @@
+//! Levenberg-Marquardt solver (Eq. 6 of Ginani & Motta)

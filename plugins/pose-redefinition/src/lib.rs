@@ -1,0 +1,1 @@
+//! Pose-redefinition compensator (Eq. 7 of Ginani & Motta)

@@ -1,0 +1,1 @@
+//! Robot model served from any robot TOML file

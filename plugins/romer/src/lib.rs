@@ -1,0 +1,1 @@
+//! ROMER measuring-arm reader

@@ -1,0 +1,223 @@
+//! The component traits a plugin implements, in plain Rust.
+//!
+//! A plugin author implements one or more of these traits and exports constructors with
+//! [`crate::export_plugin!`]; the macro adapts them to the stable ABI. The host sees the same
+//! traits on the other side, so a component behaves identically whether it was loaded from a
+//! dynamic library or constructed in-process (see [`crate::testing`]).
+//!
+//! Units: lengths in mm, angles in radians, joint vectors in the model's joint units
+//! (rad for revolute, mm for prismatic joints).
+
+use nalgebra::{DMatrix, Isometry3, Point3, UnitQuaternion};
+
+use crate::Result;
+
+/// The kinds of component a plugin can provide.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum ComponentKind {
+    /// A kinematic model description ([`RobotModel`]).
+    RobotModel,
+    /// A link to a robot controller ([`RobotController`]).
+    RobotController,
+    /// An external measuring device ([`MeasurementDevice`]).
+    MeasurementDevice,
+    /// A least-squares solver ([`Solver`]).
+    Solver,
+    /// A target compensator ([`Compensator`]).
+    Compensator,
+}
+
+impl ComponentKind {
+    /// Every kind, in a fixed order.
+    pub const ALL: [ComponentKind; 5] = [
+        ComponentKind::RobotModel,
+        ComponentKind::RobotController,
+        ComponentKind::MeasurementDevice,
+        ComponentKind::Solver,
+        ComponentKind::Compensator,
+    ];
+
+    /// The name used in job files and listings (`robot-model`, `controller`, …).
+    pub fn as_str(self) -> &'static str {
+        match self {
+            ComponentKind::RobotModel => "robot-model",
+            ComponentKind::RobotController => "controller",
+            ComponentKind::MeasurementDevice => "device",
+            ComponentKind::Solver => "solver",
+            ComponentKind::Compensator => "compensator",
+        }
+    }
+}
+
+impl std::fmt::Display for ComponentKind {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+/// A kinematic model of a robot, served by a plugin.
+pub trait RobotModel: Send {
+    /// The model in the robot TOML schema of [`crate::model`] (the text of a
+    /// `configs/robots/*.toml` file), from which the host builds its chain.
+    fn description(&self) -> Result<String>;
+}
+
+/// What a controller says about its own state.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ControllerStatus {
+    /// `true` when the last commanded move completed and the robot stands still.
+    pub ready: bool,
+    /// Controller error codes by name (empty when there are none).
+    pub errors: Vec<String>,
+}
+
+/// A link to a robot controller.
+pub trait RobotController: Send {
+    /// The joint values as the controller reports them (rad, or mm for prismatic joints),
+    /// in the controller's own convention (the robot model maps them to model joints).
+    fn joints(&mut self) -> Result<Vec<f64>>;
+    /// The TCP pose the controller computes with its own nominal model (mm), in its base frame.
+    fn tcp(&mut self) -> Result<Isometry3<f64>>;
+    /// Moves to a joint target (controller convention, rad / mm) and waits until it is reached.
+    fn move_joints(&mut self, target: &[f64]) -> Result<()>;
+    /// Moves to a Cartesian TCP target (mm) in the controller's base frame and waits.
+    fn move_linear(&mut self, target: &Isometry3<f64>) -> Result<()>;
+    /// The controller's status.
+    fn status(&mut self) -> Result<ControllerStatus>;
+}
+
+/// One reading of an external measuring device, in the device's frame.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Measurement {
+    /// Measured TCP position (mm).
+    pub position: Point3<f64>,
+    /// Measured TCP orientation, where the device measures one.
+    pub orientation: Option<UnitQuaternion<f64>>,
+    /// The device's stated position uncertainty (mm, one standard deviation or its spec).
+    pub uncertainty: f64,
+}
+
+/// An external device that measures the TCP.
+pub trait MeasurementDevice: Send {
+    /// Takes one measurement of the TCP as it stands now.
+    fn measure(&mut self) -> Result<Measurement>;
+}
+
+/// Residuals and their Jacobian at one parameter vector.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Evaluation {
+    /// Residual vector r(x) (measured minus predicted, mm or weighted units); length m.
+    pub residuals: Vec<f64>,
+    /// Jacobian ∂r/∂x, m × n.
+    pub jacobian: DMatrix<f64>,
+}
+
+/// A nonlinear least-squares problem: minimise ½‖r(x)‖².
+///
+/// The host implements it (the identification problem of Eqs. 4–5); solvers only see this.
+pub trait Problem {
+    /// Names of the parameters, one per entry of x.
+    fn parameter_names(&self) -> Vec<String>;
+    /// The starting point x₀.
+    fn initial(&self) -> Vec<f64>;
+    /// Lower and upper bound per parameter (`f64::NEG_INFINITY`/`f64::INFINITY` when free).
+    fn bounds(&self) -> Vec<(f64, f64)>;
+    /// Residuals and Jacobian at `x`.
+    fn evaluate(&mut self, x: &[f64]) -> Result<Evaluation>;
+}
+
+/// Why a solver stopped.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum StopReason {
+    /// The relative cost change fell below the tolerance.
+    CostChange,
+    /// The step size fell below the tolerance.
+    StepSize,
+    /// The gradient norm fell below the tolerance.
+    Gradient,
+    /// The iteration limit was reached.
+    IterationLimit,
+}
+
+impl StopReason {
+    /// Short name for reports (`cost-change`, `step-size`, `gradient`, `iteration-limit`).
+    pub fn as_str(self) -> &'static str {
+        match self {
+            StopReason::CostChange => "cost-change",
+            StopReason::StepSize => "step-size",
+            StopReason::Gradient => "gradient",
+            StopReason::IterationLimit => "iteration-limit",
+        }
+    }
+}
+
+/// One iteration as a solver reports it, for observers and reports.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Iteration {
+    /// Iteration number, from 1.
+    pub index: usize,
+    /// Cost ½‖r‖² after the iteration.
+    pub cost: f64,
+    /// Damping (μ for LM, trust radius Δ for trust-region solvers).
+    pub damping: f64,
+    /// Whether the step was accepted.
+    pub accepted: bool,
+}
+
+/// What a solver found.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Solution {
+    /// The parameter vector at the solution.
+    pub x: Vec<f64>,
+    /// The cost ½‖r(x)‖² at the solution.
+    pub cost: f64,
+    /// Number of iterations taken.
+    pub iterations: usize,
+    /// Why the solver stopped.
+    pub stop: StopReason,
+    /// Indices of parameters that sit on one of their bounds.
+    pub active_bounds: Vec<usize>,
+    /// The iterations, in order.
+    pub history: Vec<Iteration>,
+}
+
+/// A nonlinear least-squares solver.
+pub trait Solver: Send {
+    /// Solves `problem` from its initial point.
+    fn solve(&mut self, problem: &mut dyn Problem) -> Result<Solution>;
+}
+
+/// A batch of targets to compensate, with the two models to compensate between.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CompensationRequest {
+    /// The nominal model (the controller's), robot TOML text.
+    pub nominal: String,
+    /// The calibrated model (the real robot in the measuring frame), robot TOML text.
+    pub calibrated: String,
+    /// Desired TCP poses in the measuring frame (mm).
+    pub targets: Vec<Isometry3<f64>>,
+    /// Joint vector to start the inverse kinematics from (model joints, rad / mm).
+    pub seed: Vec<f64>,
+}
+
+/// One compensated target.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CompensatedTarget {
+    /// The pose to send to the controller, in its own base frame (mm).
+    pub pose: Isometry3<f64>,
+    /// The joints the controller will take for it (nominal IK, model joints, rad / mm).
+    pub joints: Vec<f64>,
+    /// Position error the calibrated model predicts at those joints (mm).
+    pub predicted_residual: f64,
+    /// Size of the position correction applied (mm).
+    pub correction: f64,
+    /// Correction iterations used (1 for the linearised method).
+    pub iterations: usize,
+}
+
+/// A compensator: new targets so the real robot lands on the desired ones.
+pub trait Compensator: Send {
+    /// Compensates every target; a target that cannot be compensated gets its own error
+    /// and the others are still done.
+    fn compensate(&mut self, request: &CompensationRequest) -> Result<Vec<Result<CompensatedTarget>>>;
+}

@@ -1,0 +1,26 @@
+//! # robcal-sdk
+//!
+//! Everything a robcal plugin author needs, and nothing of the host:
+//!
+//! - [`component`]: the plain-Rust traits a plugin implements (`RobotModel`, `RobotController`,
+//!   `MeasurementDevice`, `Solver`, `Compensator`) and the data they exchange.
+//! - [`kinematics`]: elementary-transform chains, forward kinematics, analytic Jacobians,
+//!   inverse kinematics and identifiability analysis. Pure math: no files, ports or plugins.
+//! - [`model`]: the robot-model description, the schema of `configs/robots/*.toml`.
+//! - [`abi`]: the stable ABI (on `abi_stable`) and the [`export_plugin!`] macro that hides it.
+//! - [`testing`]: helpers to exercise a component in-process, without building a cdylib.
+//!
+//! Units: lengths in mm everywhere; angles in radians in code and degrees in files.
+
+pub mod abi;
+pub mod component;
+pub mod error;
+pub mod kinematics;
+pub mod model;
+pub mod testing;
+
+pub use component::*;
+pub use error::{Error, Result};
+
+/// The SDK version a plugin is built against, recorded in its manifest.
+pub const SDK_VERSION: &str = env!("CARGO_PKG_VERSION");

@@ -1,0 +1,1 @@
+//! The robot-model description: the schema of `configs/robots/*.toml`.

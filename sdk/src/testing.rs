@@ -1,0 +1,1 @@
+//! Test support: exercise components in-process, without building a dynamic library.

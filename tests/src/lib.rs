@@ -1,0 +1,1 @@
+//! Support for the end-to-end tests: where the built binary and plugins are.
