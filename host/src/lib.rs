@@ -1,2 +1,5 @@
 //! The robcal host: plugin discovery and loading, job files, the calibration pipeline.
-//! The `robcal` binary is a thin layer over this library.
+//! The `robcal` binary is a thin layer over this library ([`cli::main`]).
+
+pub mod cli;
+pub mod cmd;

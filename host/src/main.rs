@@ -1,3 +1,3 @@
-fn main() {
-    println!("robcal");
+fn main() -> std::process::ExitCode {
+    robcal::cli::main()
 }
