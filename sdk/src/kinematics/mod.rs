@@ -1,2 +1,24 @@
 //! Kinematic chains of elementary transforms: forward kinematics, analytic Jacobians,
 //! inverse kinematics and identifiability. Pure math: no files, ports or plugins.
+//!
+//! A [`Chain`] is a list of [`Link`]s, each an ordered product of [`Step`]s
+//! (Tx Ty Tz Rx Ry Rz). A joint adds its variable to one designated step of its link. Steps
+//! marked `identify` carry an error parameter δ; every δ vector follows the order of
+//! [`Chain::error_parameters`]. Lengths in mm, angles in rad.
+
+mod chain;
+mod convention;
+pub mod identifiability;
+pub mod ik;
+mod rotation;
+mod step;
+
+pub use chain::{Chain, ErrorParameter, Joint, JointKind, Link};
+pub use rotation::{
+    fixed_xyz_from_rotation, intrinsic_xyz_from_rotation, rotation_from_fixed_xyz,
+    rotation_from_intrinsic_xyz,
+};
+pub use step::{ParseStepKindError, Step, StepKind};
+
+#[cfg(test)]
+mod tests;

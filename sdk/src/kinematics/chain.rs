@@ -1,0 +1,309 @@
+//! Serial chains of links: forward kinematics and the analytic Jacobians.
+
+use nalgebra::{Isometry3, Matrix3, Matrix6xX, Rotation3, Translation3, UnitQuaternion, Vector3};
+
+use super::step::{Step, StepKind};
+
+/// How a joint moves.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum JointKind {
+    /// Rotation about the designated step's axis; joint value in rad.
+    Revolute,
+    /// Translation along the designated step's axis; joint value in mm.
+    Prismatic,
+}
+
+/// A joint variable added to one step of a link.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Joint {
+    /// Revolute (adds to a rotation step) or prismatic (adds to a translation step).
+    pub kind: JointKind,
+    /// Index in `link.steps` of the step the joint variable adds to.
+    pub step: usize,
+    /// Lower and upper joint limit (rad or mm).
+    pub limits: (f64, f64),
+}
+
+/// A link: an ordered product of elementary steps, optionally moved by one joint.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Link {
+    /// Link name as used in parameter names ("B", "1", …).
+    pub name: String,
+    /// The steps, applied left to right.
+    pub steps: Vec<Step>,
+    /// The joint that moves this link, if any.
+    pub joint: Option<Joint>,
+}
+
+/// One identified error parameter δ: a step whose nominal value is corrected.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ErrorParameter {
+    /// `"<link>.<step>"`.
+    pub name: String,
+    /// The kind of the step (translation δ in mm, rotation δ in rad).
+    pub kind: StepKind,
+    /// Index of the link in the chain.
+    pub link: usize,
+    /// Index of the step in the link.
+    pub step: usize,
+    /// Nominal value of the step (mm or rad).
+    pub nominal: f64,
+}
+
+/// A serial kinematic chain: base link first, tool link last.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Chain {
+    /// The links, base first.
+    pub links: Vec<Link>,
+}
+
+/// A frame being walked down the chain: rotation and origin in the world (base-of-chain) frame.
+#[derive(Clone, Copy)]
+struct Frame {
+    r: Matrix3<f64>,
+    p: Vector3<f64>,
+}
+
+impl Frame {
+    fn identity() -> Frame {
+        Frame {
+            r: Matrix3::identity(),
+            p: Vector3::zeros(),
+        }
+    }
+
+    /// Right-multiplies by one elementary transform. Rotations touch only the two columns
+    /// orthogonal to their axis, so no 3×3 product is needed.
+    #[inline]
+    fn apply(&mut self, kind: StepKind, value: f64) {
+        let i = kind.axis();
+        if kind.is_rotation() {
+            let (j, k) = ((i + 1) % 3, (i + 2) % 3);
+            let (s, c) = value.sin_cos();
+            let cj: Vector3<f64> = self.r.column(j).into_owned();
+            let ck: Vector3<f64> = self.r.column(k).into_owned();
+            self.r.set_column(j, &(cj * c + ck * s));
+            self.r.set_column(k, &(ck * c - cj * s));
+        } else {
+            let a: Vector3<f64> = self.r.column(i).into_owned();
+            self.p += a * value;
+        }
+    }
+
+    /// The step's axis in the world frame (unit vector).
+    #[inline]
+    fn axis(&self, kind: StepKind) -> Vector3<f64> {
+        self.r.column(kind.axis()).into_owned()
+    }
+
+    fn isometry(&self) -> Isometry3<f64> {
+        let rotation = Rotation3::from_matrix_unchecked(self.r);
+        Isometry3::from_parts(
+            Translation3::from(self.p),
+            UnitQuaternion::from_rotation_matrix(&rotation),
+        )
+    }
+}
+
+impl Chain {
+    /// A chain of the given links, base first.
+    pub fn new(links: Vec<Link>) -> Chain {
+        Chain { links }
+    }
+
+    /// Number of joints (links that carry one).
+    pub fn joint_count(&self) -> usize {
+        self.links.iter().filter(|l| l.joint.is_some()).count()
+    }
+
+    /// The kind of every joint, in chain order.
+    pub fn joint_kinds(&self) -> Vec<JointKind> {
+        self.joints().map(|j| j.kind).collect()
+    }
+
+    /// The limits of every joint (rad or mm), in chain order.
+    pub fn joint_limits(&self) -> Vec<(f64, f64)> {
+        self.joints().map(|j| j.limits).collect()
+    }
+
+    fn joints(&self) -> impl Iterator<Item = &Joint> {
+        self.links.iter().filter_map(|l| l.joint.as_ref())
+    }
+
+    /// Steps marked identify, in chain order: the layout of every δ vector.
+    pub fn error_parameters(&self) -> Vec<ErrorParameter> {
+        let mut out = Vec::new();
+        for (li, link) in self.links.iter().enumerate() {
+            for (si, step) in link.steps.iter().enumerate() {
+                if step.identify {
+                    out.push(ErrorParameter {
+                        name: step.name.clone(),
+                        kind: step.kind,
+                        link: li,
+                        step: si,
+                        nominal: step.value,
+                    });
+                }
+            }
+        }
+        out
+    }
+
+    /// Number of error parameters (steps marked identify).
+    pub fn error_parameter_count(&self) -> usize {
+        self.links
+            .iter()
+            .map(|l| l.steps.iter().filter(|s| s.identify).count())
+            .sum()
+    }
+
+    /// Walks the chain, calling `visit(frame after the step, kind, δ index, joint index)` for
+    /// every step. A step's axis and (for rotations) its origin are the same before and after
+    /// the step itself, so the frame after it serves both Jacobians.
+    ///
+    /// # Panics
+    /// When `q` is not `joint_count()` long or `delta` neither empty nor
+    /// `error_parameter_count()` long.
+    #[inline]
+    fn walk(
+        &self,
+        q: &[f64],
+        delta: &[f64],
+        mut visit: impl FnMut(&Frame, StepKind, Option<usize>, Option<usize>),
+    ) -> Frame {
+        assert_eq!(
+            q.len(),
+            self.joint_count(),
+            "joint vector has {} values, the chain has {} joints",
+            q.len(),
+            self.joint_count()
+        );
+        let mut frame = Frame::identity();
+        let mut d = 0usize;
+        let mut j = 0usize;
+        for link in &self.links {
+            let joint_step = link.joint.as_ref().map(|jt| jt.step);
+            for (si, step) in link.steps.iter().enumerate() {
+                let mut value = step.value;
+                let d_index = if step.identify {
+                    if !delta.is_empty() {
+                        value += delta[d];
+                    }
+                    d += 1;
+                    Some(d - 1)
+                } else {
+                    None
+                };
+                let j_index = if joint_step == Some(si) {
+                    value += q[j];
+                    j += 1;
+                    Some(j - 1)
+                } else {
+                    None
+                };
+                frame.apply(step.kind, value);
+                visit(&frame, step.kind, d_index, j_index);
+            }
+        }
+        assert!(
+            delta.is_empty() || delta.len() == d,
+            "δ vector has {} values, the chain has {} error parameters",
+            delta.len(),
+            d
+        );
+        frame
+    }
+
+    /// TCP pose (mm) for joints `q` (rad/mm) and error parameters `delta` (same order as
+    /// [`Chain::error_parameters`]; an empty slice means all zero).
+    ///
+    /// # Panics
+    /// When `q` or `delta` have the wrong length.
+    pub fn forward(&self, q: &[f64], delta: &[f64]) -> Isometry3<f64> {
+        self.walk(q, delta, |_, _, _, _| {}).isometry()
+    }
+
+    /// TCP position only (mm), cheaper than [`Chain::forward`].
+    pub fn position(&self, q: &[f64], delta: &[f64]) -> Vector3<f64> {
+        self.walk(q, delta, |_, _, _, _| {}).p
+    }
+
+    /// Pose and the 6×n analytic Jacobian w.r.t. δ: rows 0..3 ∂p (mm per mm or rad), rows 3..6
+    /// the orientation as a small rotation vector in the world (base-of-chain) frame
+    /// (rad per mm or rad).
+    pub fn parameter_jacobian(&self, q: &[f64], delta: &[f64]) -> (Isometry3<f64>, Matrix6xX<f64>) {
+        let mut jac = Matrix6xX::zeros(self.error_parameter_count());
+        let end = self.walk(q, delta, |frame, kind, d, _| {
+            if let Some(col) = d {
+                store_axis(&mut jac, col, frame, kind);
+            }
+        });
+        finish_jacobian(&mut jac, &end.p);
+        (end.isometry(), jac)
+    }
+
+    /// Pose and the 6 × joint_count analytic Jacobian w.r.t. the joints, laid out as
+    /// [`Chain::parameter_jacobian`].
+    pub fn joint_jacobian(&self, q: &[f64], delta: &[f64]) -> (Isometry3<f64>, Matrix6xX<f64>) {
+        let mut jac = Matrix6xX::zeros(self.joint_count());
+        let end = self.walk(q, delta, |frame, kind, _, j| {
+            if let Some(col) = j {
+                store_axis(&mut jac, col, frame, kind);
+            }
+        });
+        finish_jacobian(&mut jac, &end.p);
+        (end.isometry(), jac)
+    }
+
+    /// A copy with δ folded into the nominal values (the identify flags are kept).
+    ///
+    /// # Panics
+    /// When `delta` is neither empty nor `error_parameter_count()` long.
+    pub fn with_delta(&self, delta: &[f64]) -> Chain {
+        let n = self.error_parameter_count();
+        assert!(
+            delta.is_empty() || delta.len() == n,
+            "δ vector has {} values, the chain has {n} error parameters",
+            delta.len()
+        );
+        let mut out = self.clone();
+        if delta.is_empty() {
+            return out;
+        }
+        let mut d = 0;
+        for step in out.links.iter_mut().flat_map(|l| l.steps.iter_mut()) {
+            if step.identify {
+                step.value += delta[d];
+                d += 1;
+            }
+        }
+        out
+    }
+}
+
+/// Stores what is known of a column during the walk: the axis a in rows 3..6 for a rotation
+/// (and −a×o in rows 0..3, o the step's origin), the axis a in rows 0..3 for a translation.
+#[inline]
+fn store_axis(jac: &mut Matrix6xX<f64>, col: usize, frame: &Frame, kind: StepKind) {
+    let a = frame.axis(kind);
+    let mut c = jac.column_mut(col);
+    if kind.is_rotation() {
+        let minus_a_cross_o = -a.cross(&frame.p);
+        c.fixed_rows_mut::<3>(0).copy_from(&minus_a_cross_o);
+        c.fixed_rows_mut::<3>(3).copy_from(&a);
+    } else {
+        c.fixed_rows_mut::<3>(0).copy_from(&a);
+    }
+}
+
+/// Completes ∂p = a×(p−o) = a×p − a×o once the TCP position p is known; translation columns
+/// have a zero rotation part, so the same update leaves them unchanged.
+#[inline]
+fn finish_jacobian(jac: &mut Matrix6xX<f64>, p: &Vector3<f64>) {
+    for mut c in jac.column_iter_mut() {
+        let a: Vector3<f64> = c.fixed_rows::<3>(3).into_owned();
+        let add = a.cross(p);
+        let mut top = c.fixed_rows_mut::<3>(0);
+        top += add;
+    }
+}
