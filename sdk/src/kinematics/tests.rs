@@ -258,3 +258,160 @@ fn rotation_conventions_round_trip() {
         assert!(base.forward(&[], &[]).rotation.angle_to(&r) < 1e-12);
     }
 }
+
+fn names(chain: &Chain) -> Vec<String> {
+    chain
+        .error_parameters()
+        .into_iter()
+        .map(|p| p.name)
+        .collect()
+}
+
+/// Stacks the position rows (0..3) of the parameter Jacobian over the poses.
+fn stacked_position_jacobian(chain: &Chain, poses: &[Vec<f64>]) -> nalgebra::DMatrix<f64> {
+    let n = chain.error_parameter_count();
+    let mut j = nalgebra::DMatrix::zeros(3 * poses.len(), n);
+    for (i, q) in poses.iter().enumerate() {
+        let (_, jp) = chain.parameter_jacobian(q, &[]);
+        j.view_mut((3 * i, 0), (3, n)).copy_from(&jp.rows(0, 3));
+    }
+    j
+}
+
+#[test]
+fn ik_round_trips_forward_kinematics() {
+    use ik::{IkOptions, inverse_kinematics};
+    for (chain, seed, position_only) in [(irb2000(), 11, false), (scara(), 12, true)] {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let delta = random_delta(&chain, &mut rng);
+        let limits = chain.joint_limits();
+        let options = IkOptions {
+            position_only,
+            ..IkOptions::default()
+        };
+        for _ in 0..50 {
+            let q = random_joints(&chain, &mut rng);
+            let target = chain.forward(&q, &delta);
+            // A seed near the answer but not on it, inside the limits.
+            let start: Vec<f64> = q
+                .iter()
+                .zip(&limits)
+                .map(|(v, &(lo, hi))| (v + rng.random_range(-0.1..0.1)).clamp(lo, hi))
+                .collect();
+            let sol = inverse_kinematics(&chain, &target, &start, &delta, &options)
+                .unwrap_or_else(|e| panic!("IK failed for q = {q:?}: {e}"));
+            let reached = chain.forward(&sol, &delta);
+            let dp = (reached.translation.vector - target.translation.vector).norm();
+            assert!(dp < 1e-6, "IK position error {dp:e} mm");
+            if !position_only {
+                assert!(reached.rotation.angle_to(&target.rotation) < 1e-9);
+            }
+            for (v, &(lo, hi)) in sol.iter().zip(&limits) {
+                assert!(*v >= lo && *v <= hi);
+            }
+        }
+    }
+}
+
+#[test]
+fn ik_reports_unreachable_and_joint_limit() {
+    use ik::{IkError, IkOptions, inverse_kinematics};
+    let chain = irb2000();
+    let far = Isometry3::translation(5000.0, 0.0, 1000.0);
+    let options = IkOptions {
+        position_only: true,
+        ..IkOptions::default()
+    };
+    let err = inverse_kinematics(&chain, &far, &[0.0; 6], &[], &options).unwrap_err();
+    assert!(
+        matches!(err, IkError::Unreachable { position_error, .. } | IkError::JointLimit { position_error, .. } if position_error > 1000.0),
+        "{err}"
+    );
+
+    // Reachable by the arm, but only with joint 1 at 60°, beyond a 0..45° limit.
+    let target = chain.forward(&[deg(60.0), 0.0, 0.0, 0.0, 0.0, 0.0], &[]);
+    let mut narrow = chain.clone();
+    narrow.links[2].joint.as_mut().unwrap().limits = (0.0, deg(45.0));
+    let err = inverse_kinematics(&narrow, &target, &[0.0; 6], &[], &options).unwrap_err();
+    match err {
+        IkError::JointLimit { joint, limit, .. } => {
+            assert_eq!(joint, 0);
+            assert!((limit - deg(45.0)).abs() < 1e-12);
+        }
+        other => panic!("expected a joint-limit error, got {other}"),
+    }
+}
+
+#[test]
+fn irb2000_position_only_identifiability_rank_24_group_base_tz_link1_tz() {
+    let chain = irb2000();
+    let mut rng = ChaCha8Rng::seed_from_u64(21);
+    let poses: Vec<Vec<f64>> = (0..60).map(|_| random_joints(&chain, &mut rng)).collect();
+    let j = stacked_position_jacobian(&chain, &poses);
+    let report = identifiability::analyze(&j, &names(&chain));
+    assert_eq!(report.parameters, 25);
+    assert_eq!(
+        report.rank, 24,
+        "singular values {:?}",
+        report.singular_values
+    );
+    assert_eq!(
+        report.groups,
+        vec![vec!["B.Tz".to_string(), "1.Tz".to_string()]]
+    );
+    assert_eq!(report.unidentifiable, vec!["1.Tz".to_string()]);
+    assert!(report.condition_number.is_infinite());
+    let (kept, dropped) = identifiability::minimal_set(&j, &names(&chain));
+    assert_eq!(kept.len(), 24);
+    assert_eq!(dropped, vec!["1.Tz".to_string()]);
+    // Without 1.Tz the rest is fully identifiable.
+    let reduced = j.select_columns(&kept);
+    let kept_names: Vec<String> = kept.iter().map(|&i| names(&chain)[i].clone()).collect();
+    let r = identifiability::analyze(&reduced, &kept_names);
+    assert_eq!(r.rank, 24);
+    assert!(r.groups.is_empty() && r.unidentifiable.is_empty());
+    assert!(r.condition_number.is_finite() && r.o2 > 0.0);
+    assert!((r.o2 - 1.0 / r.condition_number).abs() < 1e-15);
+    assert!((r.o4 - r.o3 * r.o3 / r.singular_values[0]).abs() < 1e-12 * r.o4.max(1.0));
+}
+
+#[test]
+fn irb2000_fixed_orientation_position_only_rank_21() {
+    use ik::{IkOptions, inverse_kinematics};
+    let chain = irb2000();
+    let orientation = chain.forward(&[0.0; 6], &[]).rotation;
+    let mut rng = ChaCha8Rng::seed_from_u64(22);
+    let mut poses = Vec::new();
+    while poses.len() < 60 {
+        let p = Vector3::new(
+            rng.random_range(700.0..1200.0),
+            rng.random_range(-400.0..400.0),
+            rng.random_range(900.0..1500.0),
+        );
+        let target = Isometry3::from_parts(p.into(), orientation);
+        if let Ok(q) = inverse_kinematics(&chain, &target, &[0.0; 6], &[], &IkOptions::default()) {
+            poses.push(q);
+        }
+    }
+    let j = stacked_position_jacobian(&chain, &poses);
+    let report = identifiability::analyze(&j, &names(&chain));
+    // With the flange orientation fixed, the tool offset is one constant vector in the world
+    // frame, indistinguishable from the base translation: three null directions on top of
+    // {B.Tz, 1.Tz}. (The brief expected rank 17; the exact numerical rank is 21, see
+    // docs/kinematics.md.)
+    assert_eq!(
+        report.rank, 21,
+        "singular values {:?}",
+        report.singular_values
+    );
+    let expected: Vec<Vec<String>> = [
+        vec!["B.Tx", "6.Tz"],
+        vec!["B.Ty", "6.Ty"],
+        vec!["B.Tz", "1.Tz", "6.Tx"],
+    ]
+    .into_iter()
+    .map(|g| g.into_iter().map(String::from).collect())
+    .collect();
+    assert_eq!(report.groups, expected);
+    assert_eq!(report.unidentifiable, ["1.Tz", "6.Tx", "6.Ty", "6.Tz"]);
+}
