@@ -21,4 +21,4 @@ pub use rotation::{
 pub use step::{ParseStepKindError, Step, StepKind};
 
 #[cfg(test)]
-mod tests;
+pub(crate) mod tests;

@@ -5,7 +5,7 @@ use std::str::FromStr;
 
 /// The kind of an elementary transform: a translation along, or a rotation about, one axis of
 /// the current frame.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, serde::Serialize)]
 pub enum StepKind {
     /// Translation along x (mm).
     Tx,

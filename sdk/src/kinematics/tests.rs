@@ -190,7 +190,7 @@ fn assert_columns_close(analytic: &Matrix6xX<f64>, numeric: &Matrix6xX<f64>, wha
     }
 }
 
-fn check_jacobians(chain: &Chain, seed: u64) {
+pub(crate) fn check_jacobians(chain: &Chain, seed: u64) {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     for _ in 0..20 {
         let q = random_joints(chain, &mut rng);

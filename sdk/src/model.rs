@@ -1,1 +1,0 @@
-//! The robot-model description: the schema of `configs/robots/*.toml`.

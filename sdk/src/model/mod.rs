@@ -1,0 +1,349 @@
+//! The robot-model description: the schema of `configs/robots/*.toml`.
+//!
+//! A model file lists links (base first, tool last), each in one convention — `dh`
+//! (Rz(θ)·Tz(d)·Tx(l)·Rx(α), Eq. 1), `hm` (Rz(θ)·Tx(l)·Rx(α)·Ry(β), Eq. 2), `frame`
+//! (Tx·Ty·Tz·Rx·Ry·Rz, for base and tool) or `steps` (a free list) — with the error
+//! parameters to identify, optional bounds on them, the joints with their limits and an
+//! optional controller → model joint mapping. Lengths in mm, angles in degrees. The schema
+//! is documented with an example in `docs/kinematics.md`.
+//!
+//! [`RobotModelFile`] keeps the values as written (file units) so that a calibrated model can be
+//! written back in the same form; [`RobotModelFile::chain`] is the same model in internal units
+//! (mm, rad).
+
+mod error;
+mod mapping;
+mod parse;
+mod raw;
+#[cfg(test)]
+mod tests;
+mod write;
+
+use serde::Serialize;
+
+pub use error::ModelError;
+pub use mapping::JointMapping;
+
+use crate::kinematics::{Chain, Joint, JointKind, Link, Step, StepKind};
+
+/// How a link's steps are written in the file.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Convention {
+    /// Denavit–Hartenberg Rz(θ)·Tz(d)·Tx(l)·Rx(α) (Eq. 1), keys `theta d l alpha`.
+    Dh,
+    /// Hayati–Mirmirani Rz(θ)·Tx(l)·Rx(α)·Ry(β) (Eq. 2), keys `theta l alpha beta`.
+    Hm,
+    /// Six-parameter frame Tx·Ty·Tz·Rx·Ry·Rz, keys `Tx Ty Tz Rx Ry Rz` (default 0).
+    Frame,
+    /// A free list of steps, `steps = [{ kind, value, name?, identify?, bounds? }, …]`.
+    Steps,
+}
+
+impl Convention {
+    /// Every convention.
+    pub const ALL: [Convention; 4] = [
+        Convention::Dh,
+        Convention::Hm,
+        Convention::Frame,
+        Convention::Steps,
+    ];
+
+    /// The name used in files: `dh`, `hm`, `frame`, `steps`.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Convention::Dh => "dh",
+            Convention::Hm => "hm",
+            Convention::Frame => "frame",
+            Convention::Steps => "steps",
+        }
+    }
+
+    /// The keys of a fixed convention and the step each one sets, in chain order
+    /// (empty for `steps`).
+    pub fn keys(self) -> &'static [(&'static str, StepKind)] {
+        use StepKind::*;
+        match self {
+            Convention::Dh => &[("theta", Rz), ("d", Tz), ("l", Tx), ("alpha", Rx)],
+            Convention::Hm => &[("theta", Rz), ("l", Tx), ("alpha", Rx), ("beta", Ry)],
+            Convention::Frame => &[
+                ("Tx", Tx),
+                ("Ty", Ty),
+                ("Tz", Tz),
+                ("Rx", Rx),
+                ("Ry", Ry),
+                ("Rz", Rz),
+            ],
+            Convention::Steps => &[],
+        }
+    }
+}
+
+/// One step as written: value and bounds in file units (mm, deg).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct StepSpec {
+    /// The convention's key for the step (`"d"`, `"alpha"`, …); `None` in a `steps` link.
+    pub key: Option<String>,
+    /// The step part of the parameter name (`"Tz"` in `"1.Tz"`).
+    pub name: String,
+    /// What the step does.
+    pub kind: StepKind,
+    /// Nominal value (mm or deg).
+    pub value: f64,
+    /// Whether its error parameter is identified.
+    pub identify: bool,
+    /// Bounds on the error parameter δ (mm or deg), used by bounded solvers when identified.
+    pub bounds: Option<(f64, f64)>,
+}
+
+/// A link's joint as written: limits in file units (deg or mm).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct JointSpec {
+    /// Revolute or prismatic.
+    #[serde(serialize_with = "serialize_joint_kind")]
+    pub kind: JointKind,
+    /// Index of the step the joint adds to.
+    pub step: usize,
+    /// Lower and upper limit (deg or mm).
+    pub limits: (f64, f64),
+}
+
+fn serialize_joint_kind<S: serde::Serializer>(k: &JointKind, s: S) -> Result<S::Ok, S::Error> {
+    s.serialize_str(joint_kind_str(*k))
+}
+
+pub(crate) fn joint_kind_str(k: JointKind) -> &'static str {
+    match k {
+        JointKind::Revolute => "revolute",
+        JointKind::Prismatic => "prismatic",
+    }
+}
+
+/// One link as written.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct LinkSpec {
+    /// Link name, the first part of its parameter names.
+    pub name: String,
+    /// How the link is written.
+    pub convention: Convention,
+    /// Its steps, in order.
+    pub steps: Vec<StepSpec>,
+    /// Its joint, if it has one.
+    pub joint: Option<JointSpec>,
+}
+
+/// A parsed robot model file (see the module documentation for the schema).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct RobotModelFile {
+    name: String,
+    description: Option<String>,
+    links: Vec<LinkSpec>,
+    mapping: JointMapping,
+    #[serde(skip)]
+    chain: Chain,
+}
+
+/// File units → internal units for a step value: degrees → radians for rotations.
+fn to_internal(kind: StepKind, v: f64) -> f64 {
+    if kind.is_rotation() {
+        v.to_radians()
+    } else {
+        v
+    }
+}
+
+/// Internal units → file units for a step value: radians → degrees for rotations.
+fn to_file(kind: StepKind, v: f64) -> f64 {
+    if kind.is_rotation() {
+        v.to_degrees()
+    } else {
+        v
+    }
+}
+
+/// Joint value in file units → internal.
+fn joint_to_internal(kind: JointKind, v: f64) -> f64 {
+    match kind {
+        JointKind::Revolute => v.to_radians(),
+        JointKind::Prismatic => v,
+    }
+}
+
+fn build_chain(links: &[LinkSpec]) -> Chain {
+    Chain::new(
+        links
+            .iter()
+            .map(|l| Link {
+                name: l.name.clone(),
+                steps: l
+                    .steps
+                    .iter()
+                    .map(|s| Step {
+                        kind: s.kind,
+                        value: to_internal(s.kind, s.value),
+                        identify: s.identify,
+                        name: format!("{}.{}", l.name, s.name),
+                    })
+                    .collect(),
+                joint: l.joint.as_ref().map(|j| Joint {
+                    kind: j.kind,
+                    step: j.step,
+                    limits: (
+                        joint_to_internal(j.kind, j.limits.0),
+                        joint_to_internal(j.kind, j.limits.1),
+                    ),
+                }),
+            })
+            .collect(),
+    )
+}
+
+impl RobotModelFile {
+    /// Parses robot TOML text; `source` (a file name) prefixes every error:
+    /// `"{source}:{line}:{col}: …"`.
+    pub fn from_toml(text: &str, source: &str) -> Result<RobotModelFile, ModelError> {
+        parse::parse(text, source)
+    }
+
+    fn from_parts(
+        name: String,
+        description: Option<String>,
+        links: Vec<LinkSpec>,
+        mapping: JointMapping,
+    ) -> RobotModelFile {
+        let chain = build_chain(&links);
+        RobotModelFile {
+            name,
+            description,
+            links,
+            mapping,
+            chain,
+        }
+    }
+
+    /// The model's name.
+    pub fn name(&self) -> &str {
+        &self.name
+    }
+
+    /// The model's free-text description, if any.
+    pub fn description(&self) -> Option<&str> {
+        self.description.as_deref()
+    }
+
+    /// The links as written (file units).
+    pub fn links(&self) -> &[LinkSpec] {
+        &self.links
+    }
+
+    /// The kinematic chain (mm, rad).
+    pub fn chain(&self) -> &Chain {
+        &self.chain
+    }
+
+    /// The controller → model joint mapping (identity when the file has none).
+    pub fn mapping(&self) -> &JointMapping {
+        &self.mapping
+    }
+
+    /// Names of the error parameters, in δ order.
+    pub fn parameter_names(&self) -> Vec<String> {
+        self.chain
+            .error_parameters()
+            .into_iter()
+            .map(|p| p.name)
+            .collect()
+    }
+
+    /// Bounds per error parameter (internal units: mm, rad; ±inf where none), same order as
+    /// [`Chain::error_parameters`].
+    pub fn bounds(&self) -> Vec<(f64, f64)> {
+        self.identified_steps()
+            .map(|s| match s.bounds {
+                Some((lo, hi)) => (to_internal(s.kind, lo), to_internal(s.kind, hi)),
+                None => (f64::NEG_INFINITY, f64::INFINITY),
+            })
+            .collect()
+    }
+
+    fn identified_steps(&self) -> impl Iterator<Item = &StepSpec> {
+        self.links
+            .iter()
+            .flat_map(|l| l.steps.iter())
+            .filter(|s| s.identify)
+    }
+
+    /// The same model with δ (internal units, δ order) folded into its nominal values, for
+    /// writing a calibrated model. The identify flags and bounds are kept.
+    ///
+    /// # Panics
+    /// When `delta` is neither empty nor as long as the error parameters.
+    pub fn with_delta(&self, delta: &[f64]) -> RobotModelFile {
+        let n = self.chain.error_parameter_count();
+        assert!(
+            delta.is_empty() || delta.len() == n,
+            "δ vector has {} values, the model has {n} error parameters",
+            delta.len()
+        );
+        let mut links = self.links.clone();
+        if !delta.is_empty() {
+            let steps = links
+                .iter_mut()
+                .flat_map(|l| l.steps.iter_mut())
+                .filter(|s| s.identify);
+            for (s, d) in steps.zip(delta) {
+                s.value += to_file(s.kind, *d);
+            }
+        }
+        RobotModelFile::from_parts(
+            self.name.clone(),
+            self.description.clone(),
+            links,
+            self.mapping.clone(),
+        )
+    }
+
+    /// A model whose identify flags are replaced: exactly the named parameters (any step of the
+    /// chain, by `"<link>.<step>"` name) are identified. An unknown name is an error.
+    pub fn with_identified(&self, names: &[String]) -> Result<RobotModelFile, ModelError> {
+        let all: Vec<String> = self
+            .links
+            .iter()
+            .flat_map(|l| {
+                l.steps
+                    .iter()
+                    .map(move |s| format!("{}.{}", l.name, s.name))
+            })
+            .collect();
+        if let Some(unknown) = names.iter().find(|n| !all.contains(n)) {
+            return Err(ModelError {
+                file: format!("model `{}`", self.name),
+                line: 0,
+                column: 0,
+                message: format!(
+                    "no parameter named `{unknown}` (expected one of {})",
+                    all.join(", ")
+                ),
+            });
+        }
+        let mut links = self.links.clone();
+        for l in &mut links {
+            for s in &mut l.steps {
+                let full = format!("{}.{}", l.name, s.name);
+                s.identify = names.contains(&full);
+            }
+        }
+        Ok(RobotModelFile::from_parts(
+            self.name.clone(),
+            self.description.clone(),
+            links,
+            self.mapping.clone(),
+        ))
+    }
+
+    /// The model as robot TOML, in the same schema; round-trips through
+    /// [`RobotModelFile::from_toml`].
+    pub fn to_toml(&self) -> String {
+        write::to_toml(self)
+    }
+}

@@ -1,0 +1,80 @@
+//! The robot TOML as written, with spans, before validation.
+
+use std::collections::BTreeMap;
+
+use serde::Deserialize;
+use toml::Spanned;
+
+/// The whole file.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(crate) struct RawModel {
+    pub name: Spanned<String>,
+    #[serde(default)]
+    pub description: Option<String>,
+    pub links: Spanned<Vec<Spanned<RawLink>>>,
+    #[serde(default)]
+    pub mapping: Option<Spanned<RawMapping>>,
+}
+
+/// One `[[links]]` table; which keys are allowed depends on `convention`.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(crate) struct RawLink {
+    pub name: Spanned<String>,
+    pub convention: Spanned<String>,
+    // DH / HM parameters (mm, deg).
+    pub theta: Option<Spanned<f64>>,
+    pub d: Option<Spanned<f64>>,
+    pub l: Option<Spanned<f64>>,
+    pub alpha: Option<Spanned<f64>>,
+    pub beta: Option<Spanned<f64>>,
+    // Frame parameters (mm, deg).
+    #[serde(rename = "Tx")]
+    pub tx: Option<Spanned<f64>>,
+    #[serde(rename = "Ty")]
+    pub ty: Option<Spanned<f64>>,
+    #[serde(rename = "Tz")]
+    pub tz: Option<Spanned<f64>>,
+    #[serde(rename = "Rx")]
+    pub rx: Option<Spanned<f64>>,
+    #[serde(rename = "Ry")]
+    pub ry: Option<Spanned<f64>>,
+    #[serde(rename = "Rz")]
+    pub rz: Option<Spanned<f64>>,
+    // Free step list.
+    pub steps: Option<Spanned<Vec<Spanned<RawStep>>>>,
+    pub identify: Option<Vec<Spanned<String>>>,
+    pub bounds: Option<BTreeMap<Spanned<String>, Spanned<Vec<f64>>>>,
+    pub joint: Option<Spanned<RawJoint>>,
+}
+
+/// One entry of a `steps = [...]` list.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(crate) struct RawStep {
+    pub kind: Spanned<String>,
+    pub value: Spanned<f64>,
+    pub name: Option<Spanned<String>>,
+    #[serde(default)]
+    pub identify: bool,
+    pub bounds: Option<Spanned<Vec<f64>>>,
+}
+
+/// A link's `joint = { ... }`.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(crate) struct RawJoint {
+    pub kind: Spanned<String>,
+    pub limits: Spanned<Vec<f64>>,
+    pub step: Option<Spanned<String>>,
+}
+
+/// The `[mapping]` table (controller → model joints).
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(crate) struct RawMapping {
+    pub sign: Option<Spanned<Vec<f64>>>,
+    pub offset: Option<Spanned<Vec<f64>>>,
+    pub coupling: Option<Spanned<Vec<Vec<f64>>>>,
+}

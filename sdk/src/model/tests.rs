@@ -1,0 +1,319 @@
+//! Tests of the robot TOML: the shipped models, round trips and one test per kind of error.
+
+use nalgebra::Vector3;
+
+use super::*;
+
+const IRB2000: &str = include_str!("../../../configs/robots/irb2000.toml");
+const PUMA560: &str = include_str!("../../../configs/robots/puma560.toml");
+const SCARA: &str = include_str!("../../../configs/robots/scara.toml");
+
+fn irb2000() -> RobotModelFile {
+    RobotModelFile::from_toml(IRB2000, "irb2000.toml").unwrap()
+}
+
+#[test]
+fn irb2000_file_matches_table_1() {
+    let m = irb2000();
+    assert_eq!(m.name(), "ABB IRB2000");
+    let names = m.parameter_names();
+    let expected = [
+        "B.Tx", "B.Ty", "B.Tz", "B.Rx", "B.Ry", "B.Rz", "1.Tz", "1.Tx", "1.Rx", "2.Rz", "2.Tx",
+        "2.Rx", "2.Ry", "3.Rz", "3.Tz", "3.Tx", "3.Rx", "4.Rz", "4.Tz", "4.Rx", "5.Rz", "5.Rx",
+        "6.Tx", "6.Ty", "6.Tz",
+    ];
+    assert_eq!(names, expected);
+    assert_eq!(m.chain().joint_count(), 6);
+    assert!(m.mapping().is_identity());
+    // The same chain as the one built in code from Table 1 (names of link 6's joint step aside).
+    let code = crate::kinematics::tests::irb2000();
+    for (a, b) in m.chain().links.iter().zip(&code.links) {
+        assert_eq!(
+            a.joint.as_ref().map(|j| (j.kind, j.step)),
+            b.joint.as_ref().map(|j| (j.kind, j.step))
+        );
+        let fa: Vec<_> = a.steps.iter().map(|s| (s.kind, s.identify)).collect();
+        let fb: Vec<_> = b.steps.iter().map(|s| (s.kind, s.identify)).collect();
+        if a.name != "0" {
+            assert_eq!(fa, fb, "link {}", a.name);
+        }
+    }
+}
+
+#[test]
+fn irb2000_file_check_poses() {
+    let chain = irb2000().chain().clone();
+    let p0 = chain.forward(&[0.0; 6], &[]);
+    assert!((p0.translation.vector - Vector3::new(950.0, 0.0, 1585.0)).norm() < 1e-3);
+    assert!(p0.rotation.angle() < 1e-9);
+    let q: Vec<f64> = [30.0f64, -20.0, 15.0, 45.0, 60.0, -90.0]
+        .iter()
+        .map(|d| d.to_radians())
+        .collect();
+    let p = chain.forward(&q, &[]).translation.vector;
+    assert!(
+        (p - Vector3::new(530.7249, 377.1248, 1559.1420)).norm() < 1e-3,
+        "{p}"
+    );
+}
+
+#[test]
+fn shipped_models_round_trip_through_to_toml() {
+    for (text, name) in [
+        (IRB2000, "irb2000.toml"),
+        (PUMA560, "puma560.toml"),
+        (SCARA, "scara.toml"),
+    ] {
+        let m = RobotModelFile::from_toml(text, name).unwrap();
+        let written = m.to_toml();
+        let back = RobotModelFile::from_toml(&written, "written.toml")
+            .unwrap_or_else(|e| panic!("{e}\n{written}"));
+        assert_eq!(back, m, "{name}");
+    }
+}
+
+#[test]
+fn with_delta_folds_values_and_round_trips() {
+    let m = irb2000();
+    let n = m.parameter_names().len();
+    let delta: Vec<f64> = (0..n).map(|i| 0.001 * (i as f64 + 1.0)).collect();
+    let q = [0.1, -0.2, 0.3, 0.4, -0.5, 0.6];
+    let expected = m.chain().forward(&q, &delta);
+    let calibrated = m.with_delta(&delta);
+    let got = calibrated.chain().forward(&q, &[]);
+    assert!((got.translation.vector - expected.translation.vector).norm() < 1e-9);
+    let back = RobotModelFile::from_toml(&calibrated.to_toml(), "calibrated.toml").unwrap();
+    let again = back.chain().forward(&q, &[]);
+    assert!((again.translation.vector - expected.translation.vector).norm() < 1e-9);
+    // δ of 2.Tx (index 10) was 0.011 mm on 710 mm.
+    assert!((back.links()[3].steps[1].value - 710.011).abs() < 1e-9);
+}
+
+#[test]
+fn with_identified_replaces_the_flags() {
+    let m = irb2000();
+    let names: Vec<String> = ["1.Rz", "2.Tx", "6.theta"].map(String::from).to_vec();
+    let sub = m.with_identified(&names).unwrap();
+    assert_eq!(sub.parameter_names(), names);
+    let err = m.with_identified(&["2.Tq".to_string()]).unwrap_err();
+    assert!(
+        err.to_string().contains("no parameter named `2.Tq`"),
+        "{err}"
+    );
+}
+
+#[test]
+fn bounds_are_converted_and_default_to_infinite() {
+    let m = RobotModelFile::from_toml(PUMA560, "puma560.toml").unwrap();
+    let names = m.parameter_names();
+    let bounds = m.bounds();
+    assert_eq!(bounds.len(), names.len());
+    let at = |n: &str| bounds[names.iter().position(|x| x == n).unwrap()];
+    assert_eq!(at("2.Tx"), (-2.0, 2.0));
+    let (lo, hi) = at("2.Ry");
+    assert!((lo + 0.5f64.to_radians()).abs() < 1e-15 && (hi - 0.5f64.to_radians()).abs() < 1e-15);
+    assert_eq!(at("B.Tx"), (f64::NEG_INFINITY, f64::INFINITY));
+}
+
+#[test]
+fn scara_mapping_and_prismatic_joint() {
+    let m = RobotModelFile::from_toml(SCARA, "scara.toml").unwrap();
+    assert_eq!(
+        m.chain().joint_kinds(),
+        [
+            JointKind::Revolute,
+            JointKind::Revolute,
+            JointKind::Prismatic,
+            JointKind::Revolute
+        ]
+    );
+    let ctrl = [0.1, 0.2, -50.0, 0.3];
+    let model = m.mapping().to_model(&ctrl);
+    assert_eq!(model, [0.1, 0.2, 50.0, 0.3]);
+    let back = m.mapping().to_controller(&model);
+    assert!(back.iter().zip(ctrl).all(|(a, b)| (a - b).abs() < 1e-12));
+    // The quill moves the TCP along the (downward) z axis, 1 mm per mm.
+    let a = m
+        .chain()
+        .forward(&[0.0, 0.0, 10.0, 0.0], &[])
+        .translation
+        .vector;
+    let b = m
+        .chain()
+        .forward(&[0.0, 0.0, 60.0, 0.0], &[])
+        .translation
+        .vector;
+    assert!(((a - b).norm() - 50.0).abs() < 1e-9);
+}
+
+#[test]
+fn coupling_mapping_for_a_parallelogram() {
+    let text = IRB2000.to_owned()
+        + "\n[mapping]\nsign = [1, 1, 1, -1, 1, 1]\noffset = [0, 0, 90, 0, 0, 0]\n\
+           coupling = [[1,0,0,0,0,0],[0,1,0,0,0,0],[0,-1,1,0,0,0],[0,0,0,1,0,0],[0,0,0,0,1,0],[0,0,0,0,0,1]]\n";
+    let m = RobotModelFile::from_toml(&text, "p.toml").unwrap();
+    let ctrl = [0.1, 0.2, 0.5, 0.3, 0.4, 0.6];
+    let q = m.mapping().to_model(&ctrl);
+    let expected = [
+        0.1,
+        0.2,
+        0.5 - 0.2 + std::f64::consts::FRAC_PI_2,
+        -0.3,
+        0.4,
+        0.6,
+    ];
+    assert!(
+        q.iter().zip(expected).all(|(a, b)| (a - b).abs() < 1e-12),
+        "{q:?}"
+    );
+    let back = m.mapping().to_controller(&q);
+    assert!(back.iter().zip(ctrl).all(|(a, b)| (a - b).abs() < 1e-12));
+    let again = RobotModelFile::from_toml(&m.to_toml(), "w.toml").unwrap();
+    assert_eq!(again.mapping(), m.mapping());
+}
+
+/// Parses `text`, expects an error, and checks its position and message.
+fn expect_error(text: &str, line: usize, column: usize, words: &[&str]) {
+    let err =
+        RobotModelFile::from_toml(text, "bad.toml").expect_err("the model should be rejected");
+    let shown = err.to_string();
+    assert_eq!(
+        (err.file.as_str(), err.line, err.column),
+        ("bad.toml", line, column),
+        "{shown}"
+    );
+    assert!(
+        shown.starts_with(&format!("bad.toml:{line}:{column}: ")),
+        "{shown}"
+    );
+    for w in words {
+        assert!(shown.contains(w), "`{shown}` does not mention `{w}`");
+    }
+}
+
+const HEAD: &str = "name = \"t\"\n[[links]]\nname = \"1\"\n";
+
+#[test]
+fn error_unknown_step_kind() {
+    let text = format!(
+        "{HEAD}convention = \"steps\"\nsteps = [{{ kind = \"Qz\", value = 1.0 }}]\njoint = {{ kind = \"revolute\", limits = [0, 1] }}\n"
+    );
+    expect_error(
+        &text,
+        5,
+        19,
+        &["unknown step kind `Qz`", "Tx, Ty, Tz, Rx, Ry, Rz"],
+    );
+}
+
+#[test]
+fn error_duplicate_parameter_name() {
+    let text = format!(
+        "{HEAD}convention = \"steps\"\nsteps = [\n  {{ kind = \"Rz\", value = 0.0 }},\n  {{ kind = \"Rz\", value = 1.0 }},\n]\njoint = {{ kind = \"revolute\", limits = [0, 1] }}\n"
+    );
+    expect_error(&text, 7, 3, &["duplicate parameter name `1.Rz`", "name = "]);
+}
+
+#[test]
+fn error_duplicate_link_name() {
+    let text = format!(
+        "{HEAD}convention = \"dh\"\ntheta = 0\nd = 0\nl = 0\nalpha = 0\njoint = {{ kind = \"revolute\", limits = [0, 1] }}\n[[links]]\nname = \"1\"\nconvention = \"frame\"\n"
+    );
+    expect_error(&text, 11, 8, &["duplicate link name `1`"]);
+}
+
+#[test]
+fn error_missing_joint() {
+    let text = format!("{HEAD}convention = \"frame\"\nTz = 5\n");
+    expect_error(&text, 2, 1, &["no joint"]);
+    // A joint on a step the link does not have.
+    let text = format!(
+        "{HEAD}convention = \"frame\"\njoint = {{ kind = \"revolute\", step = \"theta\", limits = [0, 1] }}\n"
+    );
+    expect_error(&text, 5, 37, &["no step `theta`", "Tx"]);
+    // A prismatic joint where there is no Tz to add to.
+    let text = format!(
+        "{HEAD}convention = \"hm\"\ntheta = 0\nl = 0\nalpha = 0\nbeta = 0\njoint = {{ kind = \"prismatic\", limits = [0, 1] }}\n"
+    );
+    expect_error(&text, 9, 9, &["no Tz step", "prismatic"]);
+}
+
+#[test]
+fn error_limits_reversed() {
+    let text = format!(
+        "{HEAD}convention = \"frame\"\njoint = {{ kind = \"revolute\", limits = [90, -90] }}\n"
+    );
+    expect_error(
+        &text,
+        5,
+        39,
+        &["joint limits reversed", "lower 90", "upper -90", "deg"],
+    );
+}
+
+#[test]
+fn error_unknown_key() {
+    let text = format!("{HEAD}convention = \"dh\"\ntheta = 0\nd = 0\nlength = 3\n");
+    expect_error(&text, 7, 1, &["unknown field `length`"]);
+    // A key of another convention.
+    let text = format!("{HEAD}convention = \"dh\"\ntheta = 0\nd = 0\nl = 0\nalpha = 0\nbeta = 1\n");
+    expect_error(
+        &text,
+        9,
+        8,
+        &[
+            "`beta` does not belong to a `dh` link",
+            "theta, d, l, alpha",
+        ],
+    );
+}
+
+#[test]
+fn error_wrong_type() {
+    let text = format!("{HEAD}convention = \"dh\"\ntheta = 0\nd = \"750\"\n");
+    expect_error(&text, 6, 5, &["invalid type", "string"]);
+}
+
+#[test]
+fn error_missing_dh_parameter() {
+    let text = format!(
+        "{HEAD}convention = \"dh\"\ntheta = 0\nd = 0\nl = 0\njoint = {{ kind = \"revolute\", limits = [0, 1] }}\n"
+    );
+    expect_error(&text, 2, 1, &["needs `alpha` (deg)"]);
+}
+
+#[test]
+fn error_unknown_convention_and_identify_label() {
+    let text = format!("{HEAD}convention = \"craig\"\n");
+    expect_error(&text, 4, 14, &["unknown convention `craig`", "\"dh\""]);
+    let text = format!(
+        "{HEAD}convention = \"dh\"\ntheta = 0\nd = 0\nl = 0\nalpha = 0\nidentify = [\"d\", \"a\"]\n"
+    );
+    expect_error(&text, 9, 18, &["no step `a`", "d (Tz)"]);
+}
+
+#[test]
+fn error_mapping_of_wrong_size() {
+    let text = format!(
+        "{HEAD}convention = \"frame\"\njoint = {{ kind = \"revolute\", step = \"Rz\", limits = [0, 1] }}\n[mapping]\nsign = [1, -1]\n"
+    );
+    expect_error(&text, 7, 8, &["`sign` has 2 values", "1 joints"]);
+}
+
+#[test]
+fn error_syntax() {
+    expect_error("name = \"t\"\nlinks = [\n", 2, 10, &["unclosed array"]);
+}
+
+#[test]
+fn toml_only_robots_jacobians_match_central_differences() {
+    for (text, name, seed) in [(PUMA560, "puma560.toml", 31), (SCARA, "scara.toml", 32)] {
+        let m = RobotModelFile::from_toml(text, name).unwrap();
+        crate::kinematics::tests::check_jacobians(m.chain(), seed);
+    }
+}
+
+#[test]
+fn irb2000_file_jacobians_match_central_differences() {
+    crate::kinematics::tests::check_jacobians(irb2000().chain(), 33);
+}

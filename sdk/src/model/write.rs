@@ -1,0 +1,119 @@
+//! Writing a model back as robot TOML, in the layout a person would write.
+
+use std::fmt::Write;
+
+use super::{Convention, RobotModelFile, StepSpec, joint_kind_str};
+use crate::kinematics::JointKind;
+
+/// A TOML string literal.
+fn quote(s: &str) -> String {
+    toml::Value::String(s.to_owned()).to_string()
+}
+
+/// A TOML float: the shortest text that reads back as the same f64.
+fn num(v: f64) -> String {
+    // `{:?}` is the shortest round-tripping form (`750.0`, `1e-5`), all valid TOML floats.
+    format!("{v:?}")
+}
+
+fn pair((lo, hi): (f64, f64)) -> String {
+    format!("[{}, {}]", num(lo), num(hi))
+}
+
+/// The label a link-level list uses for a step: its key in a fixed convention, else its name.
+fn label(s: &StepSpec) -> &str {
+    s.key.as_deref().unwrap_or(&s.name)
+}
+
+pub(super) fn to_toml(model: &RobotModelFile) -> String {
+    let mut out = String::new();
+    let w = &mut out;
+    let _ = writeln!(
+        w,
+        "# Robot model (robcal robot TOML). Lengths in mm, angles in degrees."
+    );
+    let _ = writeln!(w, "name = {}", quote(&model.name));
+    if let Some(d) = &model.description {
+        let _ = writeln!(w, "description = {}", quote(d));
+    }
+    for link in &model.links {
+        let _ = writeln!(w, "\n[[links]]");
+        let _ = writeln!(w, "name = {}", quote(&link.name));
+        let _ = writeln!(w, "convention = {}", quote(link.convention.as_str()));
+        if link.convention == Convention::Steps {
+            let _ = writeln!(w, "steps = [");
+            for s in &link.steps {
+                let mut entry = format!("    {{ kind = {}", quote(s.kind.as_str()));
+                if s.name != s.kind.as_str() {
+                    let _ = write!(entry, ", name = {}", quote(&s.name));
+                }
+                let _ = write!(entry, ", value = {}", num(s.value));
+                if s.identify {
+                    entry.push_str(", identify = true");
+                }
+                if let Some(b) = s.bounds {
+                    let _ = write!(entry, ", bounds = {}", pair(b));
+                }
+                let _ = writeln!(w, "{entry} }},");
+            }
+            let _ = writeln!(w, "]");
+        } else {
+            for s in &link.steps {
+                let _ = writeln!(w, "{} = {}", label(s), num(s.value));
+            }
+            let ids: Vec<String> = link
+                .steps
+                .iter()
+                .filter(|s| s.identify)
+                .map(|s| quote(label(s)))
+                .collect();
+            if !ids.is_empty() {
+                let _ = writeln!(w, "identify = [{}]", ids.join(", "));
+            }
+            let bounds: Vec<String> = link
+                .steps
+                .iter()
+                .filter_map(|s| s.bounds.map(|b| format!("{} = {}", label(s), pair(b))))
+                .collect();
+            if !bounds.is_empty() {
+                let _ = writeln!(w, "bounds = {{ {} }}", bounds.join(", "));
+            }
+        }
+        if let Some(j) = &link.joint {
+            let _ = writeln!(
+                w,
+                "joint = {{ kind = {}, step = {}, limits = {} }}",
+                quote(joint_kind_str(j.kind)),
+                quote(label(&link.steps[j.step])),
+                pair(j.limits)
+            );
+        }
+    }
+    let m = &model.mapping;
+    if !m.is_identity() {
+        let kinds = model.chain.joint_kinds();
+        let file_offset: Vec<String> = m
+            .offset()
+            .iter()
+            .zip(&kinds)
+            .map(|(&o, k)| match k {
+                JointKind::Revolute => num(o.to_degrees()),
+                JointKind::Prismatic => num(o),
+            })
+            .collect();
+        let signs: Vec<String> = m.sign().iter().map(|&s| num(s)).collect();
+        let _ = writeln!(w, "\n[mapping]");
+        let _ = writeln!(w, "sign = [{}]", signs.join(", "));
+        let _ = writeln!(w, "offset = [{}]", file_offset.join(", "));
+        let rows: Vec<String> = m
+            .coupling()
+            .row_iter()
+            .map(|r| {
+                let v: Vec<String> = r.iter().map(|&x| num(x)).collect();
+                format!("    [{}],", v.join(", "))
+            })
+            .collect();
+        let _ = writeln!(w, "coupling = [\n{}\n]", rows.join("\n"));
+    }
+    out
+}
