@@ -1,1 +1,4 @@
 //! One module per `robcal` subcommand.
+
+pub mod analyze;
+pub mod predict;

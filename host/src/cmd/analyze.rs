@@ -1,0 +1,188 @@
+//! `robcal analyze`: identifiability of a model's error parameters over a set of poses.
+
+use std::fmt::Write;
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use nalgebra::DMatrix;
+use robcal_sdk::kinematics::identifiability::{Identifiability, analyze};
+use serde::Serialize;
+
+use super::predict::read_joints;
+use crate::robot_file::load_robot;
+
+/// Arguments of `robcal analyze`.
+#[derive(Debug, Clone, clap::Args)]
+pub struct AnalyzeArgs {
+    /// Robot model TOML (e.g. configs/robots/irb2000.toml).
+    #[arg(long, value_name = "FILE")]
+    pub robot: PathBuf,
+    /// CSV with a header and columns q1..qN (controller joints, deg / mm): the poses to
+    /// analyse, e.g. a planned calibration pose set.
+    #[arg(long, value_name = "FILE")]
+    pub joints: PathBuf,
+    /// Use only the TCP position rows (a position-measuring device such as the ROMER arm).
+    #[arg(long)]
+    pub position_only: bool,
+    /// Print the report as JSON instead of text.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// The report of `robcal analyze --json`.
+#[derive(Debug, Clone, Serialize)]
+pub struct AnalyzeReport {
+    /// Model name.
+    pub model: String,
+    /// Number of poses (CSV rows).
+    pub poses: usize,
+    /// Whether only position rows were used.
+    pub position_only: bool,
+    /// Error parameter names, in δ order (the columns of the Jacobian).
+    pub parameters: Vec<String>,
+    /// The analysis (condition number `null` in JSON when infinite).
+    pub identifiability: Identifiability,
+}
+
+/// Builds the report: stacks the parameter Jacobians (3 or 6 rows per pose; position rows in
+/// mm, orientation rows in rad) at the nominal model and analyses them.
+pub fn report(args: &AnalyzeArgs) -> anyhow::Result<AnalyzeReport> {
+    let model = load_robot(&args.robot)?;
+    let chain = model.chain();
+    let poses = read_joints(&args.joints, &chain.joint_kinds())?;
+    if poses.is_empty() {
+        anyhow::bail!(
+            "{}: no poses (the file has a header but no rows)",
+            args.joints.display()
+        );
+    }
+    let names = model.parameter_names();
+    let rows = if args.position_only { 3 } else { 6 };
+    let mut j = DMatrix::zeros(rows * poses.len(), names.len());
+    for (i, q) in poses.iter().enumerate() {
+        let (_, jp) = chain.parameter_jacobian(&model.mapping().to_model(q), &[]);
+        j.view_mut((rows * i, 0), (rows, names.len()))
+            .copy_from(&jp.rows(0, rows));
+    }
+    Ok(AnalyzeReport {
+        model: model.name().to_owned(),
+        poses: poses.len(),
+        position_only: args.position_only,
+        identifiability: analyze(&j, &names),
+        parameters: names,
+    })
+}
+
+/// The report as text for a person.
+pub fn to_text(r: &AnalyzeReport) -> String {
+    let a = &r.identifiability;
+    let mut s = String::new();
+    let data = if r.position_only {
+        "positions"
+    } else {
+        "poses (position and orientation)"
+    };
+    let _ = writeln!(s, "model: {}", r.model);
+    let _ = writeln!(
+        s,
+        "data: {} {data}, {} error parameters",
+        r.poses, a.parameters
+    );
+    let _ = writeln!(s, "rank: {} of {}", a.rank, a.parameters);
+    let _ = writeln!(s, "condition number: {:.6e}", a.condition_number);
+    let _ = writeln!(
+        s,
+        "observability: O1 = {:.6e}, O2 = {:.6e}, O3 = {:.6e}, O4 = {:.6e}",
+        a.o1, a.o2, a.o3, a.o4
+    );
+    let sv: Vec<String> = a
+        .singular_values
+        .iter()
+        .map(|v| format!("{v:.4e}"))
+        .collect();
+    let _ = writeln!(s, "singular values: {}", sv.join(" "));
+    if a.groups.is_empty() {
+        let _ = writeln!(s, "all parameters are identifiable from these data");
+    } else {
+        let _ = writeln!(s, "parameters that cannot be told apart:");
+        for g in &a.groups {
+            let _ = writeln!(s, "  {{{}}}", g.join(", "));
+        }
+        let _ = writeln!(s, "drop for a minimal set: {}", a.unidentifiable.join(", "));
+    }
+    s
+}
+
+/// Runs `robcal analyze`.
+pub fn run(args: &AnalyzeArgs) -> anyhow::Result<ExitCode> {
+    let r = report(args)?;
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&r)?);
+    } else {
+        print!("{}", to_text(&r));
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::cmd::predict::tests::{Scratch, irb2000_path};
+
+    /// A spread of IRB2000 poses (deg) on a grid of the first five joints.
+    fn pose_csv() -> String {
+        let mut s = String::from("q1,q2,q3,q4,q5,q6\n");
+        let mut k = 0.0;
+        for q1 in [-60.0, 0.0, 45.0] {
+            for q2 in [-30.0, 10.0, 40.0] {
+                for q3 in [-40.0, 0.0, 30.0] {
+                    k += 1.0;
+                    let _ = writeln!(
+                        s,
+                        "{q1},{q2},{q3},{},{},{}",
+                        -90.0 + 7.0 * k,
+                        -80.0 + 5.5 * k,
+                        100.0 - 9.0 * k
+                    );
+                }
+            }
+        }
+        s
+    }
+
+    #[test]
+    fn irb2000_position_only_rank_24_with_group_base_tz_link1_tz() {
+        let dir = Scratch::new("analyze");
+        let joints = dir.0.join("poses.csv");
+        std::fs::write(&joints, pose_csv()).unwrap();
+        let args = AnalyzeArgs {
+            robot: irb2000_path(),
+            joints,
+            position_only: true,
+            json: false,
+        };
+        let r = report(&args).unwrap();
+        assert_eq!(r.poses, 27);
+        assert_eq!(r.identifiability.rank, 24);
+        assert_eq!(
+            r.identifiability.groups,
+            vec![vec!["B.Tz".to_string(), "1.Tz".to_string()]]
+        );
+        let text = to_text(&r);
+        assert!(
+            text.contains("rank: 24 of 25") && text.contains("{B.Tz, 1.Tz}"),
+            "{text}"
+        );
+        let json = serde_json::to_value(&r).unwrap();
+        assert_eq!(json["identifiability"]["rank"], 24);
+        assert!(json["identifiability"]["condition_number"].is_null());
+
+        // With orientation rows as well, the base and link-1 Tz are still one translation.
+        let full = report(&AnalyzeArgs {
+            position_only: false,
+            ..args
+        })
+        .unwrap();
+        assert_eq!(full.identifiability.rank, 24);
+    }
+}

@@ -1,0 +1,201 @@
+//! `robcal predict`: the TCP pose a robot model gives for each row of joint values.
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+use anyhow::{Context, bail};
+use robcal_sdk::kinematics::{JointKind, fixed_xyz_from_rotation};
+
+use crate::robot_file::load_robot;
+
+/// Arguments of `robcal predict`.
+#[derive(Debug, Clone, clap::Args)]
+pub struct PredictArgs {
+    /// Robot model TOML (e.g. configs/robots/irb2000.toml).
+    #[arg(long, value_name = "FILE")]
+    pub robot: PathBuf,
+    /// CSV with a header and columns q1..qN: joint values as the controller reports them, in
+    /// deg (mm for prismatic joints); other columns are ignored.
+    #[arg(long, value_name = "FILE")]
+    pub joints: PathBuf,
+    /// Where to write the CSV `x,y,z,rx,ry,rz` (mm, deg fixed-axis XYZ); standard output if
+    /// not given.
+    #[arg(long, value_name = "FILE")]
+    pub output: Option<PathBuf>,
+}
+
+/// Reads the joint columns `q1..qN` of a CSV file (deg, mm for prismatic joints) and returns
+/// one joint vector per data row in internal units (rad, mm). A missing column or a value
+/// that is not a number is an error naming `file:line:column`.
+pub fn read_joints(path: &Path, kinds: &[JointKind]) -> anyhow::Result<Vec<Vec<f64>>> {
+    let file = path.display();
+    let mut reader = csv::ReaderBuilder::new()
+        .trim(csv::Trim::All)
+        .from_path(path)
+        .with_context(|| format!("cannot read joint file {file}"))?;
+    let headers = reader
+        .headers()
+        .with_context(|| format!("{file}:1: cannot read the CSV header"))?
+        .clone();
+    let mut columns = Vec::with_capacity(kinds.len());
+    for i in 1..=kinds.len() {
+        let name = format!("q{i}");
+        match headers.iter().position(|h| h == name) {
+            Some(c) => columns.push(c),
+            None => bail!(
+                "{file}:1: missing column `{name}` (the model has {} joints: expected columns q1..q{} in deg, mm for prismatic joints)",
+                kinds.len(),
+                kinds.len()
+            ),
+        }
+    }
+    let mut rows = Vec::new();
+    for record in reader.records() {
+        let record = record.map_err(|e| match e.position() {
+            Some(p) => anyhow::anyhow!("{file}:{}: {e}", p.line()),
+            None => anyhow::anyhow!("{file}: {e}"),
+        })?;
+        let line = record.position().map_or(0, |p| p.line());
+        let mut q = Vec::with_capacity(kinds.len());
+        for (j, (&c, kind)) in columns.iter().zip(kinds).enumerate() {
+            let text = record.get(c).unwrap_or("");
+            let unit = match kind {
+                JointKind::Revolute => "deg",
+                JointKind::Prismatic => "mm",
+            };
+            let v: f64 = text
+                .parse()
+                .ok()
+                .filter(|v: &f64| v.is_finite())
+                .with_context(|| {
+                    format!(
+                        "{file}:{line}:{}: q{} is `{text}`, expected a number ({unit})",
+                        c + 1,
+                        j + 1
+                    )
+                })?;
+            q.push(match kind {
+                JointKind::Revolute => v.to_radians(),
+                JointKind::Prismatic => v,
+            });
+        }
+        rows.push(q);
+    }
+    Ok(rows)
+}
+
+/// Runs `robcal predict`: one output row `x,y,z,rx,ry,rz` per input row, with the model's
+/// controller → model joint mapping applied.
+pub fn run(args: &PredictArgs) -> anyhow::Result<ExitCode> {
+    let model = load_robot(&args.robot)?;
+    let chain = model.chain();
+    let rows = read_joints(&args.joints, &chain.joint_kinds())?;
+    let mut out = String::from("x,y,z,rx,ry,rz\n");
+    for q in &rows {
+        let pose = chain.forward(&model.mapping().to_model(q), &[]);
+        let p = pose.translation.vector;
+        let [rx, ry, rz] = fixed_xyz_from_rotation(&pose.rotation).map(f64::to_degrees);
+        out.push_str(&format!(
+            "{:.6},{:.6},{:.6},{rx:.6},{ry:.6},{rz:.6}\n",
+            p.x, p.y, p.z
+        ));
+    }
+    match &args.output {
+        Some(path) => {
+            std::fs::write(path, out).with_context(|| format!("cannot write {}", path.display()))?
+        }
+        None => std::io::stdout()
+            .write_all(out.as_bytes())
+            .context("cannot write to standard output")?,
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+#[cfg(test)]
+pub(crate) mod tests {
+    use super::*;
+
+    /// A scratch directory for one test, removed when dropped.
+    pub(crate) struct Scratch(pub PathBuf);
+
+    impl Scratch {
+        pub fn new(tag: &str) -> Scratch {
+            let dir = std::env::temp_dir().join(format!("robcal-{tag}-{}", std::process::id()));
+            std::fs::create_dir_all(&dir).unwrap();
+            Scratch(dir)
+        }
+    }
+
+    impl Drop for Scratch {
+        fn drop(&mut self) {
+            let _ = std::fs::remove_dir_all(&self.0);
+        }
+    }
+
+    pub(crate) fn irb2000_path() -> PathBuf {
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../configs/robots/irb2000.toml")
+    }
+
+    #[test]
+    fn predicts_the_irb2000_check_poses() {
+        let dir = Scratch::new("predict");
+        let joints = dir.0.join("joints.csv");
+        std::fs::write(
+            &joints,
+            "region,q1,q2,q3,q4,q5,q6\na,0,0,0,0,0,0\nb,30,-20,15,45,60,-90\n",
+        )
+        .unwrap();
+        let output = dir.0.join("tcp.csv");
+        let args = PredictArgs {
+            robot: irb2000_path(),
+            joints,
+            output: Some(output.clone()),
+        };
+        assert_eq!(run(&args).unwrap(), ExitCode::SUCCESS);
+        let text = std::fs::read_to_string(&output).unwrap();
+        let mut lines = text.lines();
+        assert_eq!(lines.next(), Some("x,y,z,rx,ry,rz"));
+        let rows: Vec<Vec<f64>> = lines
+            .map(|l| l.split(',').map(|v| v.parse().unwrap()).collect())
+            .collect();
+        assert_eq!(rows.len(), 2);
+        let expected = [[950.0, 0.0, 1585.0], [530.7249, 377.1248, 1559.1420]];
+        for (row, e) in rows.iter().zip(expected) {
+            let d = ((row[0] - e[0]).powi(2) + (row[1] - e[1]).powi(2) + (row[2] - e[2]).powi(2))
+                .sqrt();
+            assert!(d < 1e-3, "{row:?} vs {e:?}");
+        }
+        // q = 0: the base's orientation.
+        assert!(rows[0][3..].iter().all(|a| a.abs() < 1e-6), "{:?}", rows[0]);
+    }
+
+    #[test]
+    fn bad_rows_and_missing_columns_name_file_line_column() {
+        let dir = Scratch::new("predict-bad");
+        let joints = dir.0.join("joints.csv");
+        std::fs::write(&joints, "q1,q2,q3,q4,q5,q6\n0,0,0,0,0,0\n1,2,x3,4,5,6\n").unwrap();
+        let err = format!(
+            "{:#}",
+            read_joints(&joints, &[JointKind::Revolute; 6]).unwrap_err()
+        );
+        assert!(
+            err.contains("joints.csv:3:3: q3 is `x3`, expected a number (deg)"),
+            "{err}"
+        );
+
+        std::fs::write(&joints, "q1,q2,q3\n0,0,0\n").unwrap();
+        let err = format!(
+            "{:#}",
+            read_joints(&joints, &[JointKind::Revolute; 6]).unwrap_err()
+        );
+        assert!(err.contains("joints.csv:1: missing column `q4`"), "{err}");
+
+        std::fs::write(&joints, "q1,q2\n0,0\n1\n").unwrap();
+        let err = format!(
+            "{:#}",
+            read_joints(&joints, &[JointKind::Revolute; 2]).unwrap_err()
+        );
+        assert!(err.contains("joints.csv:3:"), "{err}");
+    }
+}
