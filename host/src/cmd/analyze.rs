@@ -5,7 +5,7 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use nalgebra::DMatrix;
-use robcal_sdk::kinematics::identifiability::{Identifiability, analyze};
+use robcal_sdk::kinematics::identifiability::{Identifiability, analyze, minimal_set};
 use serde::Serialize;
 
 use super::predict::read_joints;
@@ -42,6 +42,10 @@ pub struct AnalyzeReport {
     pub parameters: Vec<String>,
     /// The analysis (condition number `null` in JSON when infinite).
     pub identifiability: Identifiability,
+    /// When the rank is deficient: the same analysis of the minimal identifiable set (the
+    /// parameters in `identifiability.unidentifiable` dropped), whose indices are then
+    /// meaningful (they are all 0 for the full set).
+    pub minimal: Option<Identifiability>,
 }
 
 /// Builds the report: stacks the parameter Jacobians (3 or 6 rows per pose; position rows in
@@ -64,11 +68,18 @@ pub fn report(args: &AnalyzeArgs) -> anyhow::Result<AnalyzeReport> {
         j.view_mut((rows * i, 0), (rows, names.len()))
             .copy_from(&jp.rows(0, rows));
     }
+    let identifiability = analyze(&j, &names);
+    let minimal = (identifiability.rank < names.len()).then(|| {
+        let (kept, _) = minimal_set(&j, &names);
+        let kept_names: Vec<String> = kept.iter().map(|&i| names[i].clone()).collect();
+        analyze(&j.select_columns(&kept), &kept_names)
+    });
     Ok(AnalyzeReport {
         model: model.name().to_owned(),
         poses: poses.len(),
         position_only: args.position_only,
-        identifiability: analyze(&j, &names),
+        identifiability,
+        minimal,
         parameters: names,
     })
 }
@@ -110,18 +121,46 @@ pub fn to_text(r: &AnalyzeReport) -> String {
         }
         let _ = writeln!(s, "drop for a minimal set: {}", a.unidentifiable.join(", "));
     }
+    if let Some(m) = &r.minimal {
+        let _ = writeln!(
+            s,
+            "minimal set ({} parameters): condition number {:.6e}, O1 = {:.6e}, O2 = {:.6e}, O3 = {:.6e}, O4 = {:.6e}",
+            m.parameters, m.condition_number, m.o1, m.o2, m.o3, m.o4
+        );
+    }
     s
 }
 
 /// Runs `robcal analyze`.
 pub fn run(args: &AnalyzeArgs) -> anyhow::Result<ExitCode> {
     let r = report(args)?;
-    if args.json {
-        println!("{}", serde_json::to_string_pretty(&r)?);
+    let text = if args.json {
+        serde_json::to_string_pretty(&r)? + "\n"
     } else {
-        print!("{}", to_text(&r));
-    }
+        to_text(&r)
+    };
+    write_stdout(&text)?;
     Ok(ExitCode::SUCCESS)
+}
+
+/// Writes to standard output; a closed pipe (`| head`) is not an error.
+pub(crate) fn write_stdout(text: &str) -> anyhow::Result<()> {
+    use std::io::Write as _;
+    match std::io::stdout().write_all(text.as_bytes()) {
+        Err(e) if e.kind() != std::io::ErrorKind::BrokenPipe => {
+            Err(anyhow::Error::new(e).context("cannot write to standard output"))
+        }
+        _ => Ok(()),
+    }
+}
+
+#[cfg(test)]
+impl AnalyzeReport {
+    fn identifiability_of_minimal(&self) -> &Identifiability {
+        self.minimal
+            .as_ref()
+            .expect("rank-deficient, so a minimal set")
+    }
 }
 
 #[cfg(test)]
@@ -176,6 +215,10 @@ mod tests {
         let json = serde_json::to_value(&r).unwrap();
         assert_eq!(json["identifiability"]["rank"], 24);
         assert!(json["identifiability"]["condition_number"].is_null());
+        let minimal = r.identifiability_of_minimal();
+        assert_eq!((minimal.rank, minimal.parameters), (24, 24));
+        assert!(minimal.condition_number.is_finite() && minimal.o3 > 0.0);
+        assert!(text.contains("minimal set (24 parameters)"), "{text}");
 
         // With orientation rows as well, the base and link-1 Tz are still one translation.
         let full = report(&AnalyzeArgs {

@@ -1,6 +1,5 @@
 //! `robcal predict`: the TCP pose a robot model gives for each row of joint values.
 
-use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
@@ -96,18 +95,19 @@ pub fn run(args: &PredictArgs) -> anyhow::Result<ExitCode> {
         let pose = chain.forward(&model.mapping().to_model(q), &[]);
         let p = pose.translation.vector;
         let [rx, ry, rz] = fixed_xyz_from_rotation(&pose.rotation).map(f64::to_degrees);
-        out.push_str(&format!(
-            "{:.6},{:.6},{:.6},{rx:.6},{ry:.6},{rz:.6}\n",
-            p.x, p.y, p.z
-        ));
+        let v = [p.x, p.y, p.z, rx, ry, rz].map(|x| {
+            // Six decimals are written; keep rounding noise from printing as "-0.000000".
+            let x = if x.abs() < 5e-7 { 0.0 } else { x };
+            format!("{x:.6}")
+        });
+        out.push_str(&v.join(","));
+        out.push('\n');
     }
     match &args.output {
         Some(path) => {
             std::fs::write(path, out).with_context(|| format!("cannot write {}", path.display()))?
         }
-        None => std::io::stdout()
-            .write_all(out.as_bytes())
-            .context("cannot write to standard output")?,
+        None => super::analyze::write_stdout(&out)?,
     }
     Ok(ExitCode::SUCCESS)
 }
