@@ -17,6 +17,7 @@ pub mod component;
 pub mod error;
 pub mod kinematics;
 pub mod model;
+pub mod solver;
 pub mod testing;
 
 pub use component::*;

@@ -1,0 +1,12 @@
+//! Pieces every least-squares [`Solver`](crate::Solver) shares: settings parsing, stopping
+//! criteria, and the parameter statistics (standard errors, identifiability) that reports show.
+//!
+//! Pure math on `nalgebra` types: no files, no plugins.
+
+pub mod covariance;
+pub mod settings;
+pub mod stopping;
+
+pub use covariance::{DEFAULT_RANK_TOLERANCE, IDENTIFIABILITY_TOLERANCE, ParameterStatistics};
+pub use settings::{parse_settings, require_open_interval, require_positive};
+pub use stopping::{StepMeasures, StoppingCriteria, scaled_gradient};
