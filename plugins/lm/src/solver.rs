@@ -1,0 +1,233 @@
+//! The Levenberg–Marquardt iteration.
+
+use nalgebra::{DMatrix, DVector};
+use robcal_sdk::solver::{StepMeasures, scaled_gradient};
+use robcal_sdk::{Error, Evaluation, Iteration, Problem, Result, Solution, Solver, StopReason};
+
+use crate::damping::Damping;
+use crate::settings::{COMPONENT, LmSettings};
+use crate::step::damped_step;
+
+/// A callback that sees every iteration as it completes (for progress display or logs).
+pub type IterationObserver = Box<dyn FnMut(&Iteration) + Send>;
+
+/// Levenberg–Marquardt on a [`Problem`], Eq. 6 of the paper (see the [crate docs](crate)).
+///
+/// Bounds: the paper's method is unconstrained. Finite bounds of the problem are honoured by
+/// projection: the start and every trial point are clamped into the box, and a parameter sitting
+/// on a bound whose gradient pushes it outwards is held for that iteration. Such parameters are
+/// reported in [`Solution::active_bounds`]; for real bounded fits use the Clarabel solver.
+///
+/// Every iteration is logged with `tracing::debug!` and passed to the observer, if one is set.
+pub struct LevenbergMarquardt {
+    settings: LmSettings,
+    observer: Option<IterationObserver>,
+}
+
+impl std::fmt::Debug for LevenbergMarquardt {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("LevenbergMarquardt")
+            .field("settings", &self.settings)
+            .field("observer", &self.observer.is_some())
+            .finish()
+    }
+}
+
+impl Default for LevenbergMarquardt {
+    fn default() -> Self {
+        LevenbergMarquardt { settings: LmSettings::default(), observer: None }
+    }
+}
+
+impl LevenbergMarquardt {
+    /// A solver with validated `settings`.
+    pub fn new(settings: LmSettings) -> Result<Self> {
+        settings.validate()?;
+        Ok(LevenbergMarquardt { settings, observer: None })
+    }
+
+    /// A solver from its TOML settings table (empty text = defaults); see [`LmSettings`].
+    pub fn from_settings(settings: &str) -> Result<Self> {
+        Self::new(LmSettings::parse(settings)?)
+    }
+
+    /// The settings in force.
+    pub fn settings(&self) -> &LmSettings {
+        &self.settings
+    }
+
+    /// Calls `observer` after every iteration.
+    pub fn with_observer(mut self, observer: impl FnMut(&Iteration) + Send + 'static) -> Self {
+        self.observer = Some(Box::new(observer));
+        self
+    }
+}
+
+/// The problem's state at one point.
+struct Point {
+    x: DVector<f64>,
+    r: DVector<f64>,
+    jacobian: DMatrix<f64>,
+    cost: f64,
+}
+
+impl Point {
+    fn new(x: DVector<f64>, eval: Evaluation) -> Self {
+        let r = DVector::from_vec(eval.residuals);
+        let cost = 0.5 * r.norm_squared();
+        Point { x, r, jacobian: eval.jacobian, cost }
+    }
+}
+
+fn evaluate(problem: &mut dyn Problem, x: &DVector<f64>) -> Result<Evaluation> {
+    let n = x.len();
+    let eval = problem.evaluate(x.as_slice())?;
+    let (rows, cols) = eval.jacobian.shape();
+    if rows != eval.residuals.len() || cols != n {
+        return Err(Error::Invalid(format!(
+            "{COMPONENT}: the problem gave {} residuals and a {rows} × {cols} Jacobian for {n} \
+             parameters (expected {} × {n})",
+            eval.residuals.len(),
+            eval.residuals.len()
+        )));
+    }
+    Ok(eval)
+}
+
+fn is_finite(eval: &Evaluation) -> bool {
+    eval.residuals.iter().chain(eval.jacobian.iter()).all(|v| v.is_finite())
+}
+
+fn check_bounds(bounds: &[(f64, f64)], names: &[String]) -> Result<()> {
+    for ((lo, hi), name) in bounds.iter().zip(names) {
+        if lo.is_nan() || hi.is_nan() || lo > hi {
+            return Err(Error::Invalid(format!(
+                "{COMPONENT}: parameter `{name}` has bounds [{lo}, {hi}]; expected lower ≤ upper"
+            )));
+        }
+    }
+    Ok(())
+}
+
+fn project(x: &mut DVector<f64>, bounds: &[(f64, f64)]) {
+    for (v, &(lo, hi)) in x.iter_mut().zip(bounds) {
+        *v = v.clamp(lo, hi);
+    }
+}
+
+/// Parameters that may move this iteration: not on a bound the descent direction −g leaves.
+fn free_parameters(x: &DVector<f64>, g: &DVector<f64>, bounds: &[(f64, f64)]) -> Vec<bool> {
+    x.iter()
+        .zip(g.iter())
+        .zip(bounds)
+        .map(|((&v, &gi), &(lo, hi))| !((v <= lo && gi > 0.0) || (v >= hi && gi < 0.0)))
+        .collect()
+}
+
+impl Solver for LevenbergMarquardt {
+    fn solve(&mut self, problem: &mut dyn Problem) -> Result<Solution> {
+        let names = problem.parameter_names();
+        let n = names.len();
+        let x0 = problem.initial();
+        let bounds = problem.bounds();
+        if x0.len() != n || bounds.len() != n {
+            return Err(Error::Invalid(format!(
+                "{COMPONENT}: the problem names {n} parameters but gives {} initial values and \
+                 {} bounds",
+                x0.len(),
+                bounds.len()
+            )));
+        }
+        if n == 0 {
+            return Err(Error::Invalid(format!("{COMPONENT}: the problem has no parameters")));
+        }
+        check_bounds(&bounds, &names)?;
+        let stopping = self.settings.stopping();
+        let scaling = self.settings.scaling;
+
+        let mut x = DVector::from_vec(x0);
+        project(&mut x, &bounds);
+        let first = evaluate(problem, &x)?;
+        if !is_finite(&first) {
+            return Err(Error::Numerical(format!(
+                "{COMPONENT}: residuals or Jacobian at the initial point hold NaN or infinity"
+            )));
+        }
+        let mut point = Point::new(x, first);
+        let mut damping = Damping::new(self.settings.mu0, self.settings.lambda);
+        let mut history = Vec::new();
+        // Normal matrix and gradient at the current point; kept across rejected steps.
+        let mut jtj = point.jacobian.tr_mul(&point.jacobian);
+        let mut g = point.jacobian.tr_mul(&point.r);
+
+        let stop = loop {
+            let free = free_parameters(&point.x, &g, &bounds);
+            let g_free = DVector::from_fn(n, |i, _| if free[i] { g[i] } else { 0.0 });
+            if stopping.gradient_converged(scaled_gradient(&point.jacobian, &point.r, &g_free)) {
+                break StopReason::Gradient;
+            }
+            let mu = damping.mu();
+            let (step, method) = damped_step(&jtj, &g_free, mu, scaling, &free)?;
+            let mut trial_x = &point.x + &step;
+            project(&mut trial_x, &bounds);
+            let step_norm = (&trial_x - &point.x).norm();
+            let trial = evaluate(problem, &trial_x)?;
+            // A trial point where the model breaks down (NaN) counts as "no decrease".
+            let trial = is_finite(&trial).then(|| Point::new(trial_x, trial));
+            let accepted = trial.as_ref().is_some_and(|t| t.cost < point.cost);
+            let cost_before = point.cost;
+            let x_norm = point.x.norm();
+            if accepted {
+                point = trial.expect("accepted implies a finite trial point");
+                jtj = point.jacobian.tr_mul(&point.jacobian);
+                g = point.jacobian.tr_mul(&point.r);
+                damping.accepted();
+            } else {
+                damping.rejected();
+            }
+            let iteration = Iteration { index: history.len() + 1, cost: point.cost, damping: mu, accepted };
+            tracing::debug!(
+                index = iteration.index,
+                cost = iteration.cost,
+                mu,
+                accepted,
+                step_norm,
+                ?method,
+                "lm iteration"
+            );
+            if let Some(observer) = self.observer.as_mut() {
+                observer(&iteration);
+            }
+            history.push(iteration);
+            let measures = StepMeasures {
+                cost_before,
+                cost_after: point.cost,
+                accepted,
+                step_norm,
+                x_norm,
+                iteration: history.len(),
+            };
+            if let Some(reason) = stopping.after_step(&measures) {
+                break reason;
+            }
+        };
+
+        let active_bounds = point
+            .x
+            .iter()
+            .zip(&bounds)
+            .enumerate()
+            .filter(|(_, (v, (lo, hi)))| *v <= lo || *v >= hi)
+            .map(|(i, _)| i)
+            .collect();
+        tracing::debug!(stop = stop.as_str(), cost = point.cost, iterations = history.len(), "lm done");
+        Ok(Solution {
+            x: point.x.as_slice().to_vec(),
+            cost: point.cost,
+            iterations: history.len(),
+            stop,
+            active_bounds,
+            history,
+        })
+    }
+}
