@@ -24,7 +24,10 @@ pub struct Damping {
 impl Damping {
     /// Starts at `mu0` (clamped) with factor `lambda`.
     pub fn new(mu0: f64, lambda: f64) -> Self {
-        Damping { mu: mu0.clamp(MU_MIN, MU_MAX), lambda }
+        Damping {
+            mu: mu0.clamp(MU_MIN, MU_MAX),
+            lambda,
+        }
     }
 
     /// The current μ (units of JᵀJ for identity scaling, dimensionless for Marquardt scaling).

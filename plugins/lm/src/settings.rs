@@ -1,7 +1,9 @@
 //! The solver's settings, parsed from its TOML table.
 
 use robcal_sdk::Result;
-use robcal_sdk::solver::{StoppingCriteria, parse_settings, require_open_interval, require_positive};
+use robcal_sdk::solver::{
+    StoppingCriteria, parse_settings, require_open_interval, require_positive,
+};
 use serde::Deserialize;
 
 /// Name used for this component in error messages.
@@ -78,7 +80,13 @@ impl LmSettings {
 
     /// Checks every value; the error names the key and the accepted range.
     pub fn validate(&self) -> Result<()> {
-        require_open_interval(COMPONENT, "lambda", self.lambda, LAMBDA_RANGE.0, LAMBDA_RANGE.1)?;
+        require_open_interval(
+            COMPONENT,
+            "lambda",
+            self.lambda,
+            LAMBDA_RANGE.0,
+            LAMBDA_RANGE.1,
+        )?;
         require_positive(COMPONENT, "mu0", self.mu0)?;
         self.stopping().validate(COMPONENT)
     }

@@ -1,7 +1,7 @@
 //! The Levenberg–Marquardt iteration.
 
 use nalgebra::{DMatrix, DVector};
-use robcal_sdk::solver::{StepMeasures, scaled_gradient};
+use robcal_sdk::solver::{StepMeasures, cost_reduction, scaled_gradient};
 use robcal_sdk::{Error, Evaluation, Iteration, Problem, Result, Solution, Solver, StopReason};
 
 use crate::damping::Damping;
@@ -19,6 +19,7 @@ pub type IterationObserver = Box<dyn FnMut(&Iteration) + Send>;
 /// reported in [`Solution::active_bounds`]; for real bounded fits use the Clarabel solver.
 ///
 /// Every iteration is logged with `tracing::debug!` and passed to the observer, if one is set.
+#[derive(Default)]
 pub struct LevenbergMarquardt {
     settings: LmSettings,
     observer: Option<IterationObserver>,
@@ -33,17 +34,14 @@ impl std::fmt::Debug for LevenbergMarquardt {
     }
 }
 
-impl Default for LevenbergMarquardt {
-    fn default() -> Self {
-        LevenbergMarquardt { settings: LmSettings::default(), observer: None }
-    }
-}
-
 impl LevenbergMarquardt {
     /// A solver with validated `settings`.
     pub fn new(settings: LmSettings) -> Result<Self> {
         settings.validate()?;
-        Ok(LevenbergMarquardt { settings, observer: None })
+        Ok(LevenbergMarquardt {
+            settings,
+            observer: None,
+        })
     }
 
     /// A solver from its TOML settings table (empty text = defaults); see [`LmSettings`].
@@ -75,7 +73,12 @@ impl Point {
     fn new(x: DVector<f64>, eval: Evaluation) -> Self {
         let r = DVector::from_vec(eval.residuals);
         let cost = 0.5 * r.norm_squared();
-        Point { x, r, jacobian: eval.jacobian, cost }
+        Point {
+            x,
+            r,
+            jacobian: eval.jacobian,
+            cost,
+        }
     }
 }
 
@@ -95,7 +98,10 @@ fn evaluate(problem: &mut dyn Problem, x: &DVector<f64>) -> Result<Evaluation> {
 }
 
 fn is_finite(eval: &Evaluation) -> bool {
-    eval.residuals.iter().chain(eval.jacobian.iter()).all(|v| v.is_finite())
+    eval.residuals
+        .iter()
+        .chain(eval.jacobian.iter())
+        .all(|v| v.is_finite())
 }
 
 fn check_bounds(bounds: &[(f64, f64)], names: &[String]) -> Result<()> {
@@ -139,7 +145,9 @@ impl Solver for LevenbergMarquardt {
             )));
         }
         if n == 0 {
-            return Err(Error::Invalid(format!("{COMPONENT}: the problem has no parameters")));
+            return Err(Error::Invalid(format!(
+                "{COMPONENT}: the problem has no parameters"
+            )));
         }
         check_bounds(&bounds, &names)?;
         let stopping = self.settings.stopping();
@@ -174,7 +182,11 @@ impl Solver for LevenbergMarquardt {
             let trial = evaluate(problem, &trial_x)?;
             // A trial point where the model breaks down (NaN) counts as "no decrease".
             let trial = is_finite(&trial).then(|| Point::new(trial_x, trial));
-            let accepted = trial.as_ref().is_some_and(|t| t.cost < point.cost);
+            // Eq. 6's test ‖r(x + Δx)‖ < ‖r(x)‖, computed without cancellation.
+            let reduction = trial
+                .as_ref()
+                .map_or(f64::NEG_INFINITY, |t| cost_reduction(&point.r, &t.r));
+            let accepted = reduction > 0.0;
             let cost_before = point.cost;
             let x_norm = point.x.norm();
             if accepted {
@@ -185,7 +197,12 @@ impl Solver for LevenbergMarquardt {
             } else {
                 damping.rejected();
             }
-            let iteration = Iteration { index: history.len() + 1, cost: point.cost, damping: mu, accepted };
+            let iteration = Iteration {
+                index: history.len() + 1,
+                cost: point.cost,
+                damping: mu,
+                accepted,
+            };
             tracing::debug!(
                 index = iteration.index,
                 cost = iteration.cost,
@@ -201,7 +218,7 @@ impl Solver for LevenbergMarquardt {
             history.push(iteration);
             let measures = StepMeasures {
                 cost_before,
-                cost_after: point.cost,
+                reduction,
                 accepted,
                 step_norm,
                 x_norm,
@@ -220,7 +237,12 @@ impl Solver for LevenbergMarquardt {
             .filter(|(_, (v, (lo, hi)))| *v <= lo || *v >= hi)
             .map(|(i, _)| i)
             .collect();
-        tracing::debug!(stop = stop.as_str(), cost = point.cost, iterations = history.len(), "lm done");
+        tracing::debug!(
+            stop = stop.as_str(),
+            cost = point.cost,
+            iterations = history.len(),
+            "lm done"
+        );
         Ok(Solution {
             x: point.x.as_slice().to_vec(),
             cost: point.cost,

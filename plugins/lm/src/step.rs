@@ -53,7 +53,11 @@ pub(crate) fn damped_step(
         }
         Scaling::Marquardt => {
             let largest = (0..k).map(|i| a[(i, i)]).fold(0.0, f64::max);
-            let floor = if largest > 0.0 { MARQUARDT_FLOOR * largest } else { 1.0 };
+            let floor = if largest > 0.0 {
+                MARQUARDT_FLOOR * largest
+            } else {
+                1.0
+            };
             for i in 0..k {
                 a[(i, i)] += mu * a[(i, i)].max(floor);
             }
@@ -69,7 +73,9 @@ pub(crate) fn damped_step(
         Some(chol) => (chol.solve(&rhs), LinearSolve::Cholesky),
         None => {
             let svd = SVD::try_new(a, true, true, f64::EPSILON, 0).ok_or_else(|| {
-                Error::Numerical("solver lm: SVD of the damped normal matrix did not converge".into())
+                Error::Numerical(
+                    "solver lm: SVD of the damped normal matrix did not converge".into(),
+                )
             })?;
             let tol = SVD_RCOND * svd.singular_values.max();
             let dx = svd
@@ -100,9 +106,14 @@ mod tests {
         let a = DVector::from_vec(vec![1.0, 2.0, 3.0]);
         let j = DMatrix::from_columns(&[a.clone(), a]);
         let r = DVector::from_vec(vec![1.0, 1.0, 1.0]);
-        let (dx, method) =
-            damped_step(&j.tr_mul(&j), &j.tr_mul(&r), 1e-12, Scaling::Identity, &[true, true])
-                .unwrap();
+        let (dx, method) = damped_step(
+            &j.tr_mul(&j),
+            &j.tr_mul(&r),
+            1e-12,
+            Scaling::Identity,
+            &[true, true],
+        )
+        .unwrap();
         assert_eq!(method, LinearSolve::Svd);
         assert!((dx[0] - dx[1]).abs() < 1e-12 * dx[0].abs(), "{dx}");
         // Sum is the least-squares coefficient of r on a: −6/14.

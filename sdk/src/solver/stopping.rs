@@ -5,8 +5,13 @@
 //!
 //! - **gradient**: the largest cosine between the residual vector r and a Jacobian column,
 //!   `max_j |(Jᵀr)_j| / (‖J_j‖·‖r‖)` (MINPACK's `gtol` test), checked at the current point
-//!   before a step; 0 when ‖r‖ = 0. Bounded solvers pass their projected gradient.
-//! - **cost change**: on an accepted step, `cost_before − cost_after ≤ cost_tolerance · cost_before`.
+//!   before a step; 0 when ‖r‖ = 0. Bounded solvers pass their projected gradient. With noisy
+//!   data (‖r‖ ≠ 0 at the optimum) rounding in r limits the reachable cosine to about
+//!   √(ε/‖r‖), so the default 1e-10 mostly fires on exact fits; cost change is the usual stop.
+//! - **cost change**: on an accepted step, `reduction ≤ cost_tolerance · cost_before`, where
+//!   reduction = cost_before − cost_after. Compute it as ½ Σ (r_old − r_new)(r_old + r_new)
+//!   ([`cost_reduction`]): subtracting the two sums loses every digit below ulp(cost), so near
+//!   the optimum a true decrease would look like none and the solver would stall at √ε accuracy.
 //! - **step size**: on any computed step (accepted or not), `‖Δx‖ ≤ step_tolerance · (‖x‖ +
 //!   step_tolerance)`; a step that small cannot change the result, whatever the damping.
 
@@ -47,8 +52,8 @@ impl Default for StoppingCriteria {
 pub struct StepMeasures {
     /// Cost ½‖r‖² at the point the step was taken from.
     pub cost_before: f64,
-    /// Cost ½‖r‖² at the trial point.
-    pub cost_after: f64,
+    /// Cost decrease cost_before − cost_after at the trial point (see [`cost_reduction`]).
+    pub reduction: f64,
     /// Whether the trial point was kept.
     pub accepted: bool,
     /// Euclidean norm of the step Δx (parameter units).
@@ -92,9 +97,7 @@ impl StoppingCriteria {
         if step.step_norm <= self.step_tolerance * (step.x_norm + self.step_tolerance) {
             return Some(StopReason::StepSize);
         }
-        if step.accepted
-            && step.cost_before - step.cost_after <= self.cost_tolerance * step.cost_before
-        {
+        if step.accepted && step.reduction <= self.cost_tolerance * step.cost_before {
             return Some(StopReason::CostChange);
         }
         if step.iteration >= self.max_iterations {
@@ -102,6 +105,22 @@ impl StoppingCriteria {
         }
         None
     }
+}
+
+/// ½‖r_old‖² − ½‖r_new‖², computed as ½ Σ (r_old − r_new)(r_old + r_new) so that it keeps
+/// its sign and leading digits when the two costs agree to the last bit. Panics if the lengths
+/// differ.
+pub fn cost_reduction(r_old: &DVector<f64>, r_new: &DVector<f64>) -> f64 {
+    assert_eq!(
+        r_old.len(),
+        r_new.len(),
+        "residual vectors of different lengths"
+    );
+    0.5 * r_old
+        .iter()
+        .zip(r_new.iter())
+        .map(|(a, b)| (a - b) * (a + b))
+        .sum::<f64>()
 }
 
 /// The scaled gradient measure `max_j |g_j| / (‖J_j‖·‖r‖)` of the [module docs](self), for a
@@ -133,12 +152,21 @@ mod tests {
     fn step(accepted: bool, cost_after: f64, step_norm: f64, iteration: usize) -> StepMeasures {
         StepMeasures {
             cost_before: 1.0,
-            cost_after,
+            reduction: 1.0 - cost_after,
             accepted,
             step_norm,
             x_norm: 1.0,
             iteration,
         }
+    }
+
+    #[test]
+    fn cost_reduction_resolves_below_ulp_of_the_cost() {
+        // Costs equal in floating point, yet r_new is strictly shorter.
+        let r_old = DVector::from_vec(vec![1e8, 1e-4]);
+        let r_new = DVector::from_vec(vec![1e8, 0.0]);
+        assert_eq!(0.5 * r_old.norm_squared(), 0.5 * r_new.norm_squared());
+        assert!((cost_reduction(&r_old, &r_new) - 0.5e-8).abs() < 1e-22);
     }
 
     #[test]

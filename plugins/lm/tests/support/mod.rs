@@ -17,7 +17,12 @@ pub struct FnProblem<F> {
 impl<F: FnMut(&[f64]) -> (Vec<f64>, DMatrix<f64>)> FnProblem<F> {
     pub fn new(x0: Vec<f64>, f: F) -> Self {
         let bounds = vec![(f64::NEG_INFINITY, f64::INFINITY); x0.len()];
-        FnProblem { x0, bounds, f, evaluations: 0 }
+        FnProblem {
+            x0,
+            bounds,
+            f,
+            evaluations: 0,
+        }
     }
 }
 
@@ -34,12 +39,19 @@ impl<F: FnMut(&[f64]) -> (Vec<f64>, DMatrix<f64>)> Problem for FnProblem<F> {
     fn evaluate(&mut self, x: &[f64]) -> Result<Evaluation> {
         self.evaluations += 1;
         let (residuals, jacobian) = (self.f)(x);
-        Ok(Evaluation { residuals, jacobian })
+        Ok(Evaluation {
+            residuals,
+            jacobian,
+        })
     }
 }
 
 /// Linear least squares r(x) = A x − b.
-pub fn linear(a: DMatrix<f64>, b: DVector<f64>, x0: Vec<f64>) -> FnProblem<impl FnMut(&[f64]) -> (Vec<f64>, DMatrix<f64>)> {
+pub fn linear(
+    a: DMatrix<f64>,
+    b: DVector<f64>,
+    x0: Vec<f64>,
+) -> FnProblem<impl FnMut(&[f64]) -> (Vec<f64>, DMatrix<f64>)> {
     FnProblem::new(x0, move |x: &[f64]| {
         let r = &a * DVector::from_column_slice(x) - &b;
         (r.as_slice().to_vec(), a.clone())
@@ -51,6 +63,18 @@ pub fn rosenbrock(x0: Vec<f64>) -> FnProblem<impl FnMut(&[f64]) -> (Vec<f64>, DM
     FnProblem::new(x0, |x: &[f64]| {
         let r = vec![10.0 * (x[1] - x[0] * x[0]), 1.0 - x[0]];
         let j = DMatrix::from_row_slice(2, 2, &[-20.0 * x[0], 10.0, -1.0, 0.0]);
+        (r, j)
+    })
+}
+
+/// r = (atan(x₁ − 1), atan(2(x₂ + ½))); minimum 0 at (1, −½). Gauss–Newton overshoots from
+/// far away, so Levenberg–Marquardt has to reject steps there.
+pub fn arctan(x0: Vec<f64>) -> FnProblem<impl FnMut(&[f64]) -> (Vec<f64>, DMatrix<f64>)> {
+    FnProblem::new(x0, |x: &[f64]| {
+        let (u, v) = (x[0] - 1.0, 2.0 * (x[1] + 0.5));
+        let r = vec![u.atan(), v.atan()];
+        let j =
+            DMatrix::from_row_slice(2, 2, &[1.0 / (1.0 + u * u), 0.0, 0.0, 2.0 / (1.0 + v * v)]);
         (r, j)
     })
 }
@@ -73,7 +97,13 @@ impl Synthetic {
         let a = DMatrix::from_fn(m, n, |_, _| rng.random_range(-1.0..1.0));
         let b = DMatrix::from_fn(m, n, |_, _| rng.random_range(-1.0..1.0));
         let truth = DVector::from_fn(n, |_, _| rng.random_range(-0.5..0.5));
-        let mut s = Synthetic { a, b, y: DVector::zeros(m), truth: truth.clone(), x0: vec![0.0; n] };
+        let mut s = Synthetic {
+            a,
+            b,
+            y: DVector::zeros(m),
+            truth: truth.clone(),
+            x0: vec![0.0; n],
+        };
         let model = s.model(&truth);
         s.y = DVector::from_fn(m, |i, _| model[i] + noise * rng.random_range(-1.7..1.7));
         s
@@ -105,6 +135,9 @@ impl Problem for Synthetic {
             row *= -0.5 * c.cos();
         }
         jacobian -= &self.a;
-        Ok(Evaluation { residuals: r.as_slice().to_vec(), jacobian })
+        Ok(Evaluation {
+            residuals: r.as_slice().to_vec(),
+            jacobian,
+        })
     }
 }
