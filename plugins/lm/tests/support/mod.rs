@@ -6,6 +6,9 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use robcal_sdk::{Evaluation, Problem, Result};
 
+/// Residuals and Jacobian, as a closure returns them.
+pub type Residuals = (Vec<f64>, DMatrix<f64>);
+
 /// A problem given by a closure returning (residuals, Jacobian), counting its evaluations.
 pub struct FnProblem<F> {
     pub x0: Vec<f64>,
@@ -14,7 +17,7 @@ pub struct FnProblem<F> {
     pub evaluations: usize,
 }
 
-impl<F: FnMut(&[f64]) -> (Vec<f64>, DMatrix<f64>)> FnProblem<F> {
+impl<F: FnMut(&[f64]) -> Residuals> FnProblem<F> {
     pub fn new(x0: Vec<f64>, f: F) -> Self {
         let bounds = vec![(f64::NEG_INFINITY, f64::INFINITY); x0.len()];
         FnProblem {
@@ -26,7 +29,7 @@ impl<F: FnMut(&[f64]) -> (Vec<f64>, DMatrix<f64>)> FnProblem<F> {
     }
 }
 
-impl<F: FnMut(&[f64]) -> (Vec<f64>, DMatrix<f64>)> Problem for FnProblem<F> {
+impl<F: FnMut(&[f64]) -> Residuals> Problem for FnProblem<F> {
     fn parameter_names(&self) -> Vec<String> {
         (0..self.x0.len()).map(|i| format!("p{i}")).collect()
     }
@@ -51,7 +54,7 @@ pub fn linear(
     a: DMatrix<f64>,
     b: DVector<f64>,
     x0: Vec<f64>,
-) -> FnProblem<impl FnMut(&[f64]) -> (Vec<f64>, DMatrix<f64>)> {
+) -> FnProblem<impl FnMut(&[f64]) -> Residuals> {
     FnProblem::new(x0, move |x: &[f64]| {
         let r = &a * DVector::from_column_slice(x) - &b;
         (r.as_slice().to_vec(), a.clone())
@@ -59,7 +62,7 @@ pub fn linear(
 }
 
 /// Rosenbrock as residuals: r = (10(x₂ − x₁²), 1 − x₁); minimum 0 at (1, 1).
-pub fn rosenbrock(x0: Vec<f64>) -> FnProblem<impl FnMut(&[f64]) -> (Vec<f64>, DMatrix<f64>)> {
+pub fn rosenbrock(x0: Vec<f64>) -> FnProblem<impl FnMut(&[f64]) -> Residuals> {
     FnProblem::new(x0, |x: &[f64]| {
         let r = vec![10.0 * (x[1] - x[0] * x[0]), 1.0 - x[0]];
         let j = DMatrix::from_row_slice(2, 2, &[-20.0 * x[0], 10.0, -1.0, 0.0]);
@@ -69,7 +72,7 @@ pub fn rosenbrock(x0: Vec<f64>) -> FnProblem<impl FnMut(&[f64]) -> (Vec<f64>, DM
 
 /// r = (atan(x₁ − 1), atan(2(x₂ + ½))); minimum 0 at (1, −½). Gauss–Newton overshoots from
 /// far away, so Levenberg–Marquardt has to reject steps there.
-pub fn arctan(x0: Vec<f64>) -> FnProblem<impl FnMut(&[f64]) -> (Vec<f64>, DMatrix<f64>)> {
+pub fn arctan(x0: Vec<f64>) -> FnProblem<impl FnMut(&[f64]) -> Residuals> {
     FnProblem::new(x0, |x: &[f64]| {
         let (u, v) = (x[0] - 1.0, 2.0 * (x[1] + 0.5));
         let r = vec![u.atan(), v.atan()];
