@@ -3,7 +3,7 @@
 
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
 use robcal_lm::LevenbergMarquardt;
-use robcal_sdk::Solver;
+use robcal_sdk::{Problem, Solver};
 
 #[path = "../tests/support/mod.rs"]
 mod support;
@@ -24,6 +24,18 @@ fn bench(c: &mut Criterion) {
         );
         group.bench_with_input(BenchmarkId::from_parameter(poses), &poses, |b, _| {
             b.iter(|| solver.solve(&mut problem).expect("solve"))
+        });
+    }
+    group.finish();
+
+    // The problem's own cost, to tell solver overhead from evaluation time.
+    let mut group = c.benchmark_group("synthetic_evaluate_25_parameters");
+    group.sample_size(10);
+    for poses in [27usize, 10_000] {
+        let mut problem = support::Synthetic::new(poses, 25, 0.01, 7);
+        let x = problem.truth.as_slice().to_vec();
+        group.bench_with_input(BenchmarkId::from_parameter(poses), &poses, |b, _| {
+            b.iter(|| problem.evaluate(&x).expect("evaluate"))
         });
     }
     group.finish();

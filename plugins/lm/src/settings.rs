@@ -1,9 +1,9 @@
 //! The solver's settings, parsed from its TOML table.
 
-use robcal_sdk::Result;
-use robcal_sdk::solver::{
-    StoppingCriteria, parse_settings, require_open_interval, require_positive,
-};
+use robcal_sdk::solver::{StoppingCriteria, parse_settings, require_open_interval};
+use robcal_sdk::{Error, Result};
+
+use crate::damping::{MU_MAX, MU_MIN};
 use serde::Deserialize;
 
 /// Name used for this component in error messages.
@@ -41,7 +41,7 @@ pub enum Scaling {
 pub struct LmSettings {
     /// Factor λ by which μ grows after a rejected and shrinks after an accepted step.
     pub lambda: f64,
-    /// Initial damping μ₀ (Eq. 6: 0.001).
+    /// Initial damping μ₀ (Eq. 6: 0.001), within [[`MU_MIN`], [`MU_MAX`]].
     pub mu0: f64,
     /// Damping matrix D.
     pub scaling: Scaling,
@@ -87,7 +87,12 @@ impl LmSettings {
             LAMBDA_RANGE.0,
             LAMBDA_RANGE.1,
         )?;
-        require_positive(COMPONENT, "mu0", self.mu0)?;
+        if !(MU_MIN..=MU_MAX).contains(&self.mu0) {
+            return Err(Error::Config(format!(
+                "settings of {COMPONENT}: `mu0` = {} is outside [{MU_MIN:e}, {MU_MAX:e}]",
+                self.mu0
+            )));
+        }
         self.stopping().validate(COMPONENT)
     }
 

@@ -18,7 +18,9 @@ pub type IterationObserver = Box<dyn FnMut(&Iteration) + Send>;
 /// on a bound whose gradient pushes it outwards is held for that iteration. Such parameters are
 /// reported in [`Solution::active_bounds`]; for real bounded fits use the Clarabel solver.
 ///
-/// Every iteration is logged with `tracing::debug!` and passed to the observer, if one is set.
+/// Every iteration (one computed step, accepted or rejected) is logged with `tracing::debug!`
+/// and passed to the observer, if one is set. [`Iteration::damping`] is the μ the step was
+/// computed with; [`Iteration::cost`] the cost at the point kept afterwards.
 #[derive(Default)]
 pub struct LevenbergMarquardt {
     settings: LmSettings,

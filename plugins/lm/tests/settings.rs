@@ -59,8 +59,10 @@ fn unknown_keys_and_wrong_types_are_named() {
         msg.contains("scaling") && msg.contains("marquardt"),
         "{msg}"
     );
-    let msg = error("mu0 = -1.0");
-    assert!(msg.contains("`mu0`"), "{msg}");
+    for bad in ["-1.0", "0.0", "1e-13", "1e13"] {
+        let msg = error(&format!("mu0 = {bad}"));
+        assert!(msg.contains("`mu0`") && msg.contains("1e-12"), "{msg}");
+    }
     let msg = error("step_tolerance = -1e-3");
     assert!(msg.contains("`step_tolerance`"), "{msg}");
     let msg = error("max_iterations = 0");
