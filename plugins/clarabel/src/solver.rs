@@ -1,0 +1,218 @@
+//! The bounded trust-region Gauss–Newton iteration.
+
+use nalgebra::{DMatrix, DVector};
+
+use robcal_sdk::{Error, Iteration, Problem, Result, Solution, Solver, StopReason};
+
+use crate::bounds::BoxBounds;
+use crate::settings::Settings;
+use crate::stopping::StoppingCriteria;
+use crate::subproblem::TrustRegionSubproblem;
+
+/// Smallest ratio ρ = actual / predicted reduction for which a step is accepted.
+const ACCEPT_RATIO: f64 = 1e-4;
+/// Below this ρ the model was poor: the radius shrinks.
+const SHRINK_RATIO: f64 = 0.25;
+/// Above this ρ, with the step on the trust-region boundary, the radius grows.
+const GROW_RATIO: f64 = 0.75;
+
+/// Bounded trust-region Gauss–Newton: each iteration solves, with Clarabel, the convex
+/// subproblem min ½‖JΔx + r‖² + ½μ‖Δx‖² subject to lo ≤ x + Δx ≤ hi and ‖DΔx‖ ≤ Δ, then
+/// adapts Δ from ρ = actual / predicted reduction of the cost ½‖r‖².
+///
+/// Bounds come from [`Problem::bounds`], tightened by [`Settings::bounds`]. A start point
+/// outside them is projected into them first. See [`Settings`] for the stopping rules.
+#[derive(Debug, Clone, Default)]
+pub struct BoundedGaussNewton {
+    settings: Settings,
+}
+
+impl BoundedGaussNewton {
+    /// A solver with the given (already checked) settings.
+    pub fn new(settings: Settings) -> Result<Self> {
+        settings.validate()?;
+        Ok(BoundedGaussNewton { settings })
+    }
+
+    /// A solver from the TOML text of its settings table (empty = defaults); unknown keys and
+    /// wrongly typed or out-of-range values are errors naming the key.
+    pub fn from_settings(settings: &str) -> Result<Self> {
+        Ok(BoundedGaussNewton {
+            settings: Settings::from_toml(settings)?,
+        })
+    }
+
+    /// The settings in use.
+    pub fn settings(&self) -> &Settings {
+        &self.settings
+    }
+}
+
+/// Residuals, Jacobian and the quantities derived from them at one point.
+struct Linearisation {
+    cost: f64,
+    normal: DMatrix<f64>,
+    gradient: DVector<f64>,
+    column_norms: Vec<f64>,
+}
+
+/// Evaluates `problem` at `x` and checks the dimensions; `Ok(None)` when the residuals or
+/// Jacobian are not finite (a trial point the solver should step back from).
+fn linearise(problem: &mut dyn Problem, x: &[f64]) -> Result<Option<Linearisation>> {
+    let n = x.len();
+    let eval = problem.evaluate(x)?;
+    let m = eval.residuals.len();
+    if eval.jacobian.nrows() != m || eval.jacobian.ncols() != n {
+        return Err(Error::Invalid(format!(
+            "problem evaluation: Jacobian is {}×{}, expected {m}×{n} ({m} residuals, {n} \
+             parameters)",
+            eval.jacobian.nrows(),
+            eval.jacobian.ncols()
+        )));
+    }
+    if !eval
+        .residuals
+        .iter()
+        .chain(eval.jacobian.iter())
+        .all(|v| v.is_finite())
+    {
+        return Ok(None);
+    }
+    let r = DVector::from_vec(eval.residuals);
+    let j = eval.jacobian;
+    let column_norms = j.column_iter().map(|c| c.norm()).collect();
+    Ok(Some(Linearisation {
+        cost: 0.5 * r.norm_squared(),
+        normal: j.tr_mul(&j),
+        gradient: j.tr_mul(&r),
+        column_norms,
+    }))
+}
+
+/// Trust-region scaling D: the running maximum of the Jacobian's column norms (as MINPACK
+/// does, so the region's shape stays stable), clamped away from 0 so D is invertible.
+fn update_scale(scale: &mut [f64], column_norms: &[f64]) {
+    for (d, &c) in scale.iter_mut().zip(column_norms) {
+        *d = d.max(c);
+    }
+    let largest = scale.iter().copied().fold(0.0, f64::max);
+    let floor = if largest > 0.0 { 1e-6 * largest } else { 1.0 };
+    for d in scale.iter_mut() {
+        *d = d.max(floor);
+    }
+}
+
+impl Solver for BoundedGaussNewton {
+    fn solve(&mut self, problem: &mut dyn Problem) -> Result<Solution> {
+        let s = &self.settings;
+        let names = problem.parameter_names();
+        let n = names.len();
+        if n == 0 {
+            return Err(Error::Invalid("problem has no parameters".into()));
+        }
+        let x0 = problem.initial();
+        if x0.len() != n {
+            return Err(Error::Invalid(format!(
+                "problem's initial point has {} entries for {n} parameters",
+                x0.len()
+            )));
+        }
+        if let Some(i) = x0.iter().position(|v| !v.is_finite()) {
+            return Err(Error::Invalid(format!(
+                "problem's initial value of parameter {i} `{}` is {}, expected a finite number",
+                names[i], x0[i]
+            )));
+        }
+        let bounds = BoxBounds::combine(&names, &problem.bounds(), &s.bounds)?;
+        let stopping = StoppingCriteria::from(s);
+
+        let mut x = bounds.project(&x0);
+        let Some(mut lin) = linearise(problem, &x)? else {
+            return Err(Error::Numerical(
+                "residuals or Jacobian not finite at the initial point".into(),
+            ));
+        };
+        let mut scale = vec![0.0; n];
+        update_scale(&mut scale, &lin.column_norms);
+        let mut radius = s.initial_radius;
+        let mut history: Vec<Iteration> = Vec::new();
+
+        let stop = 'iterate: {
+            for index in 1..=s.max_iterations {
+                let gradient: Vec<f64> = lin.gradient.iter().copied().collect();
+                if stopping.gradient_small(bounds.projected_gradient_norm(&x, &gradient)) {
+                    break 'iterate StopReason::Gradient;
+                }
+                let subproblem = TrustRegionSubproblem {
+                    normal: &lin.normal,
+                    gradient: &lin.gradient,
+                    cost: lin.cost,
+                    x: &x,
+                    bounds: &bounds,
+                    scale: &scale,
+                    mu: s.mu,
+                };
+                let raw = subproblem.step(radius)?;
+                // Clarabel meets the bounds only to its tolerance: clamp, and use the step
+                // actually taken for the model's prediction.
+                let trial_x =
+                    bounds.project(&x.iter().zip(&raw).map(|(a, b)| a + b).collect::<Vec<_>>());
+                let step = DVector::from_iterator(n, trial_x.iter().zip(&x).map(|(a, b)| a - b));
+                if stopping.step_small(step.norm(), DVector::from_column_slice(&x).norm()) {
+                    break 'iterate StopReason::StepSize;
+                }
+                let predicted = -(lin.gradient.dot(&step) + 0.5 * step.dot(&(&lin.normal * &step)));
+                let scaled_norm = step
+                    .iter()
+                    .zip(&scale)
+                    .map(|(v, d)| (v * d).powi(2))
+                    .sum::<f64>()
+                    .sqrt();
+
+                let trial = linearise(problem, &trial_x)?;
+                let ratio = match &trial {
+                    Some(t) if predicted > 0.0 => (lin.cost - t.cost) / predicted,
+                    _ => f64::NEG_INFINITY,
+                };
+                let used_radius = radius;
+                if ratio < SHRINK_RATIO {
+                    radius = SHRINK_RATIO * scaled_norm.min(radius);
+                } else if ratio > GROW_RATIO && scaled_norm >= 0.99 * radius {
+                    radius = (2.0 * radius).min(s.max_radius);
+                }
+                let accepted = ratio > ACCEPT_RATIO;
+                let previous_cost = lin.cost;
+                if let (true, Some(t)) = (accepted, trial) {
+                    x = trial_x;
+                    lin = t;
+                    update_scale(&mut scale, &lin.column_norms);
+                }
+                history.push(Iteration {
+                    index,
+                    cost: lin.cost,
+                    damping: used_radius,
+                    accepted,
+                });
+                if accepted && stopping.cost_change_small(previous_cost, lin.cost) {
+                    break 'iterate StopReason::CostChange;
+                }
+            }
+            // The last iteration may have landed on a stationary point.
+            let gradient: Vec<f64> = lin.gradient.iter().copied().collect();
+            if stopping.gradient_small(bounds.projected_gradient_norm(&x, &gradient)) {
+                StopReason::Gradient
+            } else {
+                StopReason::IterationLimit
+            }
+        };
+
+        Ok(Solution {
+            active_bounds: bounds.active(&x, s.bound_tolerance),
+            cost: lin.cost,
+            iterations: history.len(),
+            stop,
+            x,
+            history,
+        })
+    }
+}

@@ -1,0 +1,129 @@
+//! The convex subproblem of one trust-region iteration, solved by Clarabel.
+//!
+//! ```text
+//! min_Δx  ½‖JΔx + r‖² + ½μ‖Δx‖²
+//! s.t.    lo ≤ x + Δx ≤ hi      (zero cone where lo = hi, nonnegative cone otherwise)
+//!         ‖DΔx‖ ≤ Δ             (second-order cone)
+//! ```
+//!
+//! In Clarabel's form min ½ΔxᵀPΔx + qᵀΔx s.t. AΔx + s = b, s ∈ K, with P = JᵀJ + μI (upper
+//! triangle) and q = Jᵀr, both divided by the current cost so the objective lies in about
+//! [−1, 0] and Clarabel's absolute gap tolerance means the same at any residual scale.
+
+use clarabel::algebra::CscMatrix;
+use clarabel::solver::{
+    DefaultSettings, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
+    SupportedConeT::{NonnegativeConeT, SecondOrderConeT, ZeroConeT},
+};
+use nalgebra::{DMatrix, DVector};
+
+use robcal_sdk::{Error, Result};
+
+use crate::bounds::BoxBounds;
+
+/// The data of one subproblem that does not change when only the radius does.
+#[derive(Debug)]
+pub struct TrustRegionSubproblem<'a> {
+    /// Gauss–Newton matrix JᵀJ (n × n).
+    pub normal: &'a DMatrix<f64>,
+    /// Gradient g = Jᵀr of the cost ½‖r‖².
+    pub gradient: &'a DVector<f64>,
+    /// Current cost ½‖r‖² (> 0), used to scale the objective.
+    pub cost: f64,
+    /// Current point, inside `bounds`.
+    pub x: &'a [f64],
+    /// Box bounds on x.
+    pub bounds: &'a BoxBounds,
+    /// Scaling D of the trust region (positive, one per parameter).
+    pub scale: &'a [f64],
+    /// Proximal damping μ.
+    pub mu: f64,
+}
+
+impl TrustRegionSubproblem<'_> {
+    /// The step Δx minimising the subproblem within trust radius `radius`.
+    ///
+    /// Errors when Clarabel rejects the data or ends with a status other than `Solved` or
+    /// `AlmostSolved`; the message names the status.
+    pub fn step(&self, radius: f64) -> Result<Vec<f64>> {
+        let n = self.x.len();
+        let weight = 1.0 / self.cost.max(f64::MIN_POSITIVE);
+
+        // P: upper triangle of (JᵀJ + μI) / cost, column by column.
+        let mut colptr = Vec::with_capacity(n + 1);
+        let mut rowval = Vec::with_capacity(n * (n + 1) / 2);
+        let mut nzval = Vec::with_capacity(n * (n + 1) / 2);
+        colptr.push(0);
+        for j in 0..n {
+            for i in 0..=j {
+                let diagonal = if i == j { self.mu } else { 0.0 };
+                rowval.push(i);
+                nzval.push((self.normal[(i, j)] + diagonal) * weight);
+            }
+            colptr.push(rowval.len());
+        }
+        let p = CscMatrix::new(n, n, colptr, rowval, nzval);
+        let q: Vec<f64> = self.gradient.iter().map(|g| g * weight).collect();
+
+        // A and b, cones in order: fixed parameters, bound rows, trust region.
+        let (mut rows, mut cols, mut vals, mut b) = (vec![], vec![], vec![], vec![]);
+        let mut push = |col: usize, val: f64, rhs: f64, b: &mut Vec<f64>| {
+            rows.push(b.len());
+            cols.push(col);
+            vals.push(val);
+            b.push(rhs);
+        };
+        let lo = &self.bounds.lower;
+        let hi = &self.bounds.upper;
+        // Δx_i = lo_i − x_i for a parameter fixed by lo = hi.
+        for i in (0..n).filter(|&i| lo[i] == hi[i]) {
+            push(i, 1.0, lo[i] - self.x[i], &mut b);
+        }
+        let fixed = b.len();
+        for i in (0..n).filter(|&i| lo[i] < hi[i]) {
+            if hi[i].is_finite() {
+                // Δx_i + s = hi − x_i, s ≥ 0.
+                push(i, 1.0, hi[i] - self.x[i], &mut b);
+            }
+            if lo[i].is_finite() {
+                // −Δx_i + s = x_i − lo_i, s ≥ 0.
+                push(i, -1.0, self.x[i] - lo[i], &mut b);
+            }
+        }
+        let bounded = b.len() - fixed;
+        // s = (Δ, DΔx) ∈ SOC: row 0 of the cone has A = 0, b = Δ; then −D_i Δx_i + s_i = 0.
+        b.push(radius);
+        for (i, &d) in self.scale.iter().enumerate() {
+            push(i, -d, 0.0, &mut b);
+        }
+        let m = b.len();
+        let a = CscMatrix::new_from_triplets(m, n, rows, cols, vals);
+
+        let mut cones: Vec<SupportedConeT<f64>> = Vec::with_capacity(3);
+        if fixed > 0 {
+            cones.push(ZeroConeT(fixed));
+        }
+        if bounded > 0 {
+            cones.push(NonnegativeConeT(bounded));
+        }
+        cones.push(SecondOrderConeT(n + 1));
+
+        let settings = DefaultSettings {
+            verbose: false,
+            tol_gap_abs: 1e-10,
+            tol_gap_rel: 1e-10,
+            tol_feas: 1e-10,
+            ..DefaultSettings::default()
+        };
+        let mut solver = DefaultSolver::new(&p, &q, &a, &b, &cones, settings)
+            .map_err(|e| Error::Numerical(format!("clarabel rejected the subproblem: {e}")))?;
+        solver.solve();
+        match solver.solution.status {
+            SolverStatus::Solved | SolverStatus::AlmostSolved => Ok(solver.solution.x.clone()),
+            status => Err(Error::Numerical(format!(
+                "clarabel subproblem ended with status {status:?} (trust radius {radius:e}, \
+                 {n} parameters, {bounded} bound rows, {fixed} fixed)"
+            ))),
+        }
+    }
+}
