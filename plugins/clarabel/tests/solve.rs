@@ -362,3 +362,113 @@ fn override_naming_no_parameter_is_an_error() {
     let message = solver.solve(&mut problem).unwrap_err().to_string();
     assert!(message.contains("2.Tx"), "{message}");
 }
+
+/// Rosenbrock as least squares, r = (10 (x₁ − x₀²), 1 − x₀): a curved valley where long
+/// Gauss–Newton steps overshoot.
+struct Rosenbrock {
+    x0: Vec<f64>,
+    bounds: Vec<(f64, f64)>,
+}
+
+impl Problem for Rosenbrock {
+    fn parameter_names(&self) -> Vec<String> {
+        vec!["x0".into(), "x1".into()]
+    }
+    fn initial(&self) -> Vec<f64> {
+        self.x0.clone()
+    }
+    fn bounds(&self) -> Vec<(f64, f64)> {
+        self.bounds.clone()
+    }
+    fn evaluate(&mut self, x: &[f64]) -> Result<Evaluation> {
+        Ok(Evaluation {
+            residuals: vec![10.0 * (x[1] - x[0] * x[0]), 1.0 - x[0]],
+            jacobian: DMatrix::from_row_slice(2, 2, &[-20.0 * x[0], 10.0, -1.0, 0.0]),
+        })
+    }
+}
+
+#[test]
+fn small_radius_limits_steps_and_grows() {
+    let mut problem = CurveFit::new();
+    let (expected, expected_cost) = problem.gauss_newton(None);
+    let radius = 1e-2;
+    let mut solver =
+        BoundedGaussNewton::from_settings(&format!("initial_radius = {radius:?}")).unwrap();
+    let solution = solver.solve(&mut problem).unwrap();
+    assert!(relative(solution.cost, expected_cost) <= 1e-8);
+    assert_close(&solution.x, &DVector::from_vec(expected), 1e-5);
+    let first = &solution.history[0];
+    assert_eq!(first.damping, radius);
+    // The radius had to grow from 1e-2 to reach the optimum in the iterations allowed.
+    assert!(solution.history.iter().any(|it| it.damping > 10.0 * radius));
+}
+
+#[test]
+fn rosenbrock_valley_is_followed_to_the_minimum() {
+    let mut problem = Rosenbrock {
+        x0: vec![-1.2, 1.0],
+        bounds: vec![(f64::NEG_INFINITY, f64::INFINITY); 2],
+    };
+    let mut solver = BoundedGaussNewton::from_settings("initial_radius = 1.0").unwrap();
+    let solution = solver.solve(&mut problem).unwrap();
+    assert!(solution.cost < 1e-16, "cost {}", solution.cost);
+    assert_close(&solution.x, &DVector::from_vec(vec![1.0, 1.0]), 1e-7);
+    assert_eq!(solution.stop, StopReason::Gradient);
+}
+
+#[test]
+fn rosenbrock_with_upper_bound_stops_on_it() {
+    // With x₀ ≤ 0.5 the bounded minimum is x = (0.5, 0.25): on the bound, r₀ = 0.
+    let mut problem = Rosenbrock {
+        x0: vec![-1.2, 1.0],
+        bounds: vec![(f64::NEG_INFINITY, 0.5), (f64::NEG_INFINITY, f64::INFINITY)],
+    };
+    let solution = BoundedGaussNewton::default().solve(&mut problem).unwrap();
+    assert_close(&solution.x, &DVector::from_vec(vec![0.5, 0.25]), 1e-7);
+    assert!(
+        relative(solution.cost, 0.125) <= 1e-8,
+        "cost {}",
+        solution.cost
+    );
+    assert_eq!(solution.active_bounds, vec![0]);
+    // From the default radius the first full step overshoots: the rejection path ran, and a
+    // rejected step keeps the old point, so the cost never rises.
+    assert!(solution.history.iter().any(|it| !it.accepted));
+    for pair in solution.history.windows(2) {
+        assert!(pair[1].cost <= pair[0].cost);
+    }
+}
+
+/// A problem whose Jacobian has the wrong shape.
+struct WrongJacobian;
+
+impl Problem for WrongJacobian {
+    fn parameter_names(&self) -> Vec<String> {
+        vec!["a".into(), "b".into()]
+    }
+    fn initial(&self) -> Vec<f64> {
+        vec![0.0, 0.0]
+    }
+    fn bounds(&self) -> Vec<(f64, f64)> {
+        vec![(f64::NEG_INFINITY, f64::INFINITY); 2]
+    }
+    fn evaluate(&mut self, _x: &[f64]) -> Result<Evaluation> {
+        Ok(Evaluation {
+            residuals: vec![1.0, 2.0, 3.0],
+            jacobian: DMatrix::zeros(3, 1),
+        })
+    }
+}
+
+#[test]
+fn wrong_jacobian_shape_is_an_error() {
+    let message = BoundedGaussNewton::default()
+        .solve(&mut WrongJacobian)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        message.contains("3×1") && message.contains("3×2"),
+        "{message}"
+    );
+}
