@@ -22,5 +22,10 @@ pub mod testing;
 pub use component::*;
 pub use error::{Error, Result};
 
-/// The SDK version a plugin is built against, recorded in its manifest.
+/// The SDK version a plugin is built against, recorded in its manifest and checked by the host.
+#[cfg(not(feature = "__abi-skew-version"))]
 pub const SDK_VERSION: &str = env!("CARGO_PKG_VERSION");
+/// A deliberately wrong SDK version, only in the ABI-skew test build.
+#[cfg(feature = "__abi-skew-version")]
+#[doc(hidden)]
+pub const SDK_VERSION: &str = "999.0.0";

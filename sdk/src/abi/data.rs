@@ -1,0 +1,529 @@
+//! FFI-safe data types (`#[repr(C)]` + `StableAbi`) and their conversions to the plain types of
+//! [`crate::component`].
+//!
+//! Conversions from the FFI side are fallible where the FFI form can hold values the plain type
+//! cannot (a zero quaternion, a matrix whose data length does not match rows × cols).
+
+use abi_stable::{
+    StableAbi,
+    std_types::{ROption, RString, RVec},
+};
+use nalgebra::{DMatrix, Isometry3, Point3, Quaternion, Translation3, UnitQuaternion};
+
+use crate::{
+    CompensatedTarget, CompensationRequest, ComponentKind, ControllerStatus, Error, Evaluation,
+    Iteration, Measurement, Result, Solution, StopReason,
+};
+
+/// [`ComponentKind`] in FFI-safe form.
+#[repr(u8)]
+#[derive(StableAbi, Debug, Clone, Copy, PartialEq, Eq)]
+pub enum FfiComponentKind {
+    /// [`ComponentKind::RobotModel`].
+    RobotModel,
+    /// [`ComponentKind::RobotController`].
+    RobotController,
+    /// [`ComponentKind::MeasurementDevice`].
+    MeasurementDevice,
+    /// [`ComponentKind::Solver`].
+    Solver,
+    /// [`ComponentKind::Compensator`].
+    Compensator,
+}
+
+impl From<ComponentKind> for FfiComponentKind {
+    fn from(kind: ComponentKind) -> Self {
+        match kind {
+            ComponentKind::RobotModel => FfiComponentKind::RobotModel,
+            ComponentKind::RobotController => FfiComponentKind::RobotController,
+            ComponentKind::MeasurementDevice => FfiComponentKind::MeasurementDevice,
+            ComponentKind::Solver => FfiComponentKind::Solver,
+            ComponentKind::Compensator => FfiComponentKind::Compensator,
+        }
+    }
+}
+
+impl From<FfiComponentKind> for ComponentKind {
+    fn from(kind: FfiComponentKind) -> Self {
+        match kind {
+            FfiComponentKind::RobotModel => ComponentKind::RobotModel,
+            FfiComponentKind::RobotController => ComponentKind::RobotController,
+            FfiComponentKind::MeasurementDevice => ComponentKind::MeasurementDevice,
+            FfiComponentKind::Solver => ComponentKind::Solver,
+            FfiComponentKind::Compensator => ComponentKind::Compensator,
+        }
+    }
+}
+
+/// A rigid pose: position (mm) and unit quaternion `[w, x, y, z]`.
+#[repr(C)]
+#[derive(StableAbi, Debug, Clone, Copy, PartialEq)]
+pub struct FfiPose {
+    /// Position (mm).
+    pub position: [f64; 3],
+    /// Orientation as a unit quaternion, scalar first: `[w, x, y, z]`.
+    pub rotation: [f64; 4],
+    /// Only in the ABI-skew test build: changes the layout so the host must reject the plugin.
+    #[cfg(feature = "__abi-skew-layout")]
+    #[doc(hidden)]
+    pub skew: f64,
+}
+
+impl From<&Isometry3<f64>> for FfiPose {
+    fn from(pose: &Isometry3<f64>) -> Self {
+        let t = pose.translation.vector;
+        let q = pose.rotation.quaternion();
+        FfiPose {
+            position: [t.x, t.y, t.z],
+            rotation: [q.w, q.i, q.j, q.k],
+            #[cfg(feature = "__abi-skew-layout")]
+            skew: 0.0,
+        }
+    }
+}
+
+impl FfiPose {
+    /// The pose as an isometry; the quaternion is renormalised, and must be finite and non-zero.
+    pub fn to_isometry(&self) -> Result<Isometry3<f64>> {
+        let [x, y, z] = self.position;
+        let rotation = unit_quaternion(self.rotation)?;
+        if !(x.is_finite() && y.is_finite() && z.is_finite()) {
+            return Err(Error::Invalid(format!(
+                "pose position must be finite, got [{x}, {y}, {z}] mm"
+            )));
+        }
+        Ok(Isometry3::from_parts(Translation3::new(x, y, z), rotation))
+    }
+}
+
+fn unit_quaternion([w, x, y, z]: [f64; 4]) -> Result<UnitQuaternion<f64>> {
+    let q = Quaternion::new(w, x, y, z);
+    let norm = q.norm();
+    if !norm.is_finite() || norm < 1e-12 {
+        return Err(Error::Invalid(format!(
+            "orientation quaternion [w, x, y, z] = [{w}, {x}, {y}, {z}] is not a rotation \
+             (expected a finite, non-zero quaternion)"
+        )));
+    }
+    Ok(UnitQuaternion::from_quaternion(q))
+}
+
+fn quaternion_array(q: &UnitQuaternion<f64>) -> [f64; 4] {
+    [q.w, q.i, q.j, q.k]
+}
+
+/// [`Measurement`] in FFI-safe form.
+#[repr(C)]
+#[derive(StableAbi, Debug, Clone, PartialEq)]
+pub struct FfiMeasurement {
+    /// Measured TCP position (mm).
+    pub position: [f64; 3],
+    /// Measured orientation `[w, x, y, z]`, where the device measures one.
+    pub orientation: ROption<[f64; 4]>,
+    /// Position uncertainty (mm).
+    pub uncertainty: f64,
+}
+
+impl From<&Measurement> for FfiMeasurement {
+    fn from(m: &Measurement) -> Self {
+        FfiMeasurement {
+            position: [m.position.x, m.position.y, m.position.z],
+            orientation: m.orientation.as_ref().map(quaternion_array).into(),
+            uncertainty: m.uncertainty,
+        }
+    }
+}
+
+impl FfiMeasurement {
+    /// The plain measurement.
+    pub fn to_measurement(&self) -> Result<Measurement> {
+        let [x, y, z] = self.position;
+        let orientation = match self.orientation {
+            ROption::RSome(q) => Some(unit_quaternion(q)?),
+            ROption::RNone => None,
+        };
+        Ok(Measurement {
+            position: Point3::new(x, y, z),
+            orientation,
+            uncertainty: self.uncertainty,
+        })
+    }
+}
+
+/// A dense matrix, column-major (the storage order of `nalgebra::DMatrix`).
+#[repr(C)]
+#[derive(StableAbi, Debug, Clone, PartialEq)]
+pub struct FfiMatrix {
+    /// Number of rows.
+    pub rows: usize,
+    /// Number of columns.
+    pub cols: usize,
+    /// `rows * cols` entries, column after column.
+    pub data: RVec<f64>,
+}
+
+impl From<&DMatrix<f64>> for FfiMatrix {
+    fn from(m: &DMatrix<f64>) -> Self {
+        FfiMatrix {
+            rows: m.nrows(),
+            cols: m.ncols(),
+            data: m.as_slice().to_vec().into(),
+        }
+    }
+}
+
+impl FfiMatrix {
+    /// The matrix; its data length must be `rows * cols`.
+    pub fn to_matrix(&self) -> Result<DMatrix<f64>> {
+        if self.rows.checked_mul(self.cols) != Some(self.data.len()) {
+            return Err(Error::Invalid(format!(
+                "matrix of {} × {} holds {} entries, expected {}",
+                self.rows,
+                self.cols,
+                self.data.len(),
+                self.rows.saturating_mul(self.cols)
+            )));
+        }
+        Ok(DMatrix::from_column_slice(
+            self.rows,
+            self.cols,
+            self.data.as_slice(),
+        ))
+    }
+}
+
+/// [`Evaluation`] in FFI-safe form: every residual and the whole Jacobian of one evaluation.
+#[repr(C)]
+#[derive(StableAbi, Debug, Clone, PartialEq)]
+pub struct FfiEvaluation {
+    /// Residuals, length m.
+    pub residuals: RVec<f64>,
+    /// Jacobian, m × n.
+    pub jacobian: FfiMatrix,
+}
+
+impl From<&Evaluation> for FfiEvaluation {
+    fn from(e: &Evaluation) -> Self {
+        FfiEvaluation {
+            residuals: e.residuals.clone().into(),
+            jacobian: (&e.jacobian).into(),
+        }
+    }
+}
+
+impl FfiEvaluation {
+    /// The plain evaluation; the Jacobian must have one row per residual.
+    pub fn to_evaluation(&self) -> Result<Evaluation> {
+        let jacobian = self.jacobian.to_matrix()?;
+        if jacobian.nrows() != self.residuals.len() {
+            return Err(Error::Invalid(format!(
+                "Jacobian has {} rows but there are {} residuals",
+                jacobian.nrows(),
+                self.residuals.len()
+            )));
+        }
+        Ok(Evaluation {
+            residuals: self.residuals.to_vec(),
+            jacobian,
+        })
+    }
+}
+
+/// Lower and upper bound of one parameter (±∞ when free).
+#[repr(C)]
+#[derive(StableAbi, Debug, Clone, Copy, PartialEq)]
+pub struct FfiBound {
+    /// Lower bound.
+    pub lower: f64,
+    /// Upper bound.
+    pub upper: f64,
+}
+
+/// [`StopReason`] in FFI-safe form.
+#[repr(u8)]
+#[derive(StableAbi, Debug, Clone, Copy, PartialEq, Eq)]
+pub enum FfiStopReason {
+    /// [`StopReason::CostChange`].
+    CostChange,
+    /// [`StopReason::StepSize`].
+    StepSize,
+    /// [`StopReason::Gradient`].
+    Gradient,
+    /// [`StopReason::IterationLimit`].
+    IterationLimit,
+}
+
+impl From<StopReason> for FfiStopReason {
+    fn from(s: StopReason) -> Self {
+        match s {
+            StopReason::CostChange => FfiStopReason::CostChange,
+            StopReason::StepSize => FfiStopReason::StepSize,
+            StopReason::Gradient => FfiStopReason::Gradient,
+            StopReason::IterationLimit => FfiStopReason::IterationLimit,
+        }
+    }
+}
+
+impl From<FfiStopReason> for StopReason {
+    fn from(s: FfiStopReason) -> Self {
+        match s {
+            FfiStopReason::CostChange => StopReason::CostChange,
+            FfiStopReason::StepSize => StopReason::StepSize,
+            FfiStopReason::Gradient => StopReason::Gradient,
+            FfiStopReason::IterationLimit => StopReason::IterationLimit,
+        }
+    }
+}
+
+/// [`Iteration`] in FFI-safe form.
+#[repr(C)]
+#[derive(StableAbi, Debug, Clone, Copy, PartialEq)]
+pub struct FfiIteration {
+    /// Iteration number, from 1.
+    pub index: u64,
+    /// Cost ½‖r‖² after the iteration.
+    pub cost: f64,
+    /// Damping (μ or trust radius).
+    pub damping: f64,
+    /// Whether the step was accepted.
+    pub accepted: bool,
+}
+
+/// [`Solution`] in FFI-safe form.
+#[repr(C)]
+#[derive(StableAbi, Debug, Clone, PartialEq)]
+pub struct FfiSolution {
+    /// Parameter vector at the solution.
+    pub x: RVec<f64>,
+    /// Cost ½‖r(x)‖².
+    pub cost: f64,
+    /// Iterations taken.
+    pub iterations: u64,
+    /// Why the solver stopped.
+    pub stop: FfiStopReason,
+    /// Indices of parameters on a bound.
+    pub active_bounds: RVec<u64>,
+    /// The iterations, in order.
+    pub history: RVec<FfiIteration>,
+}
+
+impl From<&Solution> for FfiSolution {
+    fn from(s: &Solution) -> Self {
+        FfiSolution {
+            x: s.x.clone().into(),
+            cost: s.cost,
+            iterations: s.iterations as u64,
+            stop: s.stop.into(),
+            active_bounds: s.active_bounds.iter().map(|&i| i as u64).collect(),
+            history: s
+                .history
+                .iter()
+                .map(|it| FfiIteration {
+                    index: it.index as u64,
+                    cost: it.cost,
+                    damping: it.damping,
+                    accepted: it.accepted,
+                })
+                .collect(),
+        }
+    }
+}
+
+impl From<&FfiSolution> for Solution {
+    fn from(s: &FfiSolution) -> Self {
+        Solution {
+            x: s.x.to_vec(),
+            cost: s.cost,
+            iterations: s.iterations as usize,
+            stop: s.stop.into(),
+            active_bounds: s.active_bounds.iter().map(|&i| i as usize).collect(),
+            history: s
+                .history
+                .iter()
+                .map(|it| Iteration {
+                    index: it.index as usize,
+                    cost: it.cost,
+                    damping: it.damping,
+                    accepted: it.accepted,
+                })
+                .collect(),
+        }
+    }
+}
+
+/// [`ControllerStatus`] in FFI-safe form.
+#[repr(C)]
+#[derive(StableAbi, Debug, Clone, PartialEq)]
+pub struct FfiControllerStatus {
+    /// The last move completed and the robot stands still.
+    pub ready: bool,
+    /// Controller error codes by name.
+    pub errors: RVec<RString>,
+}
+
+impl From<&ControllerStatus> for FfiControllerStatus {
+    fn from(s: &ControllerStatus) -> Self {
+        FfiControllerStatus {
+            ready: s.ready,
+            errors: s.errors.iter().map(|e| RString::from(e.as_str())).collect(),
+        }
+    }
+}
+
+impl From<&FfiControllerStatus> for ControllerStatus {
+    fn from(s: &FfiControllerStatus) -> Self {
+        ControllerStatus {
+            ready: s.ready,
+            errors: s.errors.iter().map(|e| e.to_string()).collect(),
+        }
+    }
+}
+
+/// [`CompensationRequest`] in FFI-safe form: the whole batch of targets.
+#[repr(C)]
+#[derive(StableAbi, Debug, Clone, PartialEq)]
+pub struct FfiCompensationRequest {
+    /// Nominal model, robot TOML text.
+    pub nominal: RString,
+    /// Calibrated model, robot TOML text.
+    pub calibrated: RString,
+    /// Desired TCP poses (mm).
+    pub targets: RVec<FfiPose>,
+    /// IK seed (model joints, rad / mm).
+    pub seed: RVec<f64>,
+}
+
+impl From<&CompensationRequest> for FfiCompensationRequest {
+    fn from(r: &CompensationRequest) -> Self {
+        FfiCompensationRequest {
+            nominal: r.nominal.as_str().into(),
+            calibrated: r.calibrated.as_str().into(),
+            targets: r.targets.iter().map(FfiPose::from).collect(),
+            seed: r.seed.clone().into(),
+        }
+    }
+}
+
+impl FfiCompensationRequest {
+    /// The plain request.
+    pub fn to_request(&self) -> Result<CompensationRequest> {
+        Ok(CompensationRequest {
+            nominal: self.nominal.to_string(),
+            calibrated: self.calibrated.to_string(),
+            targets: self
+                .targets
+                .iter()
+                .map(FfiPose::to_isometry)
+                .collect::<Result<_>>()?,
+            seed: self.seed.to_vec(),
+        })
+    }
+}
+
+/// [`CompensatedTarget`] in FFI-safe form.
+#[repr(C)]
+#[derive(StableAbi, Debug, Clone, PartialEq)]
+pub struct FfiCompensatedTarget {
+    /// Pose to send to the controller (mm).
+    pub pose: FfiPose,
+    /// Joints for it (model joints, rad / mm).
+    pub joints: RVec<f64>,
+    /// Predicted position error (mm).
+    pub predicted_residual: f64,
+    /// Size of the correction (mm).
+    pub correction: f64,
+    /// Correction iterations used.
+    pub iterations: u64,
+}
+
+impl From<&CompensatedTarget> for FfiCompensatedTarget {
+    fn from(t: &CompensatedTarget) -> Self {
+        FfiCompensatedTarget {
+            pose: (&t.pose).into(),
+            joints: t.joints.clone().into(),
+            predicted_residual: t.predicted_residual,
+            correction: t.correction,
+            iterations: t.iterations as u64,
+        }
+    }
+}
+
+impl FfiCompensatedTarget {
+    /// The plain compensated target.
+    pub fn to_target(&self) -> Result<CompensatedTarget> {
+        Ok(CompensatedTarget {
+            pose: self.pose.to_isometry()?,
+            joints: self.joints.to_vec(),
+            predicted_residual: self.predicted_residual,
+            correction: self.correction,
+            iterations: self.iterations as usize,
+        })
+    }
+}
+
+/// One component a library provides, as its manifest lists it.
+#[repr(C)]
+#[derive(StableAbi, Debug, Clone, PartialEq)]
+pub struct FfiComponentInfo {
+    /// Its kind.
+    pub kind: FfiComponentKind,
+    /// Its name, unique per kind across all loaded libraries.
+    pub name: RString,
+    /// One-line description.
+    pub description: RString,
+}
+
+/// What a library says about itself.
+#[repr(C)]
+#[derive(StableAbi, Debug, Clone, PartialEq)]
+pub struct FfiManifest {
+    /// Library name.
+    pub library: RString,
+    /// Library version (the plugin crate's version).
+    pub version: RString,
+    /// The robcal-sdk version it was built against.
+    pub sdk_version: RString,
+    /// The components it provides.
+    pub components: RVec<FfiComponentInfo>,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::Vector3;
+
+    #[test]
+    fn pose_round_trips() {
+        let pose = Isometry3::new(Vector3::new(1.0, -2.5, 300.0), Vector3::new(0.3, -0.2, 1.1));
+        let back = FfiPose::from(&pose).to_isometry().unwrap();
+        assert!((back.translation.vector - pose.translation.vector).norm() < 1e-12);
+        assert!(back.rotation.angle_to(&pose.rotation) < 1e-12);
+    }
+
+    #[test]
+    fn zero_quaternion_is_rejected() {
+        let mut ffi = FfiPose::from(&Isometry3::identity());
+        ffi.rotation = [0.0; 4];
+        let err = ffi.to_isometry().unwrap_err();
+        assert!(err.to_string().contains("not a rotation"), "{err}");
+    }
+
+    #[test]
+    fn matrix_is_column_major_and_checks_its_length() {
+        let m = DMatrix::from_row_slice(2, 3, &[1.0, 2.0, 3.0, 4.0, 5.0, 6.0]);
+        let ffi = FfiMatrix::from(&m);
+        assert_eq!(ffi.data.as_slice(), &[1.0, 4.0, 2.0, 5.0, 3.0, 6.0]);
+        assert_eq!(ffi.to_matrix().unwrap(), m);
+        let bad = FfiMatrix {
+            rows: 2,
+            cols: 2,
+            data: vec![1.0; 3].into(),
+        };
+        assert!(
+            bad.to_matrix()
+                .unwrap_err()
+                .to_string()
+                .contains("expected 4")
+        );
+    }
+}

@@ -1,0 +1,83 @@
+//! The component kinds as `#[sabi_trait]` objects: one per plain trait of
+//! [`crate::component`], with FFI-safe arguments and `RResult<_, PluginError>` results.
+//!
+//! Calls are batched where the data is: one `evaluate` returns every residual and the whole
+//! Jacobian, one `compensate` takes the whole target batch.
+
+// The generated `*_TO` types and vtables are named, and their impls placed, by abi_stable.
+#![allow(non_camel_case_types, missing_docs, non_local_definitions)]
+
+use abi_stable::{
+    sabi_trait,
+    std_types::{RResult, RSlice, RString, RVec},
+};
+
+use super::{
+    FfiBound, FfiCompensatedTarget, FfiCompensationRequest, FfiControllerStatus, FfiEvaluation,
+    FfiMeasurement, FfiPose, FfiSolution, PluginError,
+};
+
+/// [`crate::RobotModel`] across the ABI.
+#[sabi_trait]
+pub trait FfiRobotModel: Send {
+    /// Robot TOML text.
+    fn description(&self) -> RResult<RString, PluginError>;
+}
+
+/// [`crate::RobotController`] across the ABI.
+#[sabi_trait]
+pub trait FfiRobotController: Send {
+    /// Joint values, controller convention (rad / mm).
+    fn joints(&mut self) -> RResult<RVec<f64>, PluginError>;
+    /// Controller TCP pose (mm).
+    fn tcp(&mut self) -> RResult<FfiPose, PluginError>;
+    /// Joint move (rad / mm).
+    fn move_joints(&mut self, target: RSlice<'_, f64>) -> RResult<(), PluginError>;
+    /// Cartesian move (mm).
+    fn move_linear(&mut self, target: FfiPose) -> RResult<(), PluginError>;
+    /// Controller status.
+    fn status(&mut self) -> RResult<FfiControllerStatus, PluginError>;
+}
+
+/// [`crate::MeasurementDevice`] across the ABI.
+#[sabi_trait]
+pub trait FfiMeasurementDevice: Send {
+    /// One TCP measurement.
+    fn measure(&mut self) -> RResult<FfiMeasurement, PluginError>;
+}
+
+/// [`crate::Problem`] across the ABI, implemented by the host and handed to a plugin's solver.
+///
+/// Names, start and bounds are fixed for a problem: the host reads them once (guarded against
+/// panics) before the solve, so only `evaluate` can fail.
+#[sabi_trait]
+pub trait FfiProblem {
+    /// Parameter names.
+    fn parameter_names(&self) -> RVec<RString>;
+    /// Starting point.
+    fn initial(&self) -> RVec<f64>;
+    /// Bounds per parameter.
+    fn bounds(&self) -> RVec<FfiBound>;
+    /// Residuals and the whole Jacobian at `x`.
+    fn evaluate(&mut self, x: RSlice<'_, f64>) -> RResult<FfiEvaluation, PluginError>;
+}
+
+/// [`crate::Solver`] across the ABI.
+#[sabi_trait]
+pub trait FfiSolver: Send {
+    /// Solves the host's problem.
+    fn solve(
+        &mut self,
+        problem: FfiProblem_TO<'_, abi_stable::RMut<'_, ()>>,
+    ) -> RResult<FfiSolution, PluginError>;
+}
+
+/// [`crate::Compensator`] across the ABI.
+#[sabi_trait]
+pub trait FfiCompensator: Send {
+    /// Compensates the whole batch; each target has its own result.
+    fn compensate(
+        &mut self,
+        request: &FfiCompensationRequest,
+    ) -> RResult<RVec<RResult<FfiCompensatedTarget, PluginError>>, PluginError>;
+}
