@@ -15,13 +15,18 @@ pub struct Cli {
 
 /// The subcommands.
 #[derive(Debug, Subcommand)]
-pub enum Command {}
+pub enum Command {
+    /// List the plugin libraries found, their versions and components, and failures.
+    Plugins(crate::cmd::plugins::Args),
+}
 
 /// Runs the command line; returns the process exit code.
 pub fn main() -> std::process::ExitCode {
     let cli = Cli::parse();
     init_tracing(cli.verbose);
-    let result: anyhow::Result<std::process::ExitCode> = match cli.command {};
+    let result: anyhow::Result<std::process::ExitCode> = match &cli.command {
+        Command::Plugins(args) => crate::cmd::plugins::run(args),
+    };
     match result {
         Ok(code) => code,
         Err(err) => {
