@@ -1,4 +1,5 @@
 //! One module per `robcal` subcommand.
 
 pub mod analyze;
+pub mod plugins;
 pub mod predict;
