@@ -142,3 +142,123 @@ impl GravityCompliance {
         out
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::frames::joint_axes;
+    use robcal_sdk::kinematics::{Joint, Link, Step, StepKind};
+
+    fn link(name: &str, steps: &[(StepKind, f64)], joint: Option<usize>) -> Link {
+        Link {
+            name: name.into(),
+            steps: steps
+                .iter()
+                .map(|&(k, v)| Step::new(name, k, v))
+                .collect(),
+            joint: joint.map(|step| Joint {
+                kind: JointKind::Revolute,
+                step,
+                limits: (-3.0, 3.0),
+            }),
+        }
+    }
+
+    /// A spatial 4-joint arm: waist, shoulder, elbow, wrist pitch, with a tool offset.
+    fn arm() -> Chain {
+        use StepKind::*;
+        let half_pi = std::f64::consts::FRAC_PI_2;
+        Chain::new(vec![
+            link("B", &[(Tx, 10.0), (Rz, 0.3)], None),
+            link("1", &[(Rz, 0.0), (Tz, 600.0), (Rx, -half_pi)], Some(0)),
+            link("2", &[(Rz, -half_pi), (Tx, 700.0)], Some(0)),
+            link("3", &[(Rz, 0.0), (Tx, 150.0), (Rx, half_pi), (Tz, 800.0), (Rx, -half_pi)], Some(0)),
+            link("4", &[(Rz, 0.0), (Tx, 0.0)], Some(0)),
+            link("T", &[(Tx, 120.0), (Tz, 80.0)], None),
+        ])
+    }
+
+    fn model(chain: &Chain) -> GravityCompliance {
+        GravityCompliance {
+            joints: (0..chain.joint_count())
+                .map(|joint| JointCompliance {
+                    joint,
+                    compliance: 1.0,
+                })
+                .collect(),
+            masses: vec![
+                PointMass { site: MassSite::JointAxis(2), mass: 40.0 },
+                PointMass { site: MassSite::JointAxis(3), mass: 25.0 },
+                PointMass { site: MassSite::Tcp, mass: 10.0 },
+            ],
+            gravity: Vector3::new(0.0, 0.0, -9.81),
+        }
+    }
+
+    /// Potential energy (J) of the masses at q.
+    fn potential(chain: &Chain, g: &GravityCompliance, q: &[f64]) -> f64 {
+        let (axes, tcp) = joint_axes(chain, q);
+        g.masses
+            .iter()
+            .map(|m| {
+                let p = match m.site {
+                    MassSite::JointAxis(i) => axes[i].origin.coords,
+                    MassSite::Tcp => tcp.translation.vector,
+                };
+                -m.mass * g.gravity.dot(&(p / 1000.0))
+            })
+            .sum()
+    }
+
+    #[test]
+    fn the_frame_walk_agrees_with_forward_kinematics() {
+        let chain = arm();
+        let q = [0.4, -0.3, 0.9, 1.2];
+        let (axes, tcp) = joint_axes(&chain, &q);
+        let fk = chain.forward(&q, &[]);
+        assert!((tcp.translation.vector - fk.translation.vector).norm() < 1e-9);
+        assert!(tcp.rotation.angle_to(&fk.rotation) < 1e-12);
+        // Each joint axis is the rotation column of the joint Jacobian.
+        let (_, jac) = chain.joint_jacobian(&q, &[]);
+        for (i, axis) in axes.iter().enumerate() {
+            let omega = Vector3::new(jac[(3, i)], jac[(4, i)], jac[(5, i)]);
+            assert!((omega - axis.direction).norm() < 1e-12, "joint {i}");
+        }
+    }
+
+    #[test]
+    fn loads_are_minus_the_gradient_of_the_potential_energy() {
+        let chain = arm();
+        let g = model(&chain);
+        g.validate(chain.joint_count()).unwrap();
+        for q in [[0.4, -0.3, 0.9, 1.2], [-1.0, 0.5, -0.2, 0.1], [2.0, 1.1, 0.4, -0.7]] {
+            // With unit compliance the deflection is the load itself (N·m).
+            let load = g.deflection(&chain, &q);
+            for j in 0..q.len() {
+                let h = 1e-6;
+                let (mut plus, mut minus) = (q, q);
+                plus[j] += h;
+                minus[j] -= h;
+                let expected =
+                    -(potential(&chain, &g, &plus) - potential(&chain, &g, &minus)) / (2.0 * h);
+                assert!(
+                    (load[j] - expected).abs() < 1e-5 * (1.0 + expected.abs()),
+                    "joint {j} at {q:?}: {} vs {expected}",
+                    load[j]
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn a_rigid_arm_does_not_deflect_and_bad_joints_are_rejected() {
+        let chain = arm();
+        assert_eq!(
+            GravityCompliance::rigid().deflection(&chain, &[0.1, 0.2, 0.3, 0.4]),
+            vec![0.0; 4]
+        );
+        let mut g = model(&chain);
+        g.joints[0].joint = 4;
+        assert!(g.validate(4).unwrap_err().to_string().contains("joint 5"));
+    }
+}
