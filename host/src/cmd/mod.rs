@@ -1,1 +1,3 @@
 //! One module per `robcal` subcommand.
+
+pub mod compensate;

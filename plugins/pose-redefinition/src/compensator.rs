@@ -1,0 +1,218 @@
+//! [`PoseRedefinition`]: the pose-redefinition compensator of Eq. 7, linearised or iterated.
+
+use nalgebra::Isometry3;
+
+use robcal_sdk::kinematics::Chain;
+use robcal_sdk::kinematics::ik::{IkError, IkOptions, inverse_kinematics};
+use robcal_sdk::model::RobotModelFile;
+use robcal_sdk::{CompensatedTarget, CompensationRequest, Compensator, Error, Result};
+
+use crate::frames::ControllerFrame;
+use crate::pose_error::PoseError;
+use crate::settings::PoseRedefinitionSettings;
+
+/// Pose-redefinition compensation (Ginani & Motta, Eq. 7).
+///
+/// For a desired pose P_d (measuring frame) the controller's joints are the nominal IK of P_d
+/// (in the controller's frame); the calibrated model predicts where the robot really goes, the
+/// error [d φ] of that prediction is taken in P_d's own frame ([`PoseError`]), and the target
+/// sent is P_c = P_d·Tx(−dx)Ty(−dy)Tz(−dz)Rx(−φx)Ry(−φy)Rz(−φz).
+///
+/// With `iterate = true` the correction is repeated: the residual of the calibrated model at the
+/// nominal-IK joints of the current P_c against P_d (again in P_d's frame) is turned into an
+/// Eq. 7 correction about P_d and carried over to P_c, P_c ← P_d·C·P_d⁻¹·P_c, until position and
+/// orientation are within `tolerance_mm` / `tolerance_deg`. Its fixed point is exact (the
+/// calibrated model lands on P_d), unlike the one-step method, which is first-order.
+#[derive(Debug, Clone, Default)]
+pub struct PoseRedefinition {
+    settings: PoseRedefinitionSettings,
+}
+
+/// The two models of one request, parsed and built once.
+struct Models {
+    nominal: Chain,
+    calibrated: Chain,
+    frame: ControllerFrame,
+}
+
+impl PoseRedefinition {
+    /// A compensator with the given settings.
+    pub fn new(settings: PoseRedefinitionSettings) -> PoseRedefinition {
+        PoseRedefinition { settings }
+    }
+
+    /// A compensator from its settings table (TOML text; see [`PoseRedefinitionSettings`]).
+    pub fn from_settings(settings_toml: &str) -> Result<PoseRedefinition> {
+        Ok(PoseRedefinition::new(PoseRedefinitionSettings::from_toml(
+            settings_toml,
+        )?))
+    }
+
+    /// The settings in use.
+    pub fn settings(&self) -> &PoseRedefinitionSettings {
+        &self.settings
+    }
+
+    fn ik_options(&self) -> IkOptions {
+        IkOptions {
+            max_iterations: self.settings.ik_max_iterations,
+            tolerance_mm: self.settings.ik_tolerance_mm,
+            tolerance_rad: self.settings.ik_tolerance_deg.to_radians(),
+            position_only: false,
+            ..IkOptions::default()
+        }
+    }
+
+    /// Compensates one desired pose (measuring frame), the nominal IK starting from `seed`.
+    fn compensate_target(
+        &self,
+        models: &Models,
+        ik: &IkOptions,
+        desired: &Isometry3<f64>,
+        seed: &[f64],
+    ) -> Result<CompensatedTarget> {
+        let settings = &self.settings;
+        let solve = |pose: &Isometry3<f64>, seed: &[f64], what: &str| {
+            let target = models.frame.to_controller(pose);
+            inverse_kinematics(&models.nominal, &target, seed, &[], ik)
+                .map_err(|e| ik_error(what, e))
+        };
+
+        // The joints the controller takes for the uncompensated target, and where the
+        // calibrated model says they really put the TCP.
+        let mut joints = solve(desired, seed, "desired pose")?;
+        let mut landed = models.calibrated.forward(&joints, &[]);
+        let mut compensated = *desired;
+        let max_iterations = if settings.iterate {
+            settings.max_iterations
+        } else {
+            1
+        };
+        let tolerance_rad = settings.tolerance_deg.to_radians();
+        let mut residual = f64::NAN;
+        let mut angle = f64::NAN;
+        for iteration in 1..=max_iterations {
+            let correction = PoseError::between(desired, &landed).correction();
+            compensated = if iteration == 1 {
+                // Eq. 7 as written: the correction multiplies P_d on the right.
+                desired * correction
+            } else {
+                // The same correction about P_d, carried over to the current P_c.
+                desired * correction * desired.inverse() * compensated
+            };
+            let correction_mm =
+                (compensated.translation.vector - desired.translation.vector).norm();
+            if correction_mm > settings.max_correction_mm {
+                return Err(Error::Invalid(format!(
+                    "the correction of {correction_mm:.3} mm exceeds max_correction_mm = {} mm",
+                    settings.max_correction_mm
+                )));
+            }
+            joints = solve(&compensated, &joints, "compensated pose")?;
+            landed = models.calibrated.forward(&joints, &[]);
+            residual = (landed.translation.vector - desired.translation.vector).norm();
+            angle = landed.rotation.angle_to(&desired.rotation);
+            if !settings.iterate || (residual <= settings.tolerance_mm && angle <= tolerance_rad) {
+                return Ok(CompensatedTarget {
+                    pose: models.frame.to_controller(&compensated),
+                    joints,
+                    predicted_residual: residual,
+                    correction: correction_mm,
+                    iterations: iteration,
+                });
+            }
+        }
+        Err(Error::Numerical(format!(
+            "not within tolerance after {max_iterations} iterations: residual {residual:.3e} mm \
+             (tolerance {} mm), {:.3e} deg (tolerance {} deg)",
+            settings.tolerance_mm,
+            angle.to_degrees(),
+            settings.tolerance_deg
+        )))
+    }
+}
+
+impl Compensator for PoseRedefinition {
+    fn compensate(
+        &mut self,
+        request: &CompensationRequest,
+    ) -> Result<Vec<Result<CompensatedTarget>>> {
+        let models = Models::from_request(request)?;
+        let joint_count = models.nominal.joint_count();
+        let seed = if request.seed.is_empty() {
+            vec![0.0; joint_count]
+        } else if request.seed.len() == joint_count && request.seed.iter().all(|v| v.is_finite()) {
+            request.seed.clone()
+        } else {
+            return Err(Error::Invalid(format!(
+                "seed: expected {joint_count} finite joint values (or none), found {:?}",
+                request.seed
+            )));
+        };
+        let ik = self.ik_options();
+
+        // Warm start: consecutive targets are usually close, so the previous solution is a far
+        // better IK start than the fixed seed. A failure from the warm start is retried from the
+        // seed, so the result never depends on whether the previous target succeeded.
+        let mut warm = seed.clone();
+        let mut results = Vec::with_capacity(request.targets.len());
+        for desired in &request.targets {
+            if !is_finite(desired) {
+                results.push(Err(Error::Invalid(format!(
+                    "the target is not a finite pose: {desired}"
+                ))));
+                continue;
+            }
+            let mut result = self.compensate_target(&models, &ik, desired, &warm);
+            if result.is_err() && warm != seed {
+                result = self.compensate_target(&models, &ik, desired, &seed);
+            }
+            if let Ok(target) = &result {
+                warm.clone_from(&target.joints);
+            }
+            results.push(result);
+        }
+        Ok(results)
+    }
+}
+
+impl Models {
+    fn from_request(request: &CompensationRequest) -> Result<Models> {
+        let parse = |text: &str, which: &str| {
+            // The source name prefixes the model error: "nominal model:12:3: …".
+            RobotModelFile::from_toml(text, which)
+                .map(|m| m.chain().clone())
+                .map_err(|e| Error::Config(e.to_string()))
+        };
+        let nominal = parse(&request.nominal, "nominal model")?;
+        let calibrated = parse(&request.calibrated, "calibrated model")?;
+        if nominal.joint_kinds() != calibrated.joint_kinds() {
+            return Err(Error::Invalid(format!(
+                "the nominal model has joints {:?} but the calibrated model {:?}; they must \
+                 describe the same robot",
+                nominal.joint_kinds(),
+                calibrated.joint_kinds()
+            )));
+        }
+        let frame = ControllerFrame::new(&nominal, &calibrated)?;
+        Ok(Models {
+            nominal,
+            calibrated,
+            frame,
+        })
+    }
+}
+
+fn ik_error(what: &str, error: IkError) -> Error {
+    match error {
+        IkError::NoConvergence { .. } => {
+            Error::Numerical(format!("nominal IK of the {what}: {error}"))
+        }
+        _ => Error::Invalid(format!("nominal IK of the {what}: {error}")),
+    }
+}
+
+fn is_finite(pose: &Isometry3<f64>) -> bool {
+    pose.translation.vector.iter().all(|v| v.is_finite())
+        && pose.rotation.coords.iter().all(|v| v.is_finite())
+}
