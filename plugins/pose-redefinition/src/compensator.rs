@@ -29,9 +29,9 @@ pub struct PoseRedefinition {
 }
 
 /// The two models of one request, parsed and built once.
-struct Models {
-    nominal: Chain,
-    calibrated: Chain,
+struct Models<'a> {
+    nominal: &'a Chain,
+    calibrated: &'a Chain,
     frame: ControllerFrame,
 }
 
@@ -53,6 +53,55 @@ impl PoseRedefinition {
         &self.settings
     }
 
+    /// Compensates `targets` (desired TCP poses in the measuring frame, mm) between a nominal
+    /// chain (the controller's, in its base frame) and a calibrated chain (the real robot in
+    /// the measuring frame). `seed`: model joints (rad / mm) for the first IK; empty = zero.
+    /// The outer error is for the whole request (models that do not match, a bad seed); each
+    /// target has its own result.
+    pub fn compensate_chains(
+        &self,
+        nominal: &Chain,
+        calibrated: &Chain,
+        targets: &[Isometry3<f64>],
+        seed: &[f64],
+    ) -> Result<Vec<Result<CompensatedTarget>>> {
+        let models = Models::new(nominal, calibrated)?;
+        let joint_count = nominal.joint_count();
+        let seed = if seed.is_empty() {
+            vec![0.0; joint_count]
+        } else if seed.len() == joint_count && seed.iter().all(|v| v.is_finite()) {
+            seed.to_vec()
+        } else {
+            return Err(Error::Invalid(format!(
+                "seed: expected {joint_count} finite joint values (or none), found {seed:?}"
+            )));
+        };
+        let ik = self.ik_options();
+
+        // Warm start: consecutive targets are usually close, so the previous solution is a far
+        // better IK start than the fixed seed. A failure from the warm start is retried from the
+        // seed, so the result never depends on whether the previous target succeeded.
+        let mut warm = seed.clone();
+        let mut results = Vec::with_capacity(targets.len());
+        for desired in targets {
+            if !is_finite(desired) {
+                results.push(Err(Error::Invalid(format!(
+                    "the target is not a finite pose: {desired}"
+                ))));
+                continue;
+            }
+            let mut result = self.compensate_target(&models, &ik, desired, &warm);
+            if result.is_err() && warm != seed {
+                result = self.compensate_target(&models, &ik, desired, &seed);
+            }
+            if let Ok(target) = &result {
+                warm.clone_from(&target.joints);
+            }
+            results.push(result);
+        }
+        Ok(results)
+    }
+
     fn ik_options(&self) -> IkOptions {
         IkOptions {
             max_iterations: self.settings.ik_max_iterations,
@@ -66,7 +115,7 @@ impl PoseRedefinition {
     /// Compensates one desired pose (measuring frame), the nominal IK starting from `seed`.
     fn compensate_target(
         &self,
-        models: &Models,
+        models: &Models<'_>,
         ik: &IkOptions,
         desired: &Isometry3<f64>,
         seed: &[f64],
@@ -74,7 +123,7 @@ impl PoseRedefinition {
         let settings = &self.settings;
         let solve = |pose: &Isometry3<f64>, seed: &[f64], what: &str| {
             let target = models.frame.to_controller(pose);
-            inverse_kinematics(&models.nominal, &target, seed, &[], ik)
+            inverse_kinematics(models.nominal, &target, seed, &[], ik)
                 .map_err(|e| ik_error(what, e))
         };
 
@@ -137,55 +186,20 @@ impl Compensator for PoseRedefinition {
         &mut self,
         request: &CompensationRequest,
     ) -> Result<Vec<Result<CompensatedTarget>>> {
-        let models = Models::from_request(request)?;
-        let joint_count = models.nominal.joint_count();
-        let seed = if request.seed.is_empty() {
-            vec![0.0; joint_count]
-        } else if request.seed.len() == joint_count && request.seed.iter().all(|v| v.is_finite()) {
-            request.seed.clone()
-        } else {
-            return Err(Error::Invalid(format!(
-                "seed: expected {joint_count} finite joint values (or none), found {:?}",
-                request.seed
-            )));
-        };
-        let ik = self.ik_options();
-
-        // Warm start: consecutive targets are usually close, so the previous solution is a far
-        // better IK start than the fixed seed. A failure from the warm start is retried from the
-        // seed, so the result never depends on whether the previous target succeeded.
-        let mut warm = seed.clone();
-        let mut results = Vec::with_capacity(request.targets.len());
-        for desired in &request.targets {
-            if !is_finite(desired) {
-                results.push(Err(Error::Invalid(format!(
-                    "the target is not a finite pose: {desired}"
-                ))));
-                continue;
-            }
-            let mut result = self.compensate_target(&models, &ik, desired, &warm);
-            if result.is_err() && warm != seed {
-                result = self.compensate_target(&models, &ik, desired, &seed);
-            }
-            if let Ok(target) = &result {
-                warm.clone_from(&target.joints);
-            }
-            results.push(result);
-        }
-        Ok(results)
-    }
-}
-
-impl Models {
-    fn from_request(request: &CompensationRequest) -> Result<Models> {
+        // The source name prefixes the model error: "nominal model:12:3: …".
         let parse = |text: &str, which: &str| {
-            // The source name prefixes the model error: "nominal model:12:3: …".
             RobotModelFile::from_toml(text, which)
                 .map(|m| m.chain().clone())
                 .map_err(|e| Error::Config(e.to_string()))
         };
         let nominal = parse(&request.nominal, "nominal model")?;
         let calibrated = parse(&request.calibrated, "calibrated model")?;
+        self.compensate_chains(&nominal, &calibrated, &request.targets, &request.seed)
+    }
+}
+
+impl<'a> Models<'a> {
+    fn new(nominal: &'a Chain, calibrated: &'a Chain) -> Result<Models<'a>> {
         if nominal.joint_kinds() != calibrated.joint_kinds() {
             return Err(Error::Invalid(format!(
                 "the nominal model has joints {:?} but the calibrated model {:?}; they must \
@@ -194,11 +208,10 @@ impl Models {
                 calibrated.joint_kinds()
             )));
         }
-        let frame = ControllerFrame::new(&nominal, &calibrated)?;
         Ok(Models {
             nominal,
             calibrated,
-            frame,
+            frame: ControllerFrame::new(nominal, calibrated)?,
         })
     }
 }

@@ -46,8 +46,8 @@ impl Default for PoseRedefinitionSettings {
             tolerance_deg: 1e-5,
             max_iterations: 10,
             max_correction_mm: 5.0,
-            ik_tolerance_mm: 1e-9,
-            ik_tolerance_deg: 1e-10,
+            ik_tolerance_mm: 1e-8,
+            ik_tolerance_deg: 1e-8,
             ik_max_iterations: 200,
         }
     }

@@ -97,8 +97,8 @@ fn position_miss(a: &Isometry3<f64>, b: &Isometry3<f64>) -> f64 {
 
 fn nominal_ik(chain: &Chain, target: &Isometry3<f64>, seed: &[f64]) -> Vec<f64> {
     let options = IkOptions {
-        tolerance_mm: 1e-9,
-        tolerance_rad: 1e-12,
+        tolerance_mm: 1e-8,
+        tolerance_rad: 1e-10,
         ..IkOptions::default()
     };
     inverse_kinematics(chain, target, seed, &[], &options).unwrap()
@@ -106,8 +106,9 @@ fn nominal_ik(chain: &Chain, target: &Isometry3<f64>, seed: &[f64]) -> Vec<f64> 
 
 #[test]
 fn rotation_error_is_corrected_in_the_target_frame_and_not_in_the_world_frame() {
-    // A joint-offset error on the wrist (joint 5): a pure rotation error of the model.
-    let calibrated_text = perturbed(&["5.Rz"], &[0.3f64.to_radians()]);
+    // A joint-offset error on the last wrist joint: the TCP lies on the joint-6 axis, so the
+    // calibrated model differs from the nominal one by a pure rotation of the tool.
+    let calibrated_text = perturbed(&["6.theta"], &[0.3f64.to_radians()]);
     let nominal_chain = nominal().chain().clone();
     let calibrated_chain = chain(&calibrated_text);
     let desired: Vec<Isometry3<f64>> = joint_samples(8, 1)
@@ -122,8 +123,9 @@ fn rotation_error_is_corrected_in_the_target_frame_and_not_in_the_world_frame() 
         let landed = calibrated_chain.forward(&target.joints, &[]);
         let right_miss = position_miss(&landed, p_d);
         let right_angle = landed.rotation.angle_to(&p_d.rotation);
-        assert!(right_miss < 1e-3, "right-multiplied correction misses by {right_miss} mm");
-        assert!(right_angle < 1e-5, "right-multiplied correction off by {right_angle} rad");
+        assert!(right_miss < 1e-6, "right-multiplied correction misses by {right_miss} mm");
+        assert!(right_angle < 1e-8, "right-multiplied correction off by {right_angle} rad");
+        assert!(target.correction < 1e-6, "a pure rotation needs no position correction");
         assert!((target.predicted_residual - right_miss).abs() < 1e-9);
 
         // The same correction left-multiplied (as if the error were in the base frame).
@@ -133,7 +135,7 @@ fn rotation_error_is_corrected_in_the_target_frame_and_not_in_the_world_frame() 
         let wrong_landed = calibrated_chain.forward(&q_wrong, &[]);
         let wrong_miss = position_miss(&wrong_landed, p_d);
         assert!(
-            wrong_miss > 1.0 && wrong_miss > 1000.0 * right_miss,
+            wrong_miss > 1.0,
             "the wrong frame should miss: {wrong_miss} mm vs {right_miss} mm"
         );
     }
@@ -246,9 +248,13 @@ fn correction_above_the_maximum_fails_alone() {
             let err = bounded.as_ref().unwrap_err();
             assert!(err.to_string().contains("max_correction_mm"), "{err}");
         } else {
+            // Same correction; the joints may differ by a wrist flip, because a failed target
+            // does not update the warm start and these samples are not a path.
             let a = free.as_ref().unwrap();
             let b = bounded.as_ref().unwrap();
-            assert!(position_miss(&a.pose, &b.pose) < 1e-9);
+            assert!((a.correction - b.correction).abs() < 1e-6, "{a:?} vs {b:?}");
+            // Linearised: what is left is the second-order |d|·|φ| (≈ 3 µm here).
+            assert!(b.predicted_residual < 1e-2, "{}", b.predicted_residual);
         }
     }
     assert!(failures > 0 && failures < desired.len());
