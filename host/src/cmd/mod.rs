@@ -1,5 +1,6 @@
 //! One module per `robcal` subcommand.
 
 pub mod analyze;
+pub mod compensate;
 pub mod plugins;
 pub mod predict;
