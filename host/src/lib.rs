@@ -3,3 +3,12 @@
 
 pub mod cli;
 pub mod cmd;
+pub mod components;
+pub mod identify;
+pub mod job;
+pub mod journal;
+pub mod measurements;
+pub mod plan;
+pub mod report;
+pub mod run;
+pub mod units;

@@ -1,0 +1,401 @@
+//! Parameter identification (the paper's Eqs. 4–5): the least-squares problem handed to a
+//! solver plugin, the rigid registration that seeds the base link, and the results.
+
+use nalgebra::{DMatrix, Isometry3, Matrix3, Point3, Rotation3, Translation3, UnitQuaternion, Vector3};
+use robcal_sdk::kinematics::{Chain, ErrorParameter, StepKind, intrinsic_xyz_from_rotation};
+use robcal_sdk::{Evaluation, Problem};
+
+/// One point of an identification: model joints and what was measured.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Observation {
+    /// Model joint values (rad, or mm for prismatic joints).
+    pub joints: Vec<f64>,
+    /// Measured TCP position in the measuring frame (mm).
+    pub position: Point3<f64>,
+    /// Measured TCP orientation, where the device gives one.
+    pub orientation: Option<UnitQuaternion<f64>>,
+}
+
+/// The identification problem: residuals ΔP = M − P(q; δ) (Eq. 4) over all observations, and
+/// the Jacobian of Eq. 5 from the analytic kinematics. x is the vector of identified δ.
+pub struct IdentificationProblem<'a> {
+    chain: &'a Chain,
+    observations: &'a [Observation],
+    parameters: Vec<ErrorParameter>,
+    initial: Vec<f64>,
+    bounds: Vec<(f64, f64)>,
+    /// Weight of orientation residuals (mm per rad).
+    orientation_weight: f64,
+}
+
+impl<'a> IdentificationProblem<'a> {
+    /// A problem over `observations` for the identified parameters of `chain`, starting at
+    /// `initial` (δ, internal units), with per-parameter `bounds`.
+    pub fn new(
+        chain: &'a Chain,
+        observations: &'a [Observation],
+        initial: Vec<f64>,
+        bounds: Vec<(f64, f64)>,
+        orientation_weight: f64,
+    ) -> Self {
+        let parameters = chain.error_parameters();
+        debug_assert_eq!(parameters.len(), initial.len());
+        IdentificationProblem { chain, observations, parameters, initial, bounds, orientation_weight }
+    }
+
+    /// Number of residual rows the problem produces.
+    pub fn residual_count(&self) -> usize {
+        self.observations.iter().map(|o| if o.orientation.is_some() { 6 } else { 3 }).sum()
+    }
+
+    /// Residuals and Jacobian at δ, without the trait's error wrapping.
+    pub fn evaluate_at(&self, delta: &[f64]) -> Evaluation {
+        let m = self.residual_count();
+        let n = self.parameters.len();
+        let mut residuals = Vec::with_capacity(m);
+        let mut jacobian = DMatrix::zeros(m, n);
+        let mut row = 0;
+        for obs in self.observations {
+            let (pose, jac) = self.chain.parameter_jacobian(&obs.joints, delta);
+            let p = pose.translation.vector;
+            for axis in 0..3 {
+                residuals.push(obs.position[axis] - p[axis]);
+                for j in 0..n {
+                    jacobian[(row + axis, j)] = -jac[(axis, j)];
+                }
+            }
+            row += 3;
+            if let Some(measured) = obs.orientation {
+                let err = (measured * pose.rotation.inverse()).scaled_axis();
+                for axis in 0..3 {
+                    residuals.push(self.orientation_weight * err[axis]);
+                    for j in 0..n {
+                        jacobian[(row + axis, j)] = -self.orientation_weight * jac[(3 + axis, j)];
+                    }
+                }
+                row += 3;
+            }
+        }
+        Evaluation { residuals, jacobian }
+    }
+}
+
+impl Problem for IdentificationProblem<'_> {
+    fn parameter_names(&self) -> Vec<String> {
+        self.parameters.iter().map(|p| p.name.clone()).collect()
+    }
+
+    fn initial(&self) -> Vec<f64> {
+        self.initial.clone()
+    }
+
+    fn bounds(&self) -> Vec<(f64, f64)> {
+        self.bounds.clone()
+    }
+
+    fn evaluate(&mut self, x: &[f64]) -> robcal_sdk::Result<Evaluation> {
+        if x.len() != self.parameters.len() || x.iter().any(|v| !v.is_finite()) {
+            return Err(robcal_sdk::Error::Invalid(format!(
+                "solver asked for the residuals at a vector of {} values (expected {} finite values)",
+                x.len(),
+                self.parameters.len()
+            )));
+        }
+        Ok(self.evaluate_at(x))
+    }
+}
+
+/// Least-squares rigid registration (Kabsch/Horn, by SVD): the transform T minimising
+/// Σ‖to_i − T·from_i‖². Needs at least three non-collinear points.
+pub fn register(from: &[Point3<f64>], to: &[Point3<f64>]) -> Option<Isometry3<f64>> {
+    if from.len() != to.len() || from.len() < 3 {
+        return None;
+    }
+    let n = from.len() as f64;
+    let cf = from.iter().fold(Vector3::zeros(), |a, p| a + p.coords) / n;
+    let ct = to.iter().fold(Vector3::zeros(), |a, p| a + p.coords) / n;
+    let mut h = Matrix3::zeros();
+    for (f, t) in from.iter().zip(to) {
+        h += (f.coords - cf) * (t.coords - ct).transpose();
+    }
+    let svd = h.svd(true, true);
+    let (u, v_t) = (svd.u?, svd.v_t?);
+    // Rank < 2 means the points are collinear: the rotation about their line is undetermined.
+    let mut sorted = svd.singular_values.as_slice().to_vec();
+    sorted.sort_by(|a, b| b.total_cmp(a));
+    if sorted[1] <= 1e-9 * sorted[0].max(1e-300) {
+        return None;
+    }
+    let d = (v_t.transpose() * u.transpose()).determinant().signum();
+    let correction = Matrix3::from_diagonal(&Vector3::new(1.0, 1.0, d));
+    let r = v_t.transpose() * correction * u.transpose();
+    let rotation = UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(r));
+    let translation = ct - rotation * cf;
+    Some(Isometry3::from_parts(Translation3::from(translation), rotation))
+}
+
+/// Whether the chain's first link is a full base link `Tx Ty Tz Rx Ry Rz`, all identified.
+fn base_is_free(chain: &Chain) -> bool {
+    let Some(base) = chain.links.first() else { return false };
+    let kinds = [StepKind::Tx, StepKind::Ty, StepKind::Tz, StepKind::Rx, StepKind::Ry, StepKind::Rz];
+    base.joint.is_none()
+        && base.steps.len() == 6
+        && base.steps.iter().zip(kinds).all(|(s, k)| s.kind == k && s.identify)
+}
+
+/// Seeds the base link's δ from a rigid registration of the model's predicted TCP positions
+/// (at `delta`) onto the measured ones, so a robot standing anywhere in the measuring frame
+/// starts close. Returns `None` (δ unchanged) when the base is not a free 6-step link or the
+/// points do not determine a rotation.
+pub fn seed_base(chain: &Chain, observations: &[Observation], delta: &[f64]) -> Option<Vec<f64>> {
+    if !base_is_free(chain) {
+        return None;
+    }
+    let predicted: Vec<Point3<f64>> = observations
+        .iter()
+        .map(|o| Point3::from(chain.forward(&o.joints, delta).translation.vector))
+        .collect();
+    let measured: Vec<Point3<f64>> = observations.iter().map(|o| o.position).collect();
+    let registration = register(&predicted, &measured)?;
+    // New base = registration · current base; decompose into Tx Ty Tz Rx Ry Rz.
+    let base = &chain.links[0];
+    let value = |i: usize| base.steps[i].value + delta[i];
+    let current = Isometry3::from_parts(
+        Translation3::new(value(0), value(1), value(2)),
+        UnitQuaternion::from_axis_angle(&Vector3::x_axis(), value(3))
+            * UnitQuaternion::from_axis_angle(&Vector3::y_axis(), value(4))
+            * UnitQuaternion::from_axis_angle(&Vector3::z_axis(), value(5)),
+    );
+    let new = registration * current;
+    let angles = intrinsic_xyz_from_rotation(&new.rotation);
+    let t = new.translation.vector;
+    let mut seeded = delta.to_vec();
+    let target = [t.x, t.y, t.z, angles[0], angles[1], angles[2]];
+    for i in 0..6 {
+        seeded[i] = target[i] - base.steps[i].value;
+    }
+    Some(seeded)
+}
+
+/// Position errors |M − P| per observation for a chain at δ (mm).
+pub fn position_errors(chain: &Chain, delta: &[f64], observations: &[Observation]) -> Vec<f64> {
+    observations
+        .iter()
+        .map(|o| (o.position.coords - chain.forward(&o.joints, delta).translation.vector).norm())
+        .collect()
+}
+
+/// Eq. 8 of the paper: mean Ē and σ of the position errors, plus max and RMS (mm).
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct ErrorStats {
+    /// Number of points.
+    pub n: usize,
+    /// Mean error Ē (mm).
+    pub mean: f64,
+    /// Standard deviation σ of the error magnitudes (mm, population form as in Eq. 8).
+    pub std_dev: f64,
+    /// Largest error (mm).
+    pub max: f64,
+    /// Root mean square error (mm).
+    pub rms: f64,
+}
+
+impl ErrorStats {
+    /// The statistics of `errors` (mm); all zero for an empty slice.
+    pub fn of(errors: &[f64]) -> Self {
+        let n = errors.len();
+        if n == 0 {
+            return ErrorStats { n, mean: 0.0, std_dev: 0.0, max: 0.0, rms: 0.0 };
+        }
+        let nf = n as f64;
+        let mean = errors.iter().sum::<f64>() / nf;
+        let std_dev = (errors.iter().map(|e| (e - mean).powi(2)).sum::<f64>() / nf).sqrt();
+        let max = errors.iter().copied().fold(0.0, f64::max);
+        let rms = (errors.iter().map(|e| e * e).sum::<f64>() / nf).sqrt();
+        ErrorStats { n, mean, std_dev, max, rms }
+    }
+}
+
+/// Settings of a calibration.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CalibrationOptions {
+    /// Weight of orientation residuals (mm per rad), when orientation is measured.
+    pub orientation_weight: f64,
+    /// Seed the base link from a rigid registration before iterating.
+    pub seed_base: bool,
+}
+
+impl Default for CalibrationOptions {
+    fn default() -> Self {
+        CalibrationOptions { orientation_weight: 500.0, seed_base: true }
+    }
+}
+
+/// One identified parameter, in file units (mm or deg).
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct ParameterResult {
+    /// `<link>.<step>`.
+    pub name: String,
+    /// `mm` or `deg`.
+    pub unit: String,
+    /// Nominal value.
+    pub nominal: f64,
+    /// Identified error δ.
+    pub delta: f64,
+    /// Standard error of δ: σ̂·√diag((JᵀJ)⁺).
+    pub std_error: f64,
+    /// Whether δ is separately identifiable from the data (not in the Jacobian's null space).
+    pub identifiable: bool,
+    /// Whether δ ended on one of its bounds.
+    pub at_bound: bool,
+}
+
+/// What a calibration produced.
+#[derive(Debug, Clone)]
+pub struct Calibration {
+    /// δ at the solution (internal units, the chain's error-parameter order).
+    pub delta: Vec<f64>,
+    /// δ of the reference model: nominal with the base registered (zeros if not seeded).
+    pub reference_delta: Vec<f64>,
+    /// The solver's answer.
+    pub solution: robcal_sdk::Solution,
+    /// Per-parameter results.
+    pub parameters: Vec<ParameterResult>,
+    /// Identifiability of the data at the solution.
+    pub identifiability: robcal_sdk::kinematics::identifiability::Identifiability,
+    /// Eq. 8 on the fitted data for the reference model.
+    pub before: ErrorStats,
+    /// Eq. 8 on the fitted data for the calibrated model.
+    pub after: ErrorStats,
+    /// σ̂ = √(‖r‖²/(m − rank)): the residual standard deviation (mm).
+    pub sigma: f64,
+}
+
+/// Identifies the model's error parameters from `observations` with `solver`.
+pub fn calibrate(
+    model: &robcal_sdk::model::RobotModelFile,
+    observations: &[Observation],
+    solver: &mut dyn robcal_sdk::Solver,
+    options: &CalibrationOptions,
+) -> anyhow::Result<Calibration> {
+    let chain = model.chain();
+    let parameters = chain.error_parameters();
+    let n = parameters.len();
+    if n == 0 {
+        anyhow::bail!("model `{}` marks no error parameter to identify", model.name());
+    }
+    let zeros = vec![0.0; n];
+    let reference_delta = if options.seed_base {
+        seed_base(chain, observations, &zeros).unwrap_or_else(|| zeros.clone())
+    } else {
+        zeros.clone()
+    };
+    let bounds = model.bounds();
+    let mut problem =
+        IdentificationProblem::new(chain, observations, reference_delta.clone(), bounds.clone(), options.orientation_weight);
+    if problem.residual_count() < 1 {
+        anyhow::bail!("no observations to identify from");
+    }
+    let solution = solver.solve(&mut problem).map_err(|e| anyhow::anyhow!("solver failed: {e}"))?;
+    if solution.x.len() != n || solution.x.iter().any(|v| !v.is_finite()) {
+        anyhow::bail!(
+            "the solver returned {} values (expected {n} finite values): refusing its answer",
+            solution.x.len()
+        );
+    }
+    let delta = solution.x.clone();
+    let eval = problem.evaluate_at(&delta);
+    let names: Vec<String> = parameters.iter().map(|p| p.name.clone()).collect();
+    let identifiability = robcal_sdk::kinematics::identifiability::analyze(&eval.jacobian, &names);
+    let (std_errors, sigma) = standard_errors(&eval);
+    let results = parameters
+        .iter()
+        .enumerate()
+        .map(|(i, p)| {
+            let scale = if p.kind.is_rotation() { 180.0 / std::f64::consts::PI } else { 1.0 };
+            let (lo, hi) = bounds.get(i).copied().unwrap_or((f64::NEG_INFINITY, f64::INFINITY));
+            let tol = 1e-9 * (1.0 + delta[i].abs());
+            ParameterResult {
+                name: p.name.clone(),
+                unit: if p.kind.is_rotation() { "deg".into() } else { "mm".into() },
+                nominal: p.nominal * scale,
+                delta: delta[i] * scale,
+                std_error: std_errors[i] * scale,
+                identifiable: !identifiability.unidentifiable.contains(&p.name),
+                at_bound: solution.active_bounds.contains(&i) || (delta[i] - lo).abs() <= tol || (hi - delta[i]).abs() <= tol,
+            }
+        })
+        .collect();
+    Ok(Calibration {
+        before: ErrorStats::of(&position_errors(chain, &reference_delta, observations)),
+        after: ErrorStats::of(&position_errors(chain, &delta, observations)),
+        delta,
+        reference_delta,
+        solution,
+        parameters: results,
+        identifiability,
+        sigma,
+    })
+}
+
+/// Standard errors σ̂·√diag((JᵀJ)⁺) with σ̂² = ‖r‖²/(m − rank); returns them and σ̂.
+fn standard_errors(eval: &Evaluation) -> (Vec<f64>, f64) {
+    let j = &eval.jacobian;
+    let (m, n) = j.shape();
+    let svd = j.clone().svd(false, true);
+    let smax = svd.singular_values.max();
+    let tol = smax * (m.max(n) as f64) * f64::EPSILON * 1e3;
+    let rank = svd.singular_values.iter().filter(|s| **s > tol).count();
+    let rss: f64 = eval.residuals.iter().map(|r| r * r).sum();
+    let dof = m.saturating_sub(rank).max(1) as f64;
+    let sigma = (rss / dof).sqrt();
+    let v_t = svd.v_t.expect("requested V^T");
+    let mut out = vec![0.0; n];
+    for (k, s) in svd.singular_values.iter().enumerate() {
+        if *s > tol {
+            for (i, o) in out.iter_mut().enumerate() {
+                *o += (v_t[(k, i)] / s).powi(2);
+            }
+        }
+    }
+    (out.into_iter().map(|d| sigma * d.sqrt()).collect(), sigma)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn registration_recovers_a_rigid_transform() {
+        let truth = Isometry3::from_parts(
+            Translation3::new(2000.0, -300.0, 150.0),
+            UnitQuaternion::from_euler_angles(0.1, -0.2, 0.785),
+        );
+        let from: Vec<Point3<f64>> = (0..10)
+            .map(|i| {
+                let f = i as f64;
+                Point3::new(f * 13.0, (f * 1.7).sin() * 200.0, (f * 0.3).cos() * 100.0)
+            })
+            .collect();
+        let to: Vec<Point3<f64>> = from.iter().map(|p| truth * p).collect();
+        let found = register(&from, &to).unwrap();
+        assert!((found.translation.vector - truth.translation.vector).norm() < 1e-9);
+        assert!(found.rotation.angle_to(&truth.rotation) < 1e-12);
+    }
+
+    #[test]
+    fn registration_refuses_collinear_points() {
+        let from: Vec<Point3<f64>> = (0..5).map(|i| Point3::new(i as f64, 0.0, 0.0)).collect();
+        assert!(register(&from, &from).is_none());
+        assert!(register(&from[..2], &from[..2]).is_none());
+    }
+
+    #[test]
+    fn error_stats_follow_eq8() {
+        let s = ErrorStats::of(&[1.0, 2.0, 3.0]);
+        assert_eq!(s.n, 3);
+        assert!((s.mean - 2.0).abs() < 1e-15);
+        assert!((s.std_dev - (2.0f64 / 3.0).sqrt()).abs() < 1e-15);
+        assert_eq!(s.max, 3.0);
+    }
+}

@@ -1,0 +1,279 @@
+//! Job files (`configs/jobs/*.toml`): which plugins play robot model, controller, device,
+//! solver and compensator, the calibration volumes, validation and output.
+//!
+//! Unknown keys, missing sections and wrong types are rejected with the file, line and the
+//! expected form (serde's `deny_unknown_fields` plus toml's spans).
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, bail};
+use serde::Deserialize;
+
+/// A parsed job file.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Job {
+    /// General settings.
+    pub job: JobSection,
+    /// The robot-model component.
+    pub robot: ComponentSection,
+    /// The controller component.
+    pub controller: ComponentSection,
+    /// The measuring-device component.
+    pub device: ComponentSection,
+    /// The solver component.
+    pub solver: ComponentSection,
+    /// The compensator component (used by the validation step).
+    pub compensator: Option<ComponentSection>,
+    /// How the calibration points are planned.
+    #[serde(default)]
+    pub plan: PlanSection,
+    /// The calibration volumes (Figs. 8–9), at least one.
+    #[serde(rename = "volume")]
+    pub volumes: Vec<Volume>,
+    /// The validation step: compensated targets sent to the robot and measured.
+    pub validation: Option<ValidationSection>,
+    /// Where the job file was read from (not part of the file).
+    #[serde(skip)]
+    pub path: PathBuf,
+}
+
+/// `[job]`.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct JobSection {
+    /// A name for reports.
+    pub name: String,
+    /// Output folder, relative to the working directory.
+    pub output: PathBuf,
+    /// Extra folders searched for plugins, relative to the job file.
+    #[serde(default)]
+    pub plugin_dirs: Vec<PathBuf>,
+    /// Seed for the planner's random choices (held-out and validation points).
+    #[serde(default)]
+    pub seed: u64,
+}
+
+/// A component section: `plugin = "<component name>"` and its settings table.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ComponentSection {
+    /// The component's name as its plugin registers it.
+    pub plugin: String,
+    /// The component's own settings, passed to the plugin as TOML text.
+    #[serde(default)]
+    pub settings: toml::Table,
+}
+
+impl ComponentSection {
+    /// The settings table as TOML text for the plugin.
+    pub fn settings_text(&self) -> String {
+        toml::to_string(&self.settings).unwrap_or_default()
+    }
+}
+
+/// `[plan]`.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PlanSection {
+    /// TCP orientation for every point unless a volume sets its own (deg, fixed-axis XYZ).
+    #[serde(default = "default_orientation")]
+    pub orientation: [f64; 3],
+    /// Per-point random tilt of the orientation about the nominal one (deg, 0 = fixed).
+    #[serde(default)]
+    pub orientation_spread: f64,
+    /// Held-out evaluation points per volume, random inside the cube.
+    #[serde(default = "default_held_out")]
+    pub held_out: usize,
+    /// IK seed (model joints, deg / mm); the nominal zero pose when absent.
+    pub ik_seed: Option<Vec<f64>>,
+    /// Position weight of orientation residuals when the device measures orientation (mm/rad).
+    #[serde(default = "default_orientation_weight")]
+    pub orientation_weight: f64,
+}
+
+impl Default for PlanSection {
+    fn default() -> Self {
+        PlanSection {
+            orientation: default_orientation(),
+            orientation_spread: 0.0,
+            held_out: default_held_out(),
+            ik_seed: None,
+            orientation_weight: default_orientation_weight(),
+        }
+    }
+}
+
+fn default_orientation() -> [f64; 3] {
+    [0.0, 90.0, 0.0]
+}
+fn default_held_out() -> usize {
+    10
+}
+fn default_orientation_weight() -> f64 {
+    500.0
+}
+
+/// How points are laid out on a cube.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum CubePattern {
+    /// 3×3×3 grid: corners, edge midpoints, face centres and the centre (27 points).
+    Grid27,
+    /// The 12 edge midpoints.
+    Edges12,
+}
+
+/// `[[volume]]`: a cubic calibration region.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Volume {
+    /// Region name, used in reports and the measurement file's `region` column.
+    pub name: String,
+    /// Cube centre in the robot's nominal base frame (mm).
+    pub center: [f64; 3],
+    /// Cube side (mm).
+    pub side: f64,
+    /// 27 (3×3×3 grid) or 12 (edge midpoints).
+    pub points: usize,
+    /// TCP orientation for this volume (deg, fixed-axis XYZ); the plan's when absent.
+    pub orientation: Option<[f64; 3]>,
+}
+
+impl Volume {
+    /// The point pattern, from `points`.
+    pub fn pattern(&self) -> anyhow::Result<CubePattern> {
+        match self.points {
+            27 => Ok(CubePattern::Grid27),
+            12 => Ok(CubePattern::Edges12),
+            n => bail!(
+                "volume `{}`: points = {n}; expected 27 (3×3×3 grid) or 12 (edge midpoints)",
+                self.name
+            ),
+        }
+    }
+}
+
+/// `[validation]`.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ValidationSection {
+    /// Validation targets per volume, random inside the cube.
+    #[serde(default = "default_validation_points")]
+    pub points: usize,
+    /// Also run the iterated compensation and compare.
+    #[serde(default = "default_true")]
+    pub iterate: bool,
+}
+
+fn default_validation_points() -> usize {
+    10
+}
+fn default_true() -> bool {
+    true
+}
+
+impl Job {
+    /// Reads and validates a job file.
+    pub fn read(path: &Path) -> anyhow::Result<Job> {
+        let text = std::fs::read_to_string(path)
+            .with_context(|| format!("cannot read job file {}", path.display()))?;
+        Self::parse(&text, path)
+    }
+
+    /// Parses and validates job text; `path` names the file in errors.
+    pub fn parse(text: &str, path: &Path) -> anyhow::Result<Job> {
+        let mut job: Job = toml::from_str(text)
+            .map_err(|e| anyhow::anyhow!("{}: {}", path.display(), e.to_string().trim_end()))?;
+        job.path = path.to_path_buf();
+        job.validate()
+            .map_err(|e| anyhow::anyhow!("{}: {e:#}", path.display()))?;
+        Ok(job)
+    }
+
+    fn validate(&self) -> anyhow::Result<()> {
+        if self.volumes.is_empty() {
+            bail!("no [[volume]]: a job needs at least one calibration volume");
+        }
+        let mut names = std::collections::HashSet::new();
+        for v in &self.volumes {
+            v.pattern()?;
+            if !(v.side.is_finite() && v.side > 0.0) {
+                bail!("volume `{}`: side = {}; expected a positive length in mm", v.name, v.side);
+            }
+            if !names.insert(v.name.as_str()) {
+                bail!("volume `{}` appears twice; volume names must be unique", v.name);
+            }
+        }
+        if !(self.plan.orientation_weight.is_finite() && self.plan.orientation_weight > 0.0) {
+            bail!("[plan] orientation_weight must be a positive number (mm per rad)");
+        }
+        Ok(())
+    }
+
+    /// Plugin folders named by the job, resolved against the job file's folder.
+    pub fn plugin_dirs(&self) -> Vec<PathBuf> {
+        let base = self.path.parent().unwrap_or(Path::new("."));
+        self.job.plugin_dirs.iter().map(|d| base.join(d)).collect()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const MINIMAL: &str = r#"
+[job]
+name = "t"
+output = "out/t"
+
+[robot]
+plugin = "irb2000"
+
+[controller]
+plugin = "virtual-controller"
+settings = { seed = 3 }
+
+[device]
+plugin = "virtual-arm"
+
+[solver]
+plugin = "lm"
+
+[[volume]]
+name = "a"
+center = [1000.0, 0.0, 1000.0]
+side = 400.0
+points = 27
+"#;
+
+    #[test]
+    fn parses_a_minimal_job() {
+        let job = Job::parse(MINIMAL, Path::new("job.toml")).unwrap();
+        assert_eq!(job.volumes.len(), 1);
+        assert_eq!(job.controller.settings_text().trim(), "seed = 3");
+        assert_eq!(job.plan.held_out, 10);
+    }
+
+    #[test]
+    fn typo_is_rejected_with_line() {
+        let text = MINIMAL.replace("side = 400.0", "sied = 400.0");
+        let err = Job::parse(&text, Path::new("job.toml")).unwrap_err().to_string();
+        assert!(err.contains("job.toml"), "{err}");
+        assert!(err.contains("line 22"), "{err}");
+        assert!(err.contains("sied"), "{err}");
+    }
+
+    #[test]
+    fn wrong_type_and_missing_section_are_rejected() {
+        let text = MINIMAL.replace("side = 400.0", "side = \"big\"");
+        let err = Job::parse(&text, Path::new("job.toml")).unwrap_err().to_string();
+        assert!(err.contains("line 22") && err.contains("side"), "{err}");
+        let text = MINIMAL.replace("[solver]\nplugin = \"lm\"", "");
+        let err = Job::parse(&text, Path::new("job.toml")).unwrap_err().to_string();
+        assert!(err.contains("solver"), "{err}");
+        let text = MINIMAL.replace("points = 27", "points = 8");
+        let err = Job::parse(&text, Path::new("job.toml")).unwrap_err().to_string();
+        assert!(err.contains("expected 27") && err.contains("`a`"), "{err}");
+    }
+}

@@ -1,0 +1,204 @@
+//! The acquisition journal: an append-only JSON-lines file, one line per acquired point,
+//! flushed to disk (fsync) before the robot moves again, so a killed run can be resumed
+//! without losing or repeating a point.
+//!
+//! The first line identifies the job and a hash of its plan; `--resume` refuses a journal
+//! written for another plan. A last line cut short by a crash is discarded on resume.
+
+use std::fs::{File, OpenOptions};
+use std::io::{BufRead, BufReader, Seek, SeekFrom, Write};
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, bail};
+use serde::{Deserialize, Serialize};
+
+/// The journal's first line.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct JournalHeader {
+    /// Format version.
+    pub robcal_journal: u32,
+    /// The job's name.
+    pub job: String,
+    /// SHA-256 of the plan (targets and roles), hex.
+    pub plan: String,
+}
+
+/// One acquired point.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct JournalEntry {
+    /// Index of the point in the acquisition order.
+    pub index: usize,
+    /// Region (volume) name.
+    pub region: String,
+    /// What the point is for: `calibration`, `held-out`, `validation-nominal`,
+    /// `validation-compensated`, `validation-iterated`.
+    pub role: String,
+    /// Joint values the controller reported (deg, mm for prismatic joints).
+    pub joints: Vec<f64>,
+    /// TCP position the controller reported (mm), when it reports one.
+    pub controller_tcp: Option<[f64; 3]>,
+    /// Measured TCP position in the device frame (mm).
+    pub measured: [f64; 3],
+    /// Measured orientation (deg, fixed-axis XYZ), when the device gives one.
+    pub orientation: Option<[f64; 3]>,
+    /// Seconds since the Unix epoch when the point was recorded.
+    pub time: f64,
+}
+
+/// An open journal.
+#[derive(Debug)]
+pub struct Journal {
+    path: PathBuf,
+    file: File,
+    entries: Vec<JournalEntry>,
+}
+
+impl Journal {
+    /// Starts a new journal at `path`; refuses to overwrite an existing one.
+    pub fn create(path: &Path, header: &JournalHeader) -> anyhow::Result<Journal> {
+        let mut file = OpenOptions::new().write(true).create_new(true).open(path).with_context(|| {
+            format!(
+                "cannot create journal {} (if a previous run was interrupted, continue it with --resume, or remove the output folder)",
+                path.display()
+            )
+        })?;
+        writeln!(file, "{}", serde_json::to_string(header)?)?;
+        file.sync_all().with_context(|| format!("cannot sync {}", path.display()))?;
+        Ok(Journal { path: path.to_path_buf(), file, entries: Vec::new() })
+    }
+
+    /// Opens an existing journal to continue it; its header must match `header`.
+    pub fn resume(path: &Path, header: &JournalHeader) -> anyhow::Result<Journal> {
+        let file = File::open(path)
+            .with_context(|| format!("cannot open journal {} to resume", path.display()))?;
+        let mut reader = BufReader::new(file);
+        let mut entries = Vec::new();
+        let mut good_len: u64 = 0;
+        let mut line = String::new();
+        let mut line_no = 0;
+        loop {
+            line.clear();
+            let read = reader.read_line(&mut line)?;
+            if read == 0 {
+                break;
+            }
+            line_no += 1;
+            if !line.ends_with('\n') {
+                // Cut short by a crash: never completed, so never counted as acquired.
+                tracing::warn!("{}:{line_no}: discarding an incomplete last line", path.display());
+                break;
+            }
+            if line_no == 1 {
+                let found: JournalHeader = serde_json::from_str(&line)
+                    .with_context(|| format!("{}:1: not a robcal journal header", path.display()))?;
+                if &found != header {
+                    bail!(
+                        "{}: the journal was written for another plan (job `{}`, plan {}); this job's plan is {}",
+                        path.display(),
+                        found.job,
+                        found.plan,
+                        header.plan
+                    );
+                }
+            } else {
+                let entry: JournalEntry = serde_json::from_str(&line)
+                    .with_context(|| format!("{}:{line_no}: not a journal entry", path.display()))?;
+                entries.push(entry);
+            }
+            good_len += read as u64;
+        }
+        if line_no == 0 {
+            bail!("{}: empty journal, nothing to resume", path.display());
+        }
+        let mut file = OpenOptions::new().write(true).open(path)?;
+        file.set_len(good_len)?;
+        file.seek(SeekFrom::End(0))?;
+        file.sync_all()?;
+        Ok(Journal { path: path.to_path_buf(), file, entries })
+    }
+
+    /// Appends a point and makes it durable before returning.
+    pub fn append(&mut self, entry: JournalEntry) -> anyhow::Result<()> {
+        let line = serde_json::to_string(&entry)? + "\n";
+        self.file
+            .write_all(line.as_bytes())
+            .and_then(|()| self.file.sync_data())
+            .with_context(|| format!("cannot write journal {}", self.path.display()))?;
+        self.entries.push(entry);
+        Ok(())
+    }
+
+    /// The recorded entry for (role, index), if any.
+    pub fn find(&self, role: &str, index: usize) -> Option<&JournalEntry> {
+        self.entries.iter().find(|e| e.index == index && e.role == role)
+    }
+
+    /// All entries, in the order recorded.
+    pub fn entries(&self) -> &[JournalEntry] {
+        &self.entries
+    }
+
+    /// Where the journal is.
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+}
+
+/// Seconds since the Unix epoch, now.
+pub fn now() -> f64 {
+    std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0.0, |d| d.as_secs_f64())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn header() -> JournalHeader {
+        JournalHeader { robcal_journal: 1, job: "j".into(), plan: "abc".into() }
+    }
+
+    fn entry(index: usize) -> JournalEntry {
+        JournalEntry {
+            index,
+            region: "a".into(),
+            role: "calibration".into(),
+            joints: vec![1.0, 2.0],
+            controller_tcp: None,
+            measured: [1.0, 2.0, 3.0],
+            orientation: None,
+            time: 0.0,
+        }
+    }
+
+    #[test]
+    fn resume_keeps_points_and_drops_a_torn_line() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("journal.jsonl");
+        let mut j = Journal::create(&path, &header()).unwrap();
+        j.append(entry(0)).unwrap();
+        j.append(entry(1)).unwrap();
+        drop(j);
+        let before = std::fs::read(&path).unwrap();
+        // A crash in the middle of writing the third line.
+        std::fs::OpenOptions::new().append(true).open(&path).unwrap().write_all(b"{\"index\":2,\"reg").unwrap();
+        let mut j = Journal::resume(&path, &header()).unwrap();
+        assert_eq!(j.entries().len(), 2);
+        assert!(j.find("calibration", 1).is_some() && j.find("calibration", 2).is_none());
+        j.append(entry(2)).unwrap();
+        let after = std::fs::read(&path).unwrap();
+        assert_eq!(&after[..before.len()], &before[..]);
+        assert!(Journal::create(&path, &header()).is_err());
+    }
+
+    #[test]
+    fn resume_refuses_another_plan() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("journal.jsonl");
+        Journal::create(&path, &header()).unwrap();
+        let other = JournalHeader { plan: "def".into(), ..header() };
+        let err = Journal::resume(&path, &other).unwrap_err().to_string();
+        assert!(err.contains("another plan"), "{err}");
+    }
+}

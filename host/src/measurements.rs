@@ -1,0 +1,282 @@
+//! Measurement files: CSV with a header, one acquired point per row.
+//!
+//! Columns: `q1..qN` (controller joint values, deg; mm for a prismatic joint), `x,y,z` (TCP
+//! measured in the device frame, mm); optional `region` (text), `tcp_x,tcp_y,tcp_z`
+//! (controller-reported TCP, mm) and `rx,ry,rz` (measured orientation, deg, fixed-axis XYZ).
+//! Any other column is an error: a typo'd header must not silently drop data.
+
+use std::io::{Read, Write};
+use std::path::Path;
+
+use anyhow::{Context, bail};
+use nalgebra::{Point3, Vector3};
+
+/// One measured point.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MeasuredPoint {
+    /// Controller joint values as in the file (deg, or mm for prismatic joints).
+    pub joints: Vec<f64>,
+    /// Measured TCP position in the device frame (mm).
+    pub position: Point3<f64>,
+    /// The calibration region the point belongs to, if any.
+    pub region: Option<String>,
+    /// The TCP position the controller reported (mm, controller base frame).
+    pub controller_tcp: Option<Point3<f64>>,
+    /// Measured orientation (deg, fixed-axis XYZ: R = Rz·Ry·Rx).
+    pub orientation: Option<Vector3<f64>>,
+}
+
+/// A measurement file in memory.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct MeasurementSet {
+    /// The points, in file order.
+    pub points: Vec<MeasuredPoint>,
+}
+
+/// Column layout found in a header.
+struct Columns {
+    joints: Vec<usize>,
+    xyz: [usize; 3],
+    region: Option<usize>,
+    tcp: Option<[usize; 3]>,
+    rpy: Option<[usize; 3]>,
+}
+
+impl MeasurementSet {
+    /// Reads a measurement file; `joint_count` is the robot's number of joints.
+    pub fn read(path: &Path, joint_count: usize) -> anyhow::Result<Self> {
+        let file = std::fs::File::open(path)
+            .with_context(|| format!("cannot open measurement file {}", path.display()))?;
+        Self::from_reader(file, &path.display().to_string(), joint_count)
+    }
+
+    /// Reads CSV from any reader; `source` names it in errors.
+    pub fn from_reader(reader: impl Read, source: &str, joint_count: usize) -> anyhow::Result<Self> {
+        let mut csv = csv::ReaderBuilder::new()
+            .trim(csv::Trim::All)
+            .comment(Some(b'#'))
+            .from_reader(reader);
+        let header = csv
+            .headers()
+            .with_context(|| format!("{source}:1: cannot read the CSV header"))?
+            .clone();
+        let columns = Columns::find(&header, source, joint_count)?;
+        let mut points = Vec::new();
+        for record in csv.records() {
+            let record = record.map_err(|e| csv_error(source, &e))?;
+            let line = record.position().map_or(0, |p| p.line());
+            points.push(columns.parse(&record, source, line)?);
+        }
+        if points.is_empty() {
+            bail!("{source}: no data rows after the header");
+        }
+        Ok(MeasurementSet { points })
+    }
+
+    /// Writes the set as CSV with the columns this set uses.
+    pub fn write(&self, path: &Path) -> anyhow::Result<()> {
+        let mut file = std::fs::File::create(path)
+            .with_context(|| format!("cannot create {}", path.display()))?;
+        self.to_writer(&mut file)
+            .with_context(|| format!("cannot write {}", path.display()))?;
+        file.sync_all()
+            .with_context(|| format!("cannot sync {}", path.display()))
+    }
+
+    /// Writes CSV to any writer.
+    pub fn to_writer(&self, writer: impl Write) -> anyhow::Result<()> {
+        let n = self.points.first().map_or(0, |p| p.joints.len());
+        let has_region = self.points.iter().any(|p| p.region.is_some());
+        let has_tcp = self.points.iter().all(|p| p.controller_tcp.is_some()) && !self.points.is_empty();
+        let has_rpy = self.points.iter().all(|p| p.orientation.is_some()) && !self.points.is_empty();
+        let mut csv = csv::Writer::from_writer(writer);
+        let mut header: Vec<String> = (1..=n).map(|i| format!("q{i}")).collect();
+        header.extend(["x", "y", "z"].map(String::from));
+        if has_tcp {
+            header.extend(["tcp_x", "tcp_y", "tcp_z"].map(String::from));
+        }
+        if has_rpy {
+            header.extend(["rx", "ry", "rz"].map(String::from));
+        }
+        if has_region {
+            header.push("region".into());
+        }
+        csv.write_record(&header)?;
+        for p in &self.points {
+            let mut row: Vec<String> = p.joints.iter().map(|v| format_number(*v)).collect();
+            row.extend(p.position.iter().map(|v| format_number(*v)));
+            if let (true, Some(t)) = (has_tcp, p.controller_tcp) {
+                row.extend(t.iter().map(|v| format_number(*v)));
+            }
+            if let (true, Some(o)) = (has_rpy, p.orientation) {
+                row.extend(o.iter().map(|v| format_number(*v)));
+            }
+            if has_region {
+                row.push(p.region.clone().unwrap_or_default());
+            }
+            csv.write_record(&row)?;
+        }
+        csv.flush()?;
+        Ok(())
+    }
+
+    /// The distinct regions in order of first appearance (points without one are left out).
+    pub fn regions(&self) -> Vec<String> {
+        let mut out: Vec<String> = Vec::new();
+        for p in &self.points {
+            if let Some(r) = &p.region {
+                if !out.contains(r) {
+                    out.push(r.clone());
+                }
+            }
+        }
+        out
+    }
+}
+
+/// Formats a number so it reads back exactly (shortest round-trip representation).
+pub fn format_number(v: f64) -> String {
+    format!("{v}")
+}
+
+fn csv_error(source: &str, e: &csv::Error) -> anyhow::Error {
+    match e.position() {
+        Some(p) => anyhow::anyhow!("{source}:{}: {e}", p.line()),
+        None => anyhow::anyhow!("{source}: {e}"),
+    }
+}
+
+impl Columns {
+    fn find(header: &csv::StringRecord, source: &str, joint_count: usize) -> anyhow::Result<Self> {
+        let index = |name: &str| header.iter().position(|h| h == name);
+        let mut joints = Vec::with_capacity(joint_count);
+        for i in 1..=joint_count {
+            match index(&format!("q{i}")) {
+                Some(c) => joints.push(c),
+                None => bail!(
+                    "{source}:1: missing column `q{i}`: the robot has {joint_count} joints, so the header needs q1..q{joint_count}"
+                ),
+            }
+        }
+        let triple = |names: [&str; 3]| -> anyhow::Result<Option<[usize; 3]>> {
+            let found = names.map(index);
+            match found {
+                [Some(a), Some(b), Some(c)] => Ok(Some([a, b, c])),
+                [None, None, None] => Ok(None),
+                _ => bail!(
+                    "{source}:1: columns {} must come together; found only some of them",
+                    names.join(", ")
+                ),
+            }
+        };
+        let Some(xyz) = triple(["x", "y", "z"])? else {
+            bail!("{source}:1: missing columns `x,y,z` (the measured TCP position, mm)");
+        };
+        let tcp = triple(["tcp_x", "tcp_y", "tcp_z"])?;
+        let rpy = triple(["rx", "ry", "rz"])?;
+        let region = index("region");
+        for (col, name) in header.iter().enumerate() {
+            let known = joints.contains(&col)
+                || xyz.contains(&col)
+                || region == Some(col)
+                || tcp.is_some_and(|t| t.contains(&col))
+                || rpy.is_some_and(|t| t.contains(&col));
+            if !known {
+                let hint = if name.starts_with('q') {
+                    format!(" (the robot has {joint_count} joints)")
+                } else {
+                    String::new()
+                };
+                bail!(
+                    "{source}:1:{}: unknown column `{name}`{hint}; expected q1..q{joint_count}, x, y, z and optionally region, tcp_x, tcp_y, tcp_z, rx, ry, rz",
+                    col + 1
+                );
+            }
+        }
+        Ok(Columns { joints, xyz, region, tcp, rpy })
+    }
+
+    fn parse(&self, record: &csv::StringRecord, source: &str, line: u64) -> anyhow::Result<MeasuredPoint> {
+        let number = |col: usize, name: &str| -> anyhow::Result<f64> {
+            let Some(text) = record.get(col) else {
+                bail!("{source}:{line}:{}: missing value for `{name}`", col + 1);
+            };
+            let value: f64 = text.parse().map_err(|_| {
+                anyhow::anyhow!("{source}:{line}:{}: `{name}` is `{text}`, expected a number", col + 1)
+            })?;
+            if !value.is_finite() {
+                bail!("{source}:{line}:{}: `{name}` is `{text}`, expected a finite number", col + 1);
+            }
+            Ok(value)
+        };
+        let joints = self
+            .joints
+            .iter()
+            .enumerate()
+            .map(|(i, &c)| number(c, &format!("q{}", i + 1)))
+            .collect::<anyhow::Result<Vec<f64>>>()?;
+        let point = |cols: [usize; 3], names: [&str; 3]| -> anyhow::Result<[f64; 3]> {
+            Ok([number(cols[0], names[0])?, number(cols[1], names[1])?, number(cols[2], names[2])?])
+        };
+        let xyz = point(self.xyz, ["x", "y", "z"])?;
+        let controller_tcp = match self.tcp {
+            Some(c) => Some(Point3::from(point(c, ["tcp_x", "tcp_y", "tcp_z"])?)),
+            None => None,
+        };
+        let orientation = match self.rpy {
+            Some(c) => Some(Vector3::from(point(c, ["rx", "ry", "rz"])?)),
+            None => None,
+        };
+        let region = self
+            .region
+            .and_then(|c| record.get(c))
+            .filter(|r| !r.is_empty())
+            .map(String::from);
+        Ok(MeasuredPoint { joints, position: Point3::from(xyz), region, controller_tcp, orientation })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn read(text: &str) -> anyhow::Result<MeasurementSet> {
+        MeasurementSet::from_reader(text.as_bytes(), "m.csv", 2)
+    }
+
+    #[test]
+    fn reads_all_columns_and_round_trips() {
+        let set = read("q1,q2,x,y,z,tcp_x,tcp_y,tcp_z,rx,ry,rz,region\n1,2,3,4,5,6,7,8,9,10,11,A\n0.5,-1,0,0,0,1,1,1,0,0,0,B\n").unwrap();
+        assert_eq!(set.points.len(), 2);
+        assert_eq!(set.points[0].joints, vec![1.0, 2.0]);
+        assert_eq!(set.points[1].region.as_deref(), Some("B"));
+        assert_eq!(set.regions(), vec!["A", "B"]);
+        let mut out = Vec::new();
+        set.to_writer(&mut out).unwrap();
+        let again = read(std::str::from_utf8(&out).unwrap()).unwrap();
+        assert_eq!(again, set);
+    }
+
+    #[test]
+    fn rejects_bad_rows_with_line_and_column() {
+        let err = read("q1,q2,x,y,z\n1,2,3,4,5\n1,abc,3,4,5\n").unwrap_err().to_string();
+        assert!(err.contains("m.csv:3:2"), "{err}");
+        assert!(err.contains("expected a number"), "{err}");
+        let err = read("q1,q2,x,y,z\n1,2,3,NaN,5\n").unwrap_err().to_string();
+        assert!(err.contains("m.csv:2:4") && err.contains("finite"), "{err}");
+        let err = read("q1,q2,x,y,z\n1,2,3,4\n").unwrap_err().to_string();
+        assert!(err.contains("m.csv:2"), "{err}");
+    }
+
+    #[test]
+    fn rejects_wrong_joint_count_and_unknown_columns() {
+        let err = read("q1,x,y,z\n1,3,4,5\n").unwrap_err().to_string();
+        assert!(err.contains("missing column `q2`"), "{err}");
+        let err = read("q1,q2,q3,x,y,z\n1,2,3,3,4,5\n").unwrap_err().to_string();
+        assert!(err.contains("m.csv:1:3") && err.contains("unknown column `q3`"), "{err}");
+        let err = read("q1,q2,x,y,z,tcp_x\n1,2,3,4,5,6\n").unwrap_err().to_string();
+        assert!(err.contains("must come together"), "{err}");
+        let err = read("q1,q2,x,y,z\n").unwrap_err().to_string();
+        assert!(err.contains("no data rows"), "{err}");
+    }
+}

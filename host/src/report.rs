@@ -1,0 +1,199 @@
+//! The JSON report of a run (`report.json`) and the per-region table (Fig. 10 as text).
+//! Every field is documented in the README; units are mm and deg.
+
+use serde::{Deserialize, Serialize};
+use sha2::{Digest, Sha256};
+
+use crate::identify::{Calibration, ErrorStats, ParameterResult};
+use crate::job::Job;
+use robcal_sdk::kinematics::identifiability::Identifiability;
+use robcal_sdk::model::RobotModelFile;
+
+/// Everything a run found.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct Report {
+    /// What was run.
+    pub job: JobInfo,
+    /// Per calibration region: calibrated on its points, evaluated on its held-out points.
+    pub regions: Vec<RegionResult>,
+    /// The calibration over all regions' calibration points (the written `calibrated.toml`).
+    pub calibration: CalibrationSummary,
+    /// Validation targets per region, uncompensated and compensated.
+    pub validation: Vec<ValidationResult>,
+}
+
+/// The job and its inputs.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct JobInfo {
+    /// The job's name.
+    pub name: String,
+    /// The job file.
+    pub file: String,
+    /// SHA-256 of the job file, hex.
+    pub file_sha256: String,
+    /// The robot model's name.
+    pub robot: String,
+    /// Component names: robot model, controller, device, solver, compensator.
+    pub components: Vec<ComponentInfo>,
+    /// The planner's seed.
+    pub seed: u64,
+    /// When the report was written (RFC 3339, UTC).
+    pub date: String,
+    /// robcal's version.
+    pub robcal_version: String,
+}
+
+/// One component of the job.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct ComponentInfo {
+    /// `robot-model`, `controller`, `device`, `solver` or `compensator`.
+    pub kind: String,
+    /// The component's name.
+    pub name: String,
+}
+
+impl JobInfo {
+    /// Describes `job` run with `model`.
+    pub fn new(job: &Job, model: &RobotModelFile) -> anyhow::Result<Self> {
+        let bytes = std::fs::read(&job.path).unwrap_or_default();
+        let mut components = vec![
+            ComponentInfo { kind: "robot-model".into(), name: job.robot.plugin.clone() },
+            ComponentInfo { kind: "controller".into(), name: job.controller.plugin.clone() },
+            ComponentInfo { kind: "device".into(), name: job.device.plugin.clone() },
+            ComponentInfo { kind: "solver".into(), name: job.solver.plugin.clone() },
+        ];
+        if let Some(c) = &job.compensator {
+            components.push(ComponentInfo { kind: "compensator".into(), name: c.plugin.clone() });
+        }
+        Ok(JobInfo {
+            name: job.job.name.clone(),
+            file: job.path.display().to_string(),
+            file_sha256: sha256_hex(&bytes),
+            robot: model.name().to_string(),
+            components,
+            seed: job.job.seed,
+            date: humantime::format_rfc3339_seconds(std::time::SystemTime::now()).to_string(),
+            robcal_version: env!("CARGO_PKG_VERSION").to_string(),
+        })
+    }
+}
+
+/// SHA-256 of bytes, lower-case hex.
+pub fn sha256_hex(bytes: &[u8]) -> String {
+    format!("{:x}", Sha256::digest(bytes))
+}
+
+/// One region's result (a bar pair of Fig. 10).
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct RegionResult {
+    /// Region (volume) name.
+    pub name: String,
+    /// Cube side (mm).
+    pub side_mm: f64,
+    /// Points the region was calibrated on.
+    pub calibration_points: usize,
+    /// Held-out points it was evaluated on.
+    pub evaluation_points: usize,
+    /// Eq. 8 before calibration: nominal model with the base registered.
+    pub before: ErrorStats,
+    /// Eq. 8 after calibration.
+    pub after: ErrorStats,
+    /// Solver iterations.
+    pub iterations: usize,
+    /// Why the solver stopped.
+    pub stop: String,
+    /// Numerical rank of the region's identification Jacobian.
+    pub rank: usize,
+}
+
+/// The overall calibration.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct CalibrationSummary {
+    /// Per parameter: nominal, δ, standard error, identifiable, at a bound.
+    pub parameters: Vec<ParameterResult>,
+    /// Solver iterations.
+    pub iterations: usize,
+    /// Final cost ½‖r‖² (mm²).
+    pub final_cost: f64,
+    /// Why the solver stopped.
+    pub stop: String,
+    /// Residual standard deviation σ̂ (mm).
+    pub sigma: f64,
+    /// Eq. 8 on the calibration points, reference model (base registered).
+    pub fit_before: ErrorStats,
+    /// Eq. 8 on the calibration points, calibrated model.
+    pub fit_after: ErrorStats,
+    /// Rank, condition number, observability indices, groups that cannot be told apart.
+    pub identifiability: Identifiability,
+}
+
+impl From<&Calibration> for CalibrationSummary {
+    fn from(c: &Calibration) -> Self {
+        CalibrationSummary {
+            parameters: c.parameters.clone(),
+            iterations: c.solution.iterations,
+            final_cost: c.solution.cost,
+            stop: c.solution.stop.as_str().to_string(),
+            sigma: c.sigma,
+            fit_before: c.before,
+            fit_after: c.after,
+            identifiability: c.identifiability.clone(),
+        }
+    }
+}
+
+/// Validation of one region: where the robot lands for targets sent uncompensated and
+/// compensated (measured distance to the target, mm).
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct ValidationResult {
+    /// Region name.
+    pub region: String,
+    /// Number of targets.
+    pub targets: usize,
+    /// Targets sent as they are (nominal IK).
+    pub uncompensated: ErrorStats,
+    /// Targets compensated by the linearised method.
+    pub compensated: ErrorStats,
+    /// Targets compensated by the iterated method, when run.
+    pub iterated: Option<ErrorStats>,
+}
+
+impl Report {
+    /// The per-region table (Fig. 10 as text), plus validation lines.
+    pub fn region_table(&self) -> String {
+        let mut out = String::new();
+        out.push_str(&format!(
+            "{:<16} {:>6} {:>6} {:>9} {:>20} {:>20}\n",
+            "region", "side", "calib", "held-out", "before Ē ± σ (mm)", "after Ē ± σ (mm)"
+        ));
+        for r in &self.regions {
+            out.push_str(&format!(
+                "{:<16} {:>6.0} {:>6} {:>9} {:>20} {:>20}\n",
+                r.name,
+                r.side_mm,
+                r.calibration_points,
+                r.evaluation_points,
+                format!("{:.3} ± {:.3}", r.before.mean, r.before.std_dev),
+                format!("{:.3} ± {:.3}", r.after.mean, r.after.std_dev),
+            ));
+        }
+        if !self.validation.is_empty() {
+            out.push_str(&format!(
+                "\n{:<16} {:>7} {:>20} {:>20} {:>20}\n",
+                "validation", "targets", "uncompensated (mm)", "compensated (mm)", "iterated (mm)"
+            ));
+            for v in &self.validation {
+                let it = v.iterated.map_or("-".to_string(), |s| format!("{:.3} ± {:.3}", s.mean, s.std_dev));
+                out.push_str(&format!(
+                    "{:<16} {:>7} {:>20} {:>20} {:>20}\n",
+                    v.region,
+                    v.targets,
+                    format!("{:.3} ± {:.3}", v.uncompensated.mean, v.uncompensated.std_dev),
+                    format!("{:.3} ± {:.3}", v.compensated.mean, v.compensated.std_dev),
+                    it
+                ));
+            }
+        }
+        out
+    }
+}

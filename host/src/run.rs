@@ -1,0 +1,366 @@
+//! `robcal run`: plan → acquire → identify → evaluate → compensate → report.
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, bail};
+use nalgebra::{Isometry3, Point3};
+use robcal_sdk::kinematics::{Chain, fixed_xyz_from_rotation, rotation_from_fixed_xyz};
+use robcal_sdk::model::RobotModelFile;
+use robcal_sdk::{CompensationRequest, MeasurementDevice, RobotController};
+use sha2::{Digest, Sha256};
+
+use crate::components::ComponentSource;
+use crate::identify::{CalibrationOptions, ErrorStats, Observation, calibrate, position_errors};
+use crate::job::Job;
+use crate::journal::{Journal, JournalEntry, JournalHeader, now};
+use crate::measurements::{MeasuredPoint, MeasurementSet};
+use crate::plan::{Plan, Role, make_plan};
+use crate::report::{CalibrationSummary, JobInfo, RegionResult, Report, ValidationResult};
+use crate::units::{joints_from_file, joints_to_file};
+
+/// How to run a job.
+#[derive(Debug, Clone, Default)]
+pub struct RunOptions {
+    /// Continue an interrupted run from its journal.
+    pub resume: bool,
+    /// Show a progress bar on the terminal.
+    pub progress: bool,
+    /// Output folder instead of the job's.
+    pub output: Option<PathBuf>,
+}
+
+/// What a run produced.
+#[derive(Debug, Clone)]
+pub struct RunOutcome {
+    /// The report (also written as `report.json`).
+    pub report: Report,
+    /// The output folder.
+    pub output: PathBuf,
+}
+
+/// Largest joint difference accepted between a target and what the controller then reports
+/// (rad / mm): beyond it the robot did not get there and the point must not be recorded.
+const ARRIVAL_TOLERANCE: f64 = 0.02;
+
+/// The robot cell during acquisition: controller, device, model and journal.
+struct Cell<'a> {
+    controller: Box<dyn RobotController>,
+    device: Box<dyn MeasurementDevice>,
+    model: &'a RobotModelFile,
+    journal: Journal,
+}
+
+impl Cell<'_> {
+    /// Moves to model joints `target`, reads the controller and the device, and journals the
+    /// point before returning (so it is on disk before the robot moves again).
+    fn acquire(&mut self, index: usize, region: &str, role: &str, target: &[f64]) -> anyhow::Result<JournalEntry> {
+        if let Some(entry) = self.journal.find(role, index) {
+            return Ok(entry.clone());
+        }
+        let chain = self.model.chain();
+        check_limits(chain, target)?;
+        let mapping = self.model.mapping();
+        let command = mapping.to_controller(target);
+        self.controller
+            .move_joints(&command)
+            .map_err(|e| anyhow::anyhow!("controller: move to {role} point {index} ({region}) failed: {e}"))?;
+        let reported = self.controller.joints().map_err(|e| anyhow::anyhow!("controller: reading joints failed: {e}"))?;
+        if reported.len() != command.len() || reported.iter().any(|v| !v.is_finite()) {
+            bail!("controller reported {} joint values {reported:?}; expected {} finite values", reported.len(), command.len());
+        }
+        let worst = reported.iter().zip(&command).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+        if worst > ARRIVAL_TOLERANCE {
+            bail!(
+                "controller reports joints {reported:?} after the move to {command:?}: the robot did not reach {role} point {index} ({region})"
+            );
+        }
+        let tcp = self.controller.tcp().ok().map(|t| t.translation.vector.into());
+        let m = self.device.measure().map_err(|e| anyhow::anyhow!("device: measuring {role} point {index} ({region}) failed: {e}"))?;
+        if !m.position.coords.iter().all(|v| v.is_finite()) {
+            bail!("device returned a non-finite position {:?} at {role} point {index}", m.position);
+        }
+        let kinds = chain.joint_kinds();
+        let entry = JournalEntry {
+            index,
+            region: region.to_string(),
+            role: role.to_string(),
+            joints: joints_to_file(&reported, &kinds),
+            controller_tcp: tcp,
+            measured: m.position.coords.into(),
+            orientation: m.orientation.map(|q| fixed_xyz_from_rotation(&q).map(f64::to_degrees)),
+            time: now(),
+        };
+        self.journal.append(entry.clone())?;
+        Ok(entry)
+    }
+}
+
+/// Refuses a joint target outside the model's limits: nothing is commanded beyond them.
+pub fn check_limits(chain: &Chain, target: &[f64]) -> anyhow::Result<()> {
+    let limits = chain.joint_limits();
+    if target.len() != limits.len() {
+        bail!("joint target has {} values; the robot has {} joints", target.len(), limits.len());
+    }
+    for (i, (v, (lo, hi))) in target.iter().zip(&limits).enumerate() {
+        if !(v.is_finite() && *v >= *lo && *v <= *hi) {
+            bail!("joint target q{} = {v} is outside its limits [{lo}, {hi}] (rad / mm): refusing to move", i + 1);
+        }
+    }
+    Ok(())
+}
+
+/// SHA-256 over the plan's roles, regions and joint targets, for the journal header.
+fn plan_hash(plan: &Plan) -> String {
+    let mut h = Sha256::new();
+    for p in &plan.points {
+        h.update(format!("{}|{}|{}|{:?}\n", p.index, p.region, p.role.as_str(), p.joints));
+    }
+    for v in &plan.validation {
+        for t in &v.targets {
+            h.update(format!("{}|{:?}\n", v.region, t.to_homogeneous().as_slice()));
+        }
+    }
+    format!("{:x}", h.finalize())
+}
+
+/// Builds the model from the job's robot-model component.
+pub fn load_model(job: &Job, components: &dyn ComponentSource) -> anyhow::Result<RobotModelFile> {
+    let ctx = job.path.display().to_string();
+    let component = components.robot_model(&job.robot.plugin, &job.robot.settings_text(), &ctx)?;
+    let text = component
+        .description()
+        .map_err(|e| anyhow::anyhow!("robot model `{}`: {e}", job.robot.plugin))?;
+    RobotModelFile::from_toml(&text, &format!("robot model `{}`", job.robot.plugin))
+        .map_err(|e| anyhow::anyhow!("{e}"))
+}
+
+fn observation(model: &RobotModelFile, e: &JournalEntry) -> Observation {
+    let kinds = model.chain().joint_kinds();
+    let joints = model.mapping().to_model(&joints_from_file(&e.joints, &kinds));
+    Observation {
+        joints,
+        position: Point3::from(e.measured),
+        orientation: e.orientation.map(|[a, b, c]| rotation_from_fixed_xyz(a.to_radians(), b.to_radians(), c.to_radians())),
+    }
+}
+
+/// Runs a job end to end and writes its outputs.
+pub fn run_job(job: &Job, components: &dyn ComponentSource, options: &RunOptions) -> anyhow::Result<RunOutcome> {
+    let ctx = job.path.display().to_string();
+    let model = load_model(job, components)?;
+    let plan = make_plan(job, &model)?;
+    let output = options.output.clone().unwrap_or_else(|| job.job.output.clone());
+    std::fs::create_dir_all(&output).with_context(|| format!("cannot create output folder {}", output.display()))?;
+    let header = JournalHeader { robcal_journal: 1, job: job.job.name.clone(), plan: plan_hash(&plan) };
+    let journal_path = output.join("journal.jsonl");
+    let journal = if options.resume {
+        Journal::resume(&journal_path, &header)?
+    } else {
+        Journal::create(&journal_path, &header)?
+    };
+    let controller = components.controller(&job.controller.plugin, &job.controller.settings_text(), &ctx)?;
+    let device = components.device(&job.device.plugin, &job.device.settings_text(), &ctx)?;
+    let mut cell = Cell { controller, device, model: &model, journal };
+
+    // Acquisition.
+    let bar = progress_bar(options.progress, plan.points.len() as u64, "acquiring");
+    for p in &plan.points {
+        cell.acquire(p.index, &p.region, p.role.as_str(), &p.joints)?;
+        bar.inc(1);
+    }
+    bar.finish_and_clear();
+    let entries: Vec<JournalEntry> = plan
+        .points
+        .iter()
+        .map(|p| cell.journal.find(p.role.as_str(), p.index).cloned().expect("acquired above"))
+        .collect();
+    let by_role = |role: Role| -> Vec<JournalEntry> {
+        plan.points.iter().zip(&entries).filter(|(p, _)| p.role == role).map(|(_, e)| e.clone()).collect()
+    };
+    write_measurements(&output.join("measurements.csv"), &by_role(Role::Calibration))?;
+    write_measurements(&output.join("held-out.csv"), &by_role(Role::HeldOut))?;
+
+    // Identification and evaluation per region, then over all calibration points.
+    let mut solver = components.solver(&job.solver.plugin, &job.solver.settings_text(), &ctx)?;
+    let calib_options = CalibrationOptions { orientation_weight: job.plan.orientation_weight, seed_base: true };
+    let chain = model.chain();
+    let mut regions = Vec::new();
+    let mut region_models = Vec::new();
+    for volume in &job.volumes {
+        let select = |role: Role| -> Vec<Observation> {
+            plan.points
+                .iter()
+                .zip(&entries)
+                .filter(|(p, _)| p.region == volume.name && p.role == role)
+                .map(|(_, e)| observation(&model, e))
+                .collect()
+        };
+        let (cal, held) = (select(Role::Calibration), select(Role::HeldOut));
+        let result = calibrate(&model, &cal, solver.as_mut(), &calib_options)
+            .with_context(|| format!("identification of region `{}`", volume.name))?;
+        let eval_on = if held.is_empty() { &cal } else { &held };
+        regions.push(RegionResult {
+            name: volume.name.clone(),
+            side_mm: volume.side,
+            calibration_points: cal.len(),
+            evaluation_points: eval_on.len(),
+            before: ErrorStats::of(&position_errors(chain, &result.reference_delta, eval_on)),
+            after: ErrorStats::of(&position_errors(chain, &result.delta, eval_on)),
+            iterations: result.solution.iterations,
+            stop: result.solution.stop.as_str().to_string(),
+            rank: result.identifiability.rank,
+        });
+        region_models.push(model.with_delta(&result.delta));
+    }
+    let all: Vec<Observation> = plan
+        .points
+        .iter()
+        .zip(&entries)
+        .filter(|(p, _)| p.role == Role::Calibration)
+        .map(|(_, e)| observation(&model, e))
+        .collect();
+    let overall = calibrate(&model, &all, solver.as_mut(), &calib_options).context("identification over all regions")?;
+    let calibrated = model.with_delta(&overall.delta);
+    write_text(&output.join("calibrated.toml"), &calibrated.to_toml())?;
+    for (volume, m) in job.volumes.iter().zip(&region_models) {
+        write_text(&output.join(format!("calibrated-{}.toml", volume.name)), &m.to_toml())?;
+    }
+
+    // Validation: targets sent uncompensated and compensated, and measured.
+    let mut validation = Vec::new();
+    if let (Some(section), Some(comp)) = (&job.validation, &job.compensator) {
+        let mut linear = components.compensator(&comp.plugin, &with_key(&comp.settings, "iterate", false), &ctx)?;
+        let mut iterated = if section.iterate {
+            Some(components.compensator(&comp.plugin, &with_key(&comp.settings, "iterate", true), &ctx)?)
+        } else {
+            None
+        };
+        let mut index = 0;
+        for (targets, region_model) in plan.validation.iter().zip(&region_models) {
+            let to_measuring = base_of(region_model, &[]) * base_of(&model, &[]).inverse();
+            let desired: Vec<Isometry3<f64>> = targets.targets.iter().map(|t| to_measuring * t).collect();
+            let seed = plan.points.iter().find(|p| p.region == targets.region).map(|p| p.joints.clone()).unwrap_or_default();
+            let request = CompensationRequest {
+                nominal: model.to_toml(),
+                calibrated: region_model.to_toml(),
+                targets: desired.clone(),
+                seed: seed.clone(),
+            };
+            let mut measure = |cell: &mut Cell<'_>, role: &str, joints: &[Vec<f64>]| -> anyhow::Result<Vec<f64>> {
+                let mut errors = Vec::new();
+                for (k, q) in joints.iter().enumerate() {
+                    let e = cell.acquire(index + k, &targets.region, role, q)?;
+                    errors.push((Point3::from(e.measured) - Point3::from(desired[k].translation.vector)).norm());
+                }
+                Ok(errors)
+            };
+            let nominal_joints = nominal_ik(&model, &targets.targets, &seed)?;
+            let nominal = measure(&mut cell, "validation-nominal", &nominal_joints)?;
+            let comp_joints = compensated_joints(linear.as_mut(), &request, &targets.region)?;
+            let compensated = measure(&mut cell, "validation-compensated", &comp_joints)?;
+            let iter_stats = match iterated.as_mut() {
+                Some(c) => {
+                    let j = compensated_joints(c.as_mut(), &request, &targets.region)?;
+                    Some(ErrorStats::of(&measure(&mut cell, "validation-iterated", &j)?))
+                }
+                None => None,
+            };
+            index += targets.targets.len();
+            validation.push(ValidationResult {
+                region: targets.region.clone(),
+                targets: targets.targets.len(),
+                uncompensated: ErrorStats::of(&nominal),
+                compensated: ErrorStats::of(&compensated),
+                iterated: iter_stats,
+            });
+        }
+    }
+
+    let report = Report {
+        job: JobInfo::new(job, &model)?,
+        regions,
+        calibration: CalibrationSummary::from(&overall),
+        validation,
+    };
+    write_text(&output.join("report.json"), &serde_json::to_string_pretty(&report)?)?;
+    write_text(&output.join("regions.txt"), &report.region_table())?;
+    Ok(RunOutcome { report, output })
+}
+
+/// The base link's transform of a model at δ (the first link, which holds no joint).
+fn base_of(model: &RobotModelFile, delta: &[f64]) -> Isometry3<f64> {
+    let chain = model.chain();
+    let base = Chain { links: chain.links.iter().take(1).cloned().collect() };
+    let d: Vec<f64> = if delta.is_empty() { vec![] } else { delta[..base.error_parameters().len()].to_vec() };
+    base.forward(&[], &d)
+}
+
+fn nominal_ik(model: &RobotModelFile, targets: &[Isometry3<f64>], seed: &[f64]) -> anyhow::Result<Vec<Vec<f64>>> {
+    let options = robcal_sdk::kinematics::IkOptions::default();
+    let mut seed = seed.to_vec();
+    targets
+        .iter()
+        .map(|t| {
+            let q = robcal_sdk::kinematics::inverse_kinematics(model.chain(), t, &seed, &[], &options)
+                .map_err(|e| anyhow::anyhow!("validation target not reachable: {e}"))?;
+            seed = q.clone();
+            Ok(q)
+        })
+        .collect()
+}
+
+fn compensated_joints(
+    compensator: &mut dyn robcal_sdk::Compensator,
+    request: &CompensationRequest,
+    region: &str,
+) -> anyhow::Result<Vec<Vec<f64>>> {
+    let results = compensator.compensate(request).map_err(|e| anyhow::anyhow!("compensator: {e}"))?;
+    if results.len() != request.targets.len() {
+        bail!("compensator returned {} results for {} targets", results.len(), request.targets.len());
+    }
+    results
+        .into_iter()
+        .enumerate()
+        .map(|(k, r)| r.map(|c| c.joints).map_err(|e| anyhow::anyhow!("region `{region}`, validation target {}: {e}", k + 1)))
+        .collect()
+}
+
+/// The settings table with one boolean key set, as TOML text.
+fn with_key(settings: &toml::Table, key: &str, value: bool) -> String {
+    let mut t = settings.clone();
+    t.insert(key.to_string(), toml::Value::Boolean(value));
+    toml::to_string(&t).unwrap_or_default()
+}
+
+fn write_measurements(path: &Path, entries: &[JournalEntry]) -> anyhow::Result<()> {
+    let set = MeasurementSet {
+        points: entries
+            .iter()
+            .map(|e| MeasuredPoint {
+                joints: e.joints.clone(),
+                position: Point3::from(e.measured),
+                region: Some(e.region.clone()),
+                controller_tcp: e.controller_tcp.map(Point3::from),
+                orientation: e.orientation.map(nalgebra::Vector3::from),
+            })
+            .collect(),
+    };
+    set.write(path)
+}
+
+/// Writes a whole file and syncs it.
+pub fn write_text(path: &Path, text: &str) -> anyhow::Result<()> {
+    std::fs::write(path, text).with_context(|| format!("cannot write {}", path.display()))
+}
+
+fn progress_bar(show: bool, len: u64, what: &str) -> indicatif::ProgressBar {
+    if !show {
+        return indicatif::ProgressBar::hidden();
+    }
+    let bar = indicatif::ProgressBar::new(len);
+    if let Ok(style) = indicatif::ProgressStyle::with_template("{msg} [{bar:40}] {pos}/{len} points") {
+        bar.set_style(style.progress_chars("=> "));
+    }
+    bar.set_message(what.to_string());
+    bar
+}
