@@ -158,6 +158,35 @@ pub struct ValidationResult {
     pub iterated: Option<ErrorStats>,
 }
 
+impl CalibrationSummary {
+    /// The parameter table as text: name, nominal, δ, standard error, flags.
+    pub fn parameter_table(&self) -> String {
+        let mut out = format!(
+            "{:<10} {:>5} {:>12} {:>12} {:>12}  {}\n",
+            "parameter", "unit", "nominal", "delta", "std error", "notes"
+        );
+        for p in &self.parameters {
+            let mut notes = Vec::new();
+            if !p.identifiable {
+                notes.push("not identifiable");
+            }
+            if p.at_bound {
+                notes.push("at bound");
+            }
+            out.push_str(&format!(
+                "{:<10} {:>5} {:>12.4} {:>12.5} {:>12.5}  {}\n",
+                p.name,
+                p.unit,
+                p.nominal,
+                p.delta,
+                p.std_error,
+                notes.join(", ")
+            ));
+        }
+        out
+    }
+}
+
 impl Report {
     /// The per-region table (Fig. 10 as text), plus validation lines.
     pub fn region_table(&self) -> String {

@@ -1,1 +1,6 @@
 //! One module per `robcal` subcommand.
+
+pub mod check;
+pub mod evaluate;
+pub mod identify;
+pub mod run;

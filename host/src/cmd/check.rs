@@ -1,0 +1,65 @@
+//! `robcal check JOB`: validate a job and print its plan, without moving anything.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use nalgebra::DMatrix;
+use robcal_sdk::kinematics::identifiability::analyze;
+
+use crate::components::ComponentSource;
+use crate::job::Job;
+use crate::plan::{Role, make_plan};
+use crate::run::load_model;
+
+/// Arguments of `robcal check`.
+#[derive(Debug, clap::Args)]
+pub struct CheckArgs {
+    /// The job file (TOML).
+    pub job: PathBuf,
+}
+
+/// Runs `robcal check`: the plan per volume, reachability, and the identifiability of the
+/// calibration points (position-only, at the nominal model).
+pub fn run(job: &Job, components: &dyn ComponentSource) -> anyhow::Result<ExitCode> {
+    let model = load_model(job, components)?;
+    let plan = make_plan(job, &model)?;
+    println!("job `{}`: robot `{}`, {} joints", job.job.name, model.name(), model.chain().joint_count());
+    println!("{:<16} {:>6} {:>12} {:>9} {:>11}", "volume", "side", "calibration", "held-out", "validation");
+    for volume in &job.volumes {
+        let count = |role: Role| plan.points.iter().filter(|p| p.region == volume.name && p.role == role).count();
+        let validation = plan.validation.iter().find(|v| v.region == volume.name).map_or(0, |v| v.targets.len());
+        println!(
+            "{:<16} {:>6.0} {:>12} {:>9} {:>11}",
+            volume.name,
+            volume.side,
+            count(Role::Calibration),
+            count(Role::HeldOut),
+            validation
+        );
+    }
+    println!("all {} points reachable within the joint limits", plan.points.len());
+    let chain = model.chain();
+    let names: Vec<String> = chain.error_parameters().iter().map(|p| p.name.clone()).collect();
+    let cal: Vec<_> = plan.points.iter().filter(|p| p.role == Role::Calibration).collect();
+    let mut j = DMatrix::zeros(3 * cal.len(), names.len());
+    for (i, p) in cal.iter().enumerate() {
+        let (_, jac) = chain.parameter_jacobian(&p.joints, &[]);
+        j.view_mut((3 * i, 0), (3, names.len())).copy_from(&jac.rows(0, 3));
+    }
+    let id = analyze(&j, &names);
+    println!(
+        "identifiability (position only, all calibration points): rank {} of {}, condition number {:.3e}",
+        id.rank, id.parameters, id.condition_number
+    );
+    if id.rank < id.parameters {
+        println!(
+            "warning: {} of {} parameter directions are not identifiable from this plan",
+            id.parameters - id.rank,
+            id.parameters
+        );
+        for group in &id.groups {
+            println!("warning: cannot be told apart: {}", group.join(", "));
+        }
+    }
+    Ok(ExitCode::SUCCESS)
+}

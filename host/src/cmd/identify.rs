@@ -1,0 +1,111 @@
+//! `robcal identify`: fit a robot model's error parameters to a measurement file.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use crate::components::ComponentSource;
+use crate::identify::{CalibrationOptions, Observation, calibrate};
+use crate::measurements::MeasurementSet;
+use crate::report::{CalibrationSummary, sha256_hex};
+use crate::robot_file::load_robot;
+use crate::units::joints_from_file;
+
+/// Arguments of `robcal identify`.
+#[derive(Debug, clap::Args)]
+pub struct IdentifyArgs {
+    /// Robot model TOML (the nominal model, or a previous calibration).
+    #[arg(long)]
+    pub robot: PathBuf,
+    /// Measurement CSV (q1..qN, x, y, z, …).
+    #[arg(long)]
+    pub data: PathBuf,
+    /// Solver component.
+    #[arg(long, default_value = "lm")]
+    pub solver: String,
+    /// Solver settings as inline TOML, e.g. `lambda = 4.0`.
+    #[arg(long, default_value = "")]
+    pub solver_settings: String,
+    /// Where to write the calibrated model (robot TOML).
+    #[arg(long)]
+    pub output: Option<PathBuf>,
+    /// Where to write the JSON report.
+    #[arg(long)]
+    pub report: Option<PathBuf>,
+    /// Weight of orientation residuals when the file has rx, ry, rz (mm per rad).
+    #[arg(long, default_value_t = 500.0)]
+    pub orientation_weight: f64,
+}
+
+/// The JSON report of `robcal identify`.
+#[derive(Debug, serde::Serialize)]
+struct IdentifyReport<'a> {
+    robot: String,
+    robot_sha256: String,
+    data: String,
+    data_sha256: String,
+    solver: &'a str,
+    points: usize,
+    calibration: CalibrationSummary,
+}
+
+/// Reads a measurement file into observations for `model` (controller joints mapped to model
+/// joints), keeping the region of each.
+pub fn observations(
+    model: &robcal_sdk::model::RobotModelFile,
+    set: &MeasurementSet,
+) -> Vec<Observation> {
+    let kinds = model.chain().joint_kinds();
+    set.points
+        .iter()
+        .map(|p| Observation {
+            joints: model.mapping().to_model(&joints_from_file(&p.joints, &kinds)),
+            position: p.position,
+            orientation: p.orientation.map(|o| {
+                robcal_sdk::kinematics::rotation_from_fixed_xyz(
+                    o.x.to_radians(),
+                    o.y.to_radians(),
+                    o.z.to_radians(),
+                )
+            }),
+        })
+        .collect()
+}
+
+/// Runs `robcal identify`.
+pub fn run(args: &IdentifyArgs, components: &dyn ComponentSource) -> anyhow::Result<ExitCode> {
+    let model = load_robot(&args.robot)?;
+    let set = MeasurementSet::read(&args.data, model.chain().joint_count())?;
+    let obs = observations(&model, &set);
+    let mut solver = components.solver(&args.solver, &args.solver_settings, "--solver-settings")?;
+    let options = CalibrationOptions { orientation_weight: args.orientation_weight, seed_base: true };
+    let result = calibrate(&model, &obs, solver.as_mut(), &options)?;
+    let summary = CalibrationSummary::from(&result);
+    print!("{}", summary.parameter_table());
+    println!(
+        "{} points: mean error {:.4} mm before (nominal, base registered), {:.4} mm after; {} iterations, stopped on {}",
+        obs.len(),
+        result.before.mean,
+        result.after.mean,
+        result.solution.iterations,
+        result.solution.stop.as_str()
+    );
+    for group in &result.identifiability.groups {
+        println!("not separately identifiable: {}", group.join(", "));
+    }
+    if let Some(out) = &args.output {
+        crate::run::write_text(out, &model.with_delta(&result.delta).to_toml())?;
+    }
+    if let Some(path) = &args.report {
+        let report = IdentifyReport {
+            robot: args.robot.display().to_string(),
+            robot_sha256: sha256_hex(&std::fs::read(&args.robot)?),
+            data: args.data.display().to_string(),
+            data_sha256: sha256_hex(&std::fs::read(&args.data)?),
+            solver: &args.solver,
+            points: obs.len(),
+            calibration: summary,
+        };
+        crate::run::write_text(path, &serde_json::to_string_pretty(&report)?)?;
+    }
+    Ok(ExitCode::SUCCESS)
+}
