@@ -307,7 +307,8 @@ pub fn calibrate(
     let eval = problem.evaluate_at(&delta);
     let names: Vec<String> = parameters.iter().map(|p| p.name.clone()).collect();
     let identifiability = robcal_sdk::kinematics::identifiability::analyze(&eval.jacobian, &names);
-    let (std_errors, sigma) = standard_errors(&eval);
+    let stats = robcal_sdk::solver::ParameterStatistics::new(&eval.jacobian, &eval.residuals)
+        .map_err(|e| anyhow::anyhow!("parameter statistics: {e}"))?;
     let results = parameters
         .iter()
         .enumerate()
@@ -320,8 +321,8 @@ pub fn calibrate(
                 unit: if p.kind.is_rotation() { "deg".into() } else { "mm".into() },
                 nominal: p.nominal * scale,
                 delta: delta[i] * scale,
-                std_error: std_errors[i] * scale,
-                identifiable: !identifiability.unidentifiable.contains(&p.name),
+                std_error: stats.standard_errors[i] * scale,
+                identifiable: stats.identifiable[i],
                 at_bound: solution.active_bounds.contains(&i) || (delta[i] - lo).abs() <= tol || (hi - delta[i]).abs() <= tol,
             }
         })
@@ -334,31 +335,8 @@ pub fn calibrate(
         solution,
         parameters: results,
         identifiability,
-        sigma,
+        sigma: stats.sigma,
     })
-}
-
-/// Standard errors σ̂·√diag((JᵀJ)⁺) with σ̂² = ‖r‖²/(m − rank); returns them and σ̂.
-fn standard_errors(eval: &Evaluation) -> (Vec<f64>, f64) {
-    let j = &eval.jacobian;
-    let (m, n) = j.shape();
-    let svd = j.clone().svd(false, true);
-    let smax = svd.singular_values.max();
-    let tol = smax * (m.max(n) as f64) * f64::EPSILON * 1e3;
-    let rank = svd.singular_values.iter().filter(|s| **s > tol).count();
-    let rss: f64 = eval.residuals.iter().map(|r| r * r).sum();
-    let dof = m.saturating_sub(rank).max(1) as f64;
-    let sigma = (rss / dof).sqrt();
-    let v_t = svd.v_t.expect("requested V^T");
-    let mut out = vec![0.0; n];
-    for (k, s) in svd.singular_values.iter().enumerate() {
-        if *s > tol {
-            for (i, o) in out.iter_mut().enumerate() {
-                *o += (v_t[(k, i)] / s).powi(2);
-            }
-        }
-    }
-    (out.into_iter().map(|d| sigma * d.sqrt()).collect(), sigma)
 }
 
 #[cfg(test)]
