@@ -10,5 +10,6 @@ pub mod journal;
 pub mod measurements;
 pub mod plan;
 pub mod report;
+pub mod robot_file;
 pub mod run;
 pub mod units;

@@ -5,7 +5,8 @@ use anyhow::bail;
 use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use robcal_sdk::kinematics::{IkOptions, inverse_kinematics, rotation_from_fixed_xyz};
+use robcal_sdk::kinematics::ik::{IkError, IkOptions, inverse_kinematics};
+use robcal_sdk::kinematics::rotation_from_fixed_xyz;
 use robcal_sdk::model::RobotModelFile;
 
 use crate::job::{CubePattern, Job, Volume};
@@ -185,7 +186,7 @@ fn solve(
     seed: &[f64],
     start: &[f64],
     options: &IkOptions,
-) -> Result<Vec<f64>, robcal_sdk::kinematics::IkError> {
+) -> Result<Vec<f64>, IkError> {
     inverse_kinematics(chain, target, seed, &[], options)
         .or_else(|_| inverse_kinematics(chain, target, start, &[], options))
 }

@@ -1,7 +1,7 @@
 //! The JSON report of a run (`report.json`) and the per-region table (Fig. 10 as text).
 //! Every field is documented in the README; units are mm and deg.
 
-use serde::{Deserialize, Serialize};
+use serde::Serialize;
 use sha2::{Digest, Sha256};
 
 use crate::identify::{Calibration, ErrorStats, ParameterResult};
@@ -10,7 +10,7 @@ use robcal_sdk::kinematics::identifiability::Identifiability;
 use robcal_sdk::model::RobotModelFile;
 
 /// Everything a run found.
-#[derive(Debug, Clone, Serialize, Deserialize)]
+#[derive(Debug, Clone, Serialize)]
 pub struct Report {
     /// What was run.
     pub job: JobInfo,
@@ -23,7 +23,7 @@ pub struct Report {
 }
 
 /// The job and its inputs.
-#[derive(Debug, Clone, Serialize, Deserialize)]
+#[derive(Debug, Clone, Serialize)]
 pub struct JobInfo {
     /// The job's name.
     pub name: String,
@@ -44,7 +44,7 @@ pub struct JobInfo {
 }
 
 /// One component of the job.
-#[derive(Debug, Clone, Serialize, Deserialize)]
+#[derive(Debug, Clone, Serialize)]
 pub struct ComponentInfo {
     /// `robot-model`, `controller`, `device`, `solver` or `compensator`.
     pub kind: String,
@@ -84,7 +84,7 @@ pub fn sha256_hex(bytes: &[u8]) -> String {
 }
 
 /// One region's result (a bar pair of Fig. 10).
-#[derive(Debug, Clone, Serialize, Deserialize)]
+#[derive(Debug, Clone, Serialize)]
 pub struct RegionResult {
     /// Region (volume) name.
     pub name: String,
@@ -107,7 +107,7 @@ pub struct RegionResult {
 }
 
 /// The overall calibration.
-#[derive(Debug, Clone, Serialize, Deserialize)]
+#[derive(Debug, Clone, Serialize)]
 pub struct CalibrationSummary {
     /// Per parameter: nominal, δ, standard error, identifiable, at a bound.
     pub parameters: Vec<ParameterResult>,
@@ -144,7 +144,7 @@ impl From<&Calibration> for CalibrationSummary {
 
 /// Validation of one region: where the robot lands for targets sent uncompensated and
 /// compensated (measured distance to the target, mm).
-#[derive(Debug, Clone, Serialize, Deserialize)]
+#[derive(Debug, Clone, Serialize)]
 pub struct ValidationResult {
     /// Region name.
     pub region: String,

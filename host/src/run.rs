@@ -296,12 +296,12 @@ fn base_of(model: &RobotModelFile, delta: &[f64]) -> Isometry3<f64> {
 }
 
 fn nominal_ik(model: &RobotModelFile, targets: &[Isometry3<f64>], seed: &[f64]) -> anyhow::Result<Vec<Vec<f64>>> {
-    let options = robcal_sdk::kinematics::IkOptions::default();
+    let options = robcal_sdk::kinematics::ik::IkOptions::default();
     let mut seed = seed.to_vec();
     targets
         .iter()
         .map(|t| {
-            let q = robcal_sdk::kinematics::inverse_kinematics(model.chain(), t, &seed, &[], &options)
+            let q = robcal_sdk::kinematics::ik::inverse_kinematics(model.chain(), t, &seed, &[], &options)
                 .map_err(|e| anyhow::anyhow!("validation target not reachable: {e}"))?;
             seed = q.clone();
             Ok(q)

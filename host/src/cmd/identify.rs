@@ -31,6 +31,11 @@ pub struct IdentifyArgs {
     /// Where to write the JSON report.
     #[arg(long)]
     pub report: Option<PathBuf>,
+    /// Refit only part of an already calibrated model: `base` (after the robot was moved),
+    /// `tool` (after a tool change, from a few poses on marks of known coordinates) or a
+    /// comma-separated list of parameter names.
+    #[arg(long)]
+    pub refit: Option<String>,
     /// Weight of orientation residuals when the file has rx, ry, rz (mm per rad).
     #[arg(long, default_value_t = 500.0)]
     pub orientation_weight: f64,
@@ -71,14 +76,42 @@ pub fn observations(
         .collect()
 }
 
+/// The parameters `--refit` names: `base` = every step of the first link, `tool` = the
+/// identified steps of the last link, otherwise a comma-separated list.
+pub fn refit_parameters(model: &robcal_sdk::model::RobotModelFile, what: &str) -> anyhow::Result<Vec<String>> {
+    let chain = model.chain();
+    let names: Vec<String> = match what {
+        "base" => chain.links.first().map(|l| l.steps.iter().map(|s| s.name.clone()).collect()).unwrap_or_default(),
+        "tool" => chain
+            .links
+            .last()
+            .map(|l| l.steps.iter().filter(|s| s.identify).map(|s| s.name.clone()).collect())
+            .unwrap_or_default(),
+        list => list.split(',').map(|s| s.trim().to_string()).filter(|s| !s.is_empty()).collect(),
+    };
+    if names.is_empty() {
+        anyhow::bail!("--refit {what}: no parameters to refit");
+    }
+    Ok(names)
+}
+
 /// Runs `robcal identify`.
 pub fn run(args: &IdentifyArgs, components: &dyn ComponentSource) -> anyhow::Result<ExitCode> {
     let model = load_robot(&args.robot)?;
     let set = MeasurementSet::read(&args.data, model.chain().joint_count())?;
     let obs = observations(&model, &set);
     let mut solver = components.solver(&args.solver, &args.solver_settings, "--solver-settings")?;
-    let options = CalibrationOptions { orientation_weight: args.orientation_weight, seed_base: true };
-    let result = calibrate(&model, &obs, solver.as_mut(), &options)?;
+    let (fit_model, seed_base) = match &args.refit {
+        Some(what) => {
+            let names = refit_parameters(&model, what)?;
+            println!("refitting only: {}", names.join(", "));
+            let restricted = model.with_identified(&names).map_err(|e| anyhow::anyhow!("--refit: {e}"))?;
+            (restricted, what == "base")
+        }
+        None => (model.clone(), true),
+    };
+    let options = CalibrationOptions { orientation_weight: args.orientation_weight, seed_base };
+    let result = calibrate(&fit_model, &obs, solver.as_mut(), &options)?;
     let summary = CalibrationSummary::from(&result);
     print!("{}", summary.parameter_table());
     println!(
@@ -93,7 +126,10 @@ pub fn run(args: &IdentifyArgs, components: &dyn ComponentSource) -> anyhow::Res
         println!("not separately identifiable: {}", group.join(", "));
     }
     if let Some(out) = &args.output {
-        crate::run::write_text(out, &model.with_delta(&result.delta).to_toml())?;
+        let calibrated = fit_model.with_delta(&result.delta);
+        // Keep the original identify flags so the file can be recalibrated as a whole later.
+        let calibrated = calibrated.with_identified(&model.parameter_names()).map_err(|e| anyhow::anyhow!("{e}"))?;
+        crate::run::write_text(out, &calibrated.to_toml())?;
     }
     if let Some(path) = &args.report {
         let report = IdentifyReport {
