@@ -1,6 +1,12 @@
 //! The `robcal` command line: one subcommand per module under `cmd/`.
 
+use std::path::PathBuf;
+
 use clap::{Parser, Subcommand};
+
+use crate::cmd;
+use crate::job::Job;
+use crate::plugins::PluginRegistry;
 
 /// robcal — kinematic calibration of industrial robots.
 #[derive(Debug, Parser)]
@@ -16,23 +22,88 @@ pub struct Cli {
 /// The subcommands.
 #[derive(Debug, Subcommand)]
 pub enum Command {
+    /// Run a calibration job: plan, acquire, identify, evaluate, compensate, report.
+    Run(cmd::run::RunArgs),
+    /// Validate a job and print its plan (reachability, identifiability) without moving.
+    Check(cmd::check::CheckArgs),
+    /// Identify a model's error parameters from a measurement file.
+    Identify(WithPlugins<cmd::identify::IdentifyArgs>),
+    /// Mean and σ of the position errors (Eq. 8) of a model on a measurement file.
+    Evaluate(cmd::evaluate::EvaluateArgs),
+    /// Identify the controller's own nominal model from its reported TCP (Table 2).
+    ControllerModel(WithPlugins<cmd::controller_model::ControllerModelArgs>),
+    /// Compensate a CSV of target poses by pose redefinition (Eq. 7).
+    Compensate(WithPlugins<CompensateCommand>),
+    /// TCP poses of a robot model for a CSV of joint values.
+    Predict(cmd::predict::PredictArgs),
+    /// Identifiability of a model's error parameters over a set of joint values.
+    Analyze(cmd::analyze::AnalyzeArgs),
     /// List the plugin libraries found, their versions and components, and failures.
-    Plugins(crate::cmd::plugins::Args),
+    Plugins(cmd::plugins::Args),
+}
+
+/// A subcommand's arguments plus the plugin folders to search.
+#[derive(Debug, clap::Args)]
+pub struct WithPlugins<T: clap::Args> {
+    /// The subcommand's own arguments.
+    #[command(flatten)]
+    pub args: T,
+    /// Extra folder to search for plugin libraries (repeatable).
+    #[arg(long = "plugin-dir", value_name = "DIR")]
+    pub plugin_dirs: Vec<PathBuf>,
+}
+
+/// `robcal compensate` with the compensator's name.
+#[derive(Debug, clap::Args)]
+pub struct CompensateCommand {
+    /// The compensator component.
+    #[arg(long, default_value = "pose-redefinition")]
+    pub compensator: String,
+    /// The compensation arguments.
+    #[command(flatten)]
+    pub args: cmd::compensate::CompensateArgs,
 }
 
 /// Runs the command line; returns the process exit code.
 pub fn main() -> std::process::ExitCode {
     let cli = Cli::parse();
     init_tracing(cli.verbose);
-    let result: anyhow::Result<std::process::ExitCode> = match &cli.command {
-        Command::Plugins(args) => crate::cmd::plugins::run(args),
-    };
+    let result = dispatch(&cli.command);
     match result {
         Ok(code) => code,
         Err(err) => {
             eprintln!("error: {err:#}");
             std::process::ExitCode::FAILURE
         }
+    }
+}
+
+fn dispatch(command: &Command) -> anyhow::Result<std::process::ExitCode> {
+    match command {
+        Command::Run(args) => {
+            let job = Job::read(&args.job)?;
+            let registry = PluginRegistry::discover(&job.plugin_dirs())?;
+            cmd::run::run(args, &job, &registry)
+        }
+        Command::Check(args) => {
+            let job = Job::read(&args.job)?;
+            let registry = PluginRegistry::discover(&job.plugin_dirs())?;
+            cmd::check::run(&job, &registry)
+        }
+        Command::Identify(w) => cmd::identify::run(&w.args, &PluginRegistry::discover(&w.plugin_dirs)?),
+        Command::Evaluate(args) => cmd::evaluate::run(args),
+        Command::ControllerModel(w) => {
+            cmd::controller_model::run(&w.args, &PluginRegistry::discover(&w.plugin_dirs)?)
+        }
+        Command::Compensate(w) => {
+            let registry = PluginRegistry::discover(&w.plugin_dirs)?;
+            let mut compensator =
+                registry.create_compensator(&w.args.compensator, &w.args.args.settings_toml(), "command line")?;
+            cmd::compensate::run(&w.args.args, compensator.as_mut())
+        }
+        Command::Predict(args) => cmd::predict::run(args),
+        Command::Analyze(args) => cmd::analyze::run(args),
+        Command::Plugins(args) => cmd::plugins::run(args),
     }
 }
 

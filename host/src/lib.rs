@@ -3,5 +3,14 @@
 
 pub mod cli;
 pub mod cmd;
+pub mod components;
+pub mod identify;
+pub mod job;
+pub mod journal;
+pub mod measurements;
+pub mod plan;
 pub mod plugins;
+pub mod report;
 pub mod robot_file;
+pub mod run;
+pub mod units;

@@ -1,6 +1,11 @@
 //! One module per `robcal` subcommand.
 
 pub mod analyze;
+pub mod check;
 pub mod compensate;
+pub mod controller_model;
+pub mod evaluate;
+pub mod identify;
 pub mod plugins;
 pub mod predict;
+pub mod run;
