@@ -90,15 +90,20 @@ fn dispatch(command: &Command) -> anyhow::Result<std::process::ExitCode> {
             let registry = PluginRegistry::discover(&job.plugin_dirs())?;
             cmd::check::run(&job, &registry)
         }
-        Command::Identify(w) => cmd::identify::run(&w.args, &PluginRegistry::discover(&w.plugin_dirs)?),
+        Command::Identify(w) => {
+            cmd::identify::run(&w.args, &PluginRegistry::discover(&w.plugin_dirs)?)
+        }
         Command::Evaluate(args) => cmd::evaluate::run(args),
         Command::ControllerModel(w) => {
             cmd::controller_model::run(&w.args, &PluginRegistry::discover(&w.plugin_dirs)?)
         }
         Command::Compensate(w) => {
             let registry = PluginRegistry::discover(&w.plugin_dirs)?;
-            let mut compensator =
-                registry.create_compensator(&w.args.compensator, &w.args.args.settings_toml(), "command line")?;
+            let mut compensator = registry.create_compensator(
+                &w.args.compensator,
+                &w.args.args.settings_toml(),
+                "command line",
+            )?;
             cmd::compensate::run(&w.args.args, compensator.as_mut())
         }
         Command::Predict(args) => cmd::predict::run(args),

@@ -1,7 +1,9 @@
 //! Parameter identification (the paper's Eqs. 4–5): the least-squares problem handed to a
 //! solver plugin, the rigid registration that seeds the base link, and the results.
 
-use nalgebra::{DMatrix, Isometry3, Matrix3, Point3, Rotation3, Translation3, UnitQuaternion, Vector3};
+use nalgebra::{
+    DMatrix, Isometry3, Matrix3, Point3, Rotation3, Translation3, UnitQuaternion, Vector3,
+};
 use robcal_sdk::kinematics::{Chain, ErrorParameter, StepKind, intrinsic_xyz_from_rotation};
 use robcal_sdk::{Evaluation, Problem};
 
@@ -40,12 +42,22 @@ impl<'a> IdentificationProblem<'a> {
     ) -> Self {
         let parameters = chain.error_parameters();
         debug_assert_eq!(parameters.len(), initial.len());
-        IdentificationProblem { chain, observations, parameters, initial, bounds, orientation_weight }
+        IdentificationProblem {
+            chain,
+            observations,
+            parameters,
+            initial,
+            bounds,
+            orientation_weight,
+        }
     }
 
     /// Number of residual rows the problem produces.
     pub fn residual_count(&self) -> usize {
-        self.observations.iter().map(|o| if o.orientation.is_some() { 6 } else { 3 }).sum()
+        self.observations
+            .iter()
+            .map(|o| if o.orientation.is_some() { 6 } else { 3 })
+            .sum()
     }
 
     /// Residuals and Jacobian at δ, without the trait's error wrapping.
@@ -76,7 +88,10 @@ impl<'a> IdentificationProblem<'a> {
                 row += 3;
             }
         }
-        Evaluation { residuals, jacobian }
+        Evaluation {
+            residuals,
+            jacobian,
+        }
     }
 }
 
@@ -131,16 +146,32 @@ pub fn register(from: &[Point3<f64>], to: &[Point3<f64>]) -> Option<Isometry3<f6
     let r = v_t.transpose() * correction * u.transpose();
     let rotation = UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(r));
     let translation = ct - rotation * cf;
-    Some(Isometry3::from_parts(Translation3::from(translation), rotation))
+    Some(Isometry3::from_parts(
+        Translation3::from(translation),
+        rotation,
+    ))
 }
 
 /// Whether the chain's first link is a full base link `Tx Ty Tz Rx Ry Rz`, all identified.
 fn base_is_free(chain: &Chain) -> bool {
-    let Some(base) = chain.links.first() else { return false };
-    let kinds = [StepKind::Tx, StepKind::Ty, StepKind::Tz, StepKind::Rx, StepKind::Ry, StepKind::Rz];
+    let Some(base) = chain.links.first() else {
+        return false;
+    };
+    let kinds = [
+        StepKind::Tx,
+        StepKind::Ty,
+        StepKind::Tz,
+        StepKind::Rx,
+        StepKind::Ry,
+        StepKind::Rz,
+    ];
     base.joint.is_none()
         && base.steps.len() == 6
-        && base.steps.iter().zip(kinds).all(|(s, k)| s.kind == k && s.identify)
+        && base
+            .steps
+            .iter()
+            .zip(kinds)
+            .all(|(s, k)| s.kind == k && s.identify)
 }
 
 /// Seeds the base link's δ from a rigid registration of the model's predicted TCP positions
@@ -205,14 +236,26 @@ impl ErrorStats {
     pub fn of(errors: &[f64]) -> Self {
         let n = errors.len();
         if n == 0 {
-            return ErrorStats { n, mean: 0.0, std_dev: 0.0, max: 0.0, rms: 0.0 };
+            return ErrorStats {
+                n,
+                mean: 0.0,
+                std_dev: 0.0,
+                max: 0.0,
+                rms: 0.0,
+            };
         }
         let nf = n as f64;
         let mean = errors.iter().sum::<f64>() / nf;
         let std_dev = (errors.iter().map(|e| (e - mean).powi(2)).sum::<f64>() / nf).sqrt();
         let max = errors.iter().copied().fold(0.0, f64::max);
         let rms = (errors.iter().map(|e| e * e).sum::<f64>() / nf).sqrt();
-        ErrorStats { n, mean, std_dev, max, rms }
+        ErrorStats {
+            n,
+            mean,
+            std_dev,
+            max,
+            rms,
+        }
     }
 }
 
@@ -227,7 +270,10 @@ pub struct CalibrationOptions {
 
 impl Default for CalibrationOptions {
     fn default() -> Self {
-        CalibrationOptions { orientation_weight: 500.0, seed_base: true }
+        CalibrationOptions {
+            orientation_weight: 500.0,
+            seed_base: true,
+        }
     }
 }
 
@@ -282,7 +328,10 @@ pub fn calibrate(
     let parameters = chain.error_parameters();
     let n = parameters.len();
     if n == 0 {
-        anyhow::bail!("model `{}` marks no error parameter to identify", model.name());
+        anyhow::bail!(
+            "model `{}` marks no error parameter to identify",
+            model.name()
+        );
     }
     let zeros = vec![0.0; n];
     let reference_delta = if options.seed_base {
@@ -291,12 +340,19 @@ pub fn calibrate(
         zeros.clone()
     };
     let bounds = model.bounds();
-    let mut problem =
-        IdentificationProblem::new(chain, observations, reference_delta.clone(), bounds.clone(), options.orientation_weight);
+    let mut problem = IdentificationProblem::new(
+        chain,
+        observations,
+        reference_delta.clone(),
+        bounds.clone(),
+        options.orientation_weight,
+    );
     if problem.residual_count() < 1 {
         anyhow::bail!("no observations to identify from");
     }
-    let solution = solver.solve(&mut problem).map_err(|e| anyhow::anyhow!("solver failed: {e}"))?;
+    let solution = solver
+        .solve(&mut problem)
+        .map_err(|e| anyhow::anyhow!("solver failed: {e}"))?;
     if solution.x.len() != n || solution.x.iter().any(|v| !v.is_finite()) {
         anyhow::bail!(
             "the solver returned {} values (expected {n} finite values): refusing its answer",
@@ -313,17 +369,30 @@ pub fn calibrate(
         .iter()
         .enumerate()
         .map(|(i, p)| {
-            let scale = if p.kind.is_rotation() { 180.0 / std::f64::consts::PI } else { 1.0 };
-            let (lo, hi) = bounds.get(i).copied().unwrap_or((f64::NEG_INFINITY, f64::INFINITY));
+            let scale = if p.kind.is_rotation() {
+                180.0 / std::f64::consts::PI
+            } else {
+                1.0
+            };
+            let (lo, hi) = bounds
+                .get(i)
+                .copied()
+                .unwrap_or((f64::NEG_INFINITY, f64::INFINITY));
             let tol = 1e-9 * (1.0 + delta[i].abs());
             ParameterResult {
                 name: p.name.clone(),
-                unit: if p.kind.is_rotation() { "deg".into() } else { "mm".into() },
+                unit: if p.kind.is_rotation() {
+                    "deg".into()
+                } else {
+                    "mm".into()
+                },
                 nominal: p.nominal * scale,
                 delta: delta[i] * scale,
                 std_error: stats.standard_errors[i] * scale,
                 identifiable: stats.identifiable[i],
-                at_bound: solution.active_bounds.contains(&i) || (delta[i] - lo).abs() <= tol || (hi - delta[i]).abs() <= tol,
+                at_bound: solution.active_bounds.contains(&i)
+                    || (delta[i] - lo).abs() <= tol
+                    || (hi - delta[i]).abs() <= tol,
             }
         })
         .collect();

@@ -199,10 +199,17 @@ impl Job {
         for v in &self.volumes {
             v.pattern()?;
             if !(v.side.is_finite() && v.side > 0.0) {
-                bail!("volume `{}`: side = {}; expected a positive length in mm", v.name, v.side);
+                bail!(
+                    "volume `{}`: side = {}; expected a positive length in mm",
+                    v.name,
+                    v.side
+                );
             }
             if !names.insert(v.name.as_str()) {
-                bail!("volume `{}` appears twice; volume names must be unique", v.name);
+                bail!(
+                    "volume `{}` appears twice; volume names must be unique",
+                    v.name
+                );
             }
         }
         if !(self.plan.orientation_weight.is_finite() && self.plan.orientation_weight > 0.0) {
@@ -258,7 +265,9 @@ points = 27
     #[test]
     fn typo_is_rejected_with_line() {
         let text = MINIMAL.replace("side = 400.0", "sied = 400.0");
-        let err = Job::parse(&text, Path::new("job.toml")).unwrap_err().to_string();
+        let err = Job::parse(&text, Path::new("job.toml"))
+            .unwrap_err()
+            .to_string();
         assert!(err.contains("job.toml"), "{err}");
         assert!(err.contains("line 22"), "{err}");
         assert!(err.contains("sied"), "{err}");
@@ -267,13 +276,19 @@ points = 27
     #[test]
     fn wrong_type_and_missing_section_are_rejected() {
         let text = MINIMAL.replace("side = 400.0", "side = \"big\"");
-        let err = Job::parse(&text, Path::new("job.toml")).unwrap_err().to_string();
+        let err = Job::parse(&text, Path::new("job.toml"))
+            .unwrap_err()
+            .to_string();
         assert!(err.contains("line 22") && err.contains("side"), "{err}");
         let text = MINIMAL.replace("[solver]\nplugin = \"lm\"", "");
-        let err = Job::parse(&text, Path::new("job.toml")).unwrap_err().to_string();
+        let err = Job::parse(&text, Path::new("job.toml"))
+            .unwrap_err()
+            .to_string();
         assert!(err.contains("solver"), "{err}");
         let text = MINIMAL.replace("points = 27", "points = 8");
-        let err = Job::parse(&text, Path::new("job.toml")).unwrap_err().to_string();
+        let err = Job::parse(&text, Path::new("job.toml"))
+            .unwrap_err()
+            .to_string();
         assert!(err.contains("expected 27") && err.contains("`a`"), "{err}");
     }
 }

@@ -63,8 +63,13 @@ impl Journal {
             )
         })?;
         writeln!(file, "{}", serde_json::to_string(header)?)?;
-        file.sync_all().with_context(|| format!("cannot sync {}", path.display()))?;
-        Ok(Journal { path: path.to_path_buf(), file, entries: Vec::new() })
+        file.sync_all()
+            .with_context(|| format!("cannot sync {}", path.display()))?;
+        Ok(Journal {
+            path: path.to_path_buf(),
+            file,
+            entries: Vec::new(),
+        })
     }
 
     /// Opens an existing journal to continue it; its header must match `header`.
@@ -85,12 +90,16 @@ impl Journal {
             line_no += 1;
             if !line.ends_with('\n') {
                 // Cut short by a crash: never completed, so never counted as acquired.
-                tracing::warn!("{}:{line_no}: discarding an incomplete last line", path.display());
+                tracing::warn!(
+                    "{}:{line_no}: discarding an incomplete last line",
+                    path.display()
+                );
                 break;
             }
             if line_no == 1 {
-                let found: JournalHeader = serde_json::from_str(&line)
-                    .with_context(|| format!("{}:1: not a robcal journal header", path.display()))?;
+                let found: JournalHeader = serde_json::from_str(&line).with_context(|| {
+                    format!("{}:1: not a robcal journal header", path.display())
+                })?;
                 if &found != header {
                     bail!(
                         "{}: the journal was written for another plan (job `{}`, plan {}); this job's plan is {}",
@@ -101,8 +110,9 @@ impl Journal {
                     );
                 }
             } else {
-                let entry: JournalEntry = serde_json::from_str(&line)
-                    .with_context(|| format!("{}:{line_no}: not a journal entry", path.display()))?;
+                let entry: JournalEntry = serde_json::from_str(&line).with_context(|| {
+                    format!("{}:{line_no}: not a journal entry", path.display())
+                })?;
                 entries.push(entry);
             }
             good_len += read as u64;
@@ -114,7 +124,11 @@ impl Journal {
         file.set_len(good_len)?;
         file.seek(SeekFrom::End(0))?;
         file.sync_all()?;
-        Ok(Journal { path: path.to_path_buf(), file, entries })
+        Ok(Journal {
+            path: path.to_path_buf(),
+            file,
+            entries,
+        })
     }
 
     /// Appends a point and makes it durable before returning.
@@ -130,7 +144,9 @@ impl Journal {
 
     /// The recorded entry for (role, index), if any.
     pub fn find(&self, role: &str, index: usize) -> Option<&JournalEntry> {
-        self.entries.iter().find(|e| e.index == index && e.role == role)
+        self.entries
+            .iter()
+            .find(|e| e.index == index && e.role == role)
     }
 
     /// All entries, in the order recorded.
@@ -156,7 +172,11 @@ mod tests {
     use super::*;
 
     fn header() -> JournalHeader {
-        JournalHeader { robcal_journal: 1, job: "j".into(), plan: "abc".into() }
+        JournalHeader {
+            robcal_journal: 1,
+            job: "j".into(),
+            plan: "abc".into(),
+        }
     }
 
     fn entry(index: usize) -> JournalEntry {
@@ -182,7 +202,12 @@ mod tests {
         drop(j);
         let before = std::fs::read(&path).unwrap();
         // A crash in the middle of writing the third line.
-        std::fs::OpenOptions::new().append(true).open(&path).unwrap().write_all(b"{\"index\":2,\"reg").unwrap();
+        std::fs::OpenOptions::new()
+            .append(true)
+            .open(&path)
+            .unwrap()
+            .write_all(b"{\"index\":2,\"reg")
+            .unwrap();
         let mut j = Journal::resume(&path, &header()).unwrap();
         assert_eq!(j.entries().len(), 2);
         assert!(j.find("calibration", 1).is_some() && j.find("calibration", 2).is_none());
@@ -197,7 +222,10 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("journal.jsonl");
         Journal::create(&path, &header()).unwrap();
-        let other = JournalHeader { plan: "def".into(), ..header() };
+        let other = JournalHeader {
+            plan: "def".into(),
+            ..header()
+        };
         let err = Journal::resume(&path, &other).unwrap_err().to_string();
         assert!(err.contains("another plan"), "{err}");
     }

@@ -51,7 +51,11 @@ impl MeasurementSet {
     }
 
     /// Reads CSV from any reader; `source` names it in errors.
-    pub fn from_reader(reader: impl Read, source: &str, joint_count: usize) -> anyhow::Result<Self> {
+    pub fn from_reader(
+        reader: impl Read,
+        source: &str,
+        joint_count: usize,
+    ) -> anyhow::Result<Self> {
         let mut csv = csv::ReaderBuilder::new()
             .trim(csv::Trim::All)
             .comment(Some(b'#'))
@@ -87,8 +91,10 @@ impl MeasurementSet {
     pub fn to_writer(&self, writer: impl Write) -> anyhow::Result<()> {
         let n = self.points.first().map_or(0, |p| p.joints.len());
         let has_region = self.points.iter().any(|p| p.region.is_some());
-        let has_tcp = self.points.iter().all(|p| p.controller_tcp.is_some()) && !self.points.is_empty();
-        let has_rpy = self.points.iter().all(|p| p.orientation.is_some()) && !self.points.is_empty();
+        let has_tcp =
+            self.points.iter().all(|p| p.controller_tcp.is_some()) && !self.points.is_empty();
+        let has_rpy =
+            self.points.iter().all(|p| p.orientation.is_some()) && !self.points.is_empty();
         let mut csv = csv::Writer::from_writer(writer);
         let mut header: Vec<String> = (1..=n).map(|i| format!("q{i}")).collect();
         header.extend(["x", "y", "z"].map(String::from));
@@ -193,19 +199,36 @@ impl Columns {
                 );
             }
         }
-        Ok(Columns { joints, xyz, region, tcp, rpy })
+        Ok(Columns {
+            joints,
+            xyz,
+            region,
+            tcp,
+            rpy,
+        })
     }
 
-    fn parse(&self, record: &csv::StringRecord, source: &str, line: u64) -> anyhow::Result<MeasuredPoint> {
+    fn parse(
+        &self,
+        record: &csv::StringRecord,
+        source: &str,
+        line: u64,
+    ) -> anyhow::Result<MeasuredPoint> {
         let number = |col: usize, name: &str| -> anyhow::Result<f64> {
             let Some(text) = record.get(col) else {
                 bail!("{source}:{line}:{}: missing value for `{name}`", col + 1);
             };
             let value: f64 = text.parse().map_err(|_| {
-                anyhow::anyhow!("{source}:{line}:{}: `{name}` is `{text}`, expected a number", col + 1)
+                anyhow::anyhow!(
+                    "{source}:{line}:{}: `{name}` is `{text}`, expected a number",
+                    col + 1
+                )
             })?;
             if !value.is_finite() {
-                bail!("{source}:{line}:{}: `{name}` is `{text}`, expected a finite number", col + 1);
+                bail!(
+                    "{source}:{line}:{}: `{name}` is `{text}`, expected a finite number",
+                    col + 1
+                );
             }
             Ok(value)
         };
@@ -216,7 +239,11 @@ impl Columns {
             .map(|(i, &c)| number(c, &format!("q{}", i + 1)))
             .collect::<anyhow::Result<Vec<f64>>>()?;
         let point = |cols: [usize; 3], names: [&str; 3]| -> anyhow::Result<[f64; 3]> {
-            Ok([number(cols[0], names[0])?, number(cols[1], names[1])?, number(cols[2], names[2])?])
+            Ok([
+                number(cols[0], names[0])?,
+                number(cols[1], names[1])?,
+                number(cols[2], names[2])?,
+            ])
         };
         let xyz = point(self.xyz, ["x", "y", "z"])?;
         let controller_tcp = match self.tcp {
@@ -232,7 +259,13 @@ impl Columns {
             .and_then(|c| record.get(c))
             .filter(|r| !r.is_empty())
             .map(String::from);
-        Ok(MeasuredPoint { joints, position: Point3::from(xyz), region, controller_tcp, orientation })
+        Ok(MeasuredPoint {
+            joints,
+            position: Point3::from(xyz),
+            region,
+            controller_tcp,
+            orientation,
+        })
     }
 }
 
@@ -259,7 +292,9 @@ mod tests {
 
     #[test]
     fn rejects_bad_rows_with_line_and_column() {
-        let err = read("q1,q2,x,y,z\n1,2,3,4,5\n1,abc,3,4,5\n").unwrap_err().to_string();
+        let err = read("q1,q2,x,y,z\n1,2,3,4,5\n1,abc,3,4,5\n")
+            .unwrap_err()
+            .to_string();
         assert!(err.contains("m.csv:3:2"), "{err}");
         assert!(err.contains("expected a number"), "{err}");
         let err = read("q1,q2,x,y,z\n1,2,3,NaN,5\n").unwrap_err().to_string();
@@ -272,9 +307,16 @@ mod tests {
     fn rejects_wrong_joint_count_and_unknown_columns() {
         let err = read("q1,x,y,z\n1,3,4,5\n").unwrap_err().to_string();
         assert!(err.contains("missing column `q2`"), "{err}");
-        let err = read("q1,q2,q3,x,y,z\n1,2,3,3,4,5\n").unwrap_err().to_string();
-        assert!(err.contains("m.csv:1:3") && err.contains("unknown column `q3`"), "{err}");
-        let err = read("q1,q2,x,y,z,tcp_x\n1,2,3,4,5,6\n").unwrap_err().to_string();
+        let err = read("q1,q2,q3,x,y,z\n1,2,3,3,4,5\n")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.contains("m.csv:1:3") && err.contains("unknown column `q3`"),
+            "{err}"
+        );
+        let err = read("q1,q2,x,y,z,tcp_x\n1,2,3,4,5,6\n")
+            .unwrap_err()
+            .to_string();
         assert!(err.contains("must come together"), "{err}");
         let err = read("q1,q2,x,y,z\n").unwrap_err().to_string();
         assert!(err.contains("no data rows"), "{err}");

@@ -92,7 +92,11 @@ fn random_points(volume: &Volume, count: usize, rng: &mut ChaCha8Rng) -> Vec<Poi
     let h = volume.side / 2.0;
     (0..count)
         .map(|_| {
-            let v = Vector3::new(rng.random_range(-h..=h), rng.random_range(-h..=h), rng.random_range(-h..=h));
+            let v = Vector3::new(
+                rng.random_range(-h..=h),
+                rng.random_range(-h..=h),
+                rng.random_range(-h..=h),
+            );
             Point3::from(Vector3::from(volume.center) + v)
         })
         .collect()
@@ -103,7 +107,11 @@ fn tilt(base: UnitQuaternion<f64>, spread: f64, rng: &mut ChaCha8Rng) -> UnitQua
     if spread <= 0.0 {
         return base;
     }
-    let axis = Vector3::new(rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0));
+    let axis = Vector3::new(
+        rng.random_range(-1.0..1.0),
+        rng.random_range(-1.0..1.0),
+        rng.random_range(-1.0..1.0),
+    );
     let angle = rng.random_range(-spread..=spread);
     match nalgebra::Unit::try_new(axis, 1e-9) {
         Some(axis) => base * UnitQuaternion::from_axis_angle(&axis, angle),
@@ -132,7 +140,10 @@ pub fn make_plan(job: &Job, model: &RobotModelFile) -> anyhow::Result<Plan> {
     let mut points = Vec::new();
     let mut validation = Vec::new();
     for volume in &job.volumes {
-        let [rx, ry, rz] = volume.orientation.unwrap_or(job.plan.orientation).map(f64::to_radians);
+        let [rx, ry, rz] = volume
+            .orientation
+            .unwrap_or(job.plan.orientation)
+            .map(f64::to_radians);
         let orientation = rotation_from_fixed_xyz(rx, ry, rz);
         let spread = job.plan.orientation_spread.to_radians();
         let calibration = cube_points(volume.center, volume.side, volume.pattern()?);
@@ -142,7 +153,10 @@ pub fn make_plan(job: &Job, model: &RobotModelFile) -> anyhow::Result<Plan> {
             .map(|p| (*p, Role::Calibration))
             .chain(held_out.iter().map(|p| (*p, Role::HeldOut)));
         for (k, (position, role)) in roles.enumerate() {
-            let target = Isometry3::from_parts(Translation3::from(position.coords), tilt(orientation, spread, &mut rng));
+            let target = Isometry3::from_parts(
+                Translation3::from(position.coords),
+                tilt(orientation, spread, &mut rng),
+            );
             let joints = solve(chain, &target, &seed, &start_seed, &options).map_err(|e| {
                 anyhow::anyhow!(
                     "{}: volume `{}`, {} point {} at ({:.1}, {:.1}, {:.1}) mm is not reachable: {e}",
@@ -156,12 +170,23 @@ pub fn make_plan(job: &Job, model: &RobotModelFile) -> anyhow::Result<Plan> {
                 )
             })?;
             seed = joints.clone();
-            points.push(PlannedPoint { index: points.len(), region: volume.name.clone(), role, target, joints });
+            points.push(PlannedPoint {
+                index: points.len(),
+                region: volume.name.clone(),
+                role,
+                target,
+                joints,
+            });
         }
         if let Some(v) = &job.validation {
             let targets = random_points(volume, v.points, &mut rng)
                 .into_iter()
-                .map(|p| Isometry3::from_parts(Translation3::from(p.coords), tilt(orientation, spread, &mut rng)))
+                .map(|p| {
+                    Isometry3::from_parts(
+                        Translation3::from(p.coords),
+                        tilt(orientation, spread, &mut rng),
+                    )
+                })
                 .collect::<Vec<_>>();
             for (k, t) in targets.iter().enumerate() {
                 solve(chain, t, &seed, &start_seed, &options).map_err(|e| {
@@ -173,7 +198,10 @@ pub fn make_plan(job: &Job, model: &RobotModelFile) -> anyhow::Result<Plan> {
                     )
                 })?;
             }
-            validation.push(ValidationTargets { region: volume.name.clone(), targets });
+            validation.push(ValidationTargets {
+                region: volume.name.clone(),
+                targets,
+            });
         }
     }
     Ok(Plan { points, validation })
@@ -203,7 +231,11 @@ mod tests {
         assert_eq!(edges.len(), 12);
         for p in &edges {
             // An edge midpoint: one coordinate at the centre, two on the faces.
-            let on_face = p.coords.iter().filter(|v| (v.abs() - 300.0).abs() < 1e-12).count();
+            let on_face = p
+                .coords
+                .iter()
+                .filter(|v| (v.abs() - 300.0).abs() < 1e-12)
+                .count();
             assert_eq!(on_face, 2);
         }
     }

@@ -57,13 +57,28 @@ impl JobInfo {
     pub fn new(job: &Job, model: &RobotModelFile) -> anyhow::Result<Self> {
         let bytes = std::fs::read(&job.path).unwrap_or_default();
         let mut components = vec![
-            ComponentInfo { kind: "robot-model".into(), name: job.robot.plugin.clone() },
-            ComponentInfo { kind: "controller".into(), name: job.controller.plugin.clone() },
-            ComponentInfo { kind: "device".into(), name: job.device.plugin.clone() },
-            ComponentInfo { kind: "solver".into(), name: job.solver.plugin.clone() },
+            ComponentInfo {
+                kind: "robot-model".into(),
+                name: job.robot.plugin.clone(),
+            },
+            ComponentInfo {
+                kind: "controller".into(),
+                name: job.controller.plugin.clone(),
+            },
+            ComponentInfo {
+                kind: "device".into(),
+                name: job.device.plugin.clone(),
+            },
+            ComponentInfo {
+                kind: "solver".into(),
+                name: job.solver.plugin.clone(),
+            },
         ];
         if let Some(c) = &job.compensator {
-            components.push(ComponentInfo { kind: "compensator".into(), name: c.plugin.clone() });
+            components.push(ComponentInfo {
+                kind: "compensator".into(),
+                name: c.plugin.clone(),
+            });
         }
         Ok(JobInfo {
             name: job.job.name.clone(),
@@ -212,12 +227,17 @@ impl Report {
                 "validation", "targets", "uncompensated (mm)", "compensated (mm)", "iterated (mm)"
             ));
             for v in &self.validation {
-                let it = v.iterated.map_or("-".to_string(), |s| format!("{:.3} ± {:.3}", s.mean, s.std_dev));
+                let it = v.iterated.map_or("-".to_string(), |s| {
+                    format!("{:.3} ± {:.3}", s.mean, s.std_dev)
+                });
                 out.push_str(&format!(
                     "{:<16} {:>7} {:>20} {:>20} {:>20}\n",
                     v.region,
                     v.targets,
-                    format!("{:.3} ± {:.3}", v.uncompensated.mean, v.uncompensated.std_dev),
+                    format!(
+                        "{:.3} ± {:.3}",
+                        v.uncompensated.mean, v.uncompensated.std_dev
+                    ),
                     format!("{:.3} ± {:.3}", v.compensated.mean, v.compensated.std_dev),
                     it
                 ));

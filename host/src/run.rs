@@ -53,7 +53,13 @@ struct Cell<'a> {
 impl Cell<'_> {
     /// Moves to model joints `target`, reads the controller and the device, and journals the
     /// point before returning (so it is on disk before the robot moves again).
-    fn acquire(&mut self, index: usize, region: &str, role: &str, target: &[f64]) -> anyhow::Result<JournalEntry> {
+    fn acquire(
+        &mut self,
+        index: usize,
+        region: &str,
+        role: &str,
+        target: &[f64],
+    ) -> anyhow::Result<JournalEntry> {
         if let Some(entry) = self.journal.find(role, index) {
             return Ok(entry.clone());
         }
@@ -61,23 +67,43 @@ impl Cell<'_> {
         check_limits(chain, target)?;
         let mapping = self.model.mapping();
         let command = mapping.to_controller(target);
-        self.controller
-            .move_joints(&command)
-            .map_err(|e| anyhow::anyhow!("controller: move to {role} point {index} ({region}) failed: {e}"))?;
-        let reported = self.controller.joints().map_err(|e| anyhow::anyhow!("controller: reading joints failed: {e}"))?;
+        self.controller.move_joints(&command).map_err(|e| {
+            anyhow::anyhow!("controller: move to {role} point {index} ({region}) failed: {e}")
+        })?;
+        let reported = self
+            .controller
+            .joints()
+            .map_err(|e| anyhow::anyhow!("controller: reading joints failed: {e}"))?;
         if reported.len() != command.len() || reported.iter().any(|v| !v.is_finite()) {
-            bail!("controller reported {} joint values {reported:?}; expected {} finite values", reported.len(), command.len());
+            bail!(
+                "controller reported {} joint values {reported:?}; expected {} finite values",
+                reported.len(),
+                command.len()
+            );
         }
-        let worst = reported.iter().zip(&command).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+        let worst = reported
+            .iter()
+            .zip(&command)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
         if worst > ARRIVAL_TOLERANCE {
             bail!(
                 "controller reports joints {reported:?} after the move to {command:?}: the robot did not reach {role} point {index} ({region})"
             );
         }
-        let tcp = self.controller.tcp().ok().map(|t| t.translation.vector.into());
-        let m = self.device.measure().map_err(|e| anyhow::anyhow!("device: measuring {role} point {index} ({region}) failed: {e}"))?;
+        let tcp = self
+            .controller
+            .tcp()
+            .ok()
+            .map(|t| t.translation.vector.into());
+        let m = self.device.measure().map_err(|e| {
+            anyhow::anyhow!("device: measuring {role} point {index} ({region}) failed: {e}")
+        })?;
         if !m.position.coords.iter().all(|v| v.is_finite()) {
-            bail!("device returned a non-finite position {:?} at {role} point {index}", m.position);
+            bail!(
+                "device returned a non-finite position {:?} at {role} point {index}",
+                m.position
+            );
         }
         let kinds = chain.joint_kinds();
         let entry = JournalEntry {
@@ -87,7 +113,9 @@ impl Cell<'_> {
             joints: joints_to_file(&reported, &kinds),
             controller_tcp: tcp,
             measured: m.position.coords.into(),
-            orientation: m.orientation.map(|q| fixed_xyz_from_rotation(&q).map(f64::to_degrees)),
+            orientation: m
+                .orientation
+                .map(|q| fixed_xyz_from_rotation(&q).map(f64::to_degrees)),
             time: now(),
         };
         self.journal.append(entry.clone())?;
@@ -99,11 +127,18 @@ impl Cell<'_> {
 pub fn check_limits(chain: &Chain, target: &[f64]) -> anyhow::Result<()> {
     let limits = chain.joint_limits();
     if target.len() != limits.len() {
-        bail!("joint target has {} values; the robot has {} joints", target.len(), limits.len());
+        bail!(
+            "joint target has {} values; the robot has {} joints",
+            target.len(),
+            limits.len()
+        );
     }
     for (i, (v, (lo, hi))) in target.iter().zip(&limits).enumerate() {
         if !(v.is_finite() && *v >= *lo && *v <= *hi) {
-            bail!("joint target q{} = {v} is outside its limits [{lo}, {hi}] (rad / mm): refusing to move", i + 1);
+            bail!(
+                "joint target q{} = {v} is outside its limits [{lo}, {hi}] (rad / mm): refusing to move",
+                i + 1
+            );
         }
     }
     Ok(())
@@ -113,11 +148,21 @@ pub fn check_limits(chain: &Chain, target: &[f64]) -> anyhow::Result<()> {
 fn plan_hash(plan: &Plan) -> String {
     let mut h = Sha256::new();
     for p in &plan.points {
-        h.update(format!("{}|{}|{}|{:?}\n", p.index, p.region, p.role.as_str(), p.joints));
+        h.update(format!(
+            "{}|{}|{}|{:?}\n",
+            p.index,
+            p.region,
+            p.role.as_str(),
+            p.joints
+        ));
     }
     for v in &plan.validation {
         for t in &v.targets {
-            h.update(format!("{}|{:?}\n", v.region, t.to_homogeneous().as_slice()));
+            h.update(format!(
+                "{}|{:?}\n",
+                v.region,
+                t.to_homogeneous().as_slice()
+            ));
         }
     }
     format!("{:x}", h.finalize())
@@ -136,31 +181,56 @@ pub fn load_model(job: &Job, components: &dyn ComponentSource) -> anyhow::Result
 
 fn observation(model: &RobotModelFile, e: &JournalEntry) -> Observation {
     let kinds = model.chain().joint_kinds();
-    let joints = model.mapping().to_model(&joints_from_file(&e.joints, &kinds));
+    let joints = model
+        .mapping()
+        .to_model(&joints_from_file(&e.joints, &kinds));
     Observation {
         joints,
         position: Point3::from(e.measured),
-        orientation: e.orientation.map(|[a, b, c]| rotation_from_fixed_xyz(a.to_radians(), b.to_radians(), c.to_radians())),
+        orientation: e.orientation.map(|[a, b, c]| {
+            rotation_from_fixed_xyz(a.to_radians(), b.to_radians(), c.to_radians())
+        }),
     }
 }
 
 /// Runs a job end to end and writes its outputs.
-pub fn run_job(job: &Job, components: &dyn ComponentSource, options: &RunOptions) -> anyhow::Result<RunOutcome> {
+pub fn run_job(
+    job: &Job,
+    components: &dyn ComponentSource,
+    options: &RunOptions,
+) -> anyhow::Result<RunOutcome> {
     let ctx = job.path.display().to_string();
     let model = load_model(job, components)?;
     let plan = make_plan(job, &model)?;
-    let output = options.output.clone().unwrap_or_else(|| job.job.output.clone());
-    std::fs::create_dir_all(&output).with_context(|| format!("cannot create output folder {}", output.display()))?;
-    let header = JournalHeader { robcal_journal: 1, job: job.job.name.clone(), plan: plan_hash(&plan) };
+    let output = options
+        .output
+        .clone()
+        .unwrap_or_else(|| job.job.output.clone());
+    std::fs::create_dir_all(&output)
+        .with_context(|| format!("cannot create output folder {}", output.display()))?;
+    let header = JournalHeader {
+        robcal_journal: 1,
+        job: job.job.name.clone(),
+        plan: plan_hash(&plan),
+    };
     let journal_path = output.join("journal.jsonl");
     let journal = if options.resume {
         Journal::resume(&journal_path, &header)?
     } else {
         Journal::create(&journal_path, &header)?
     };
-    let controller = components.controller(&job.controller.plugin, &job.controller.settings_text(), &ctx)?;
+    let controller = components.controller(
+        &job.controller.plugin,
+        &job.controller.settings_text(),
+        &ctx,
+    )?;
     let device = components.device(&job.device.plugin, &job.device.settings_text(), &ctx)?;
-    let mut cell = Cell { controller, device, model: &model, journal };
+    let mut cell = Cell {
+        controller,
+        device,
+        model: &model,
+        journal,
+    };
 
     // Acquisition.
     let bar = progress_bar(options.progress, plan.points.len() as u64, "acquiring");
@@ -172,17 +242,33 @@ pub fn run_job(job: &Job, components: &dyn ComponentSource, options: &RunOptions
     let entries: Vec<JournalEntry> = plan
         .points
         .iter()
-        .map(|p| cell.journal.find(p.role.as_str(), p.index).cloned().expect("acquired above"))
+        .map(|p| {
+            cell.journal
+                .find(p.role.as_str(), p.index)
+                .cloned()
+                .expect("acquired above")
+        })
         .collect();
     let by_role = |role: Role| -> Vec<JournalEntry> {
-        plan.points.iter().zip(&entries).filter(|(p, _)| p.role == role).map(|(_, e)| e.clone()).collect()
+        plan.points
+            .iter()
+            .zip(&entries)
+            .filter(|(p, _)| p.role == role)
+            .map(|(_, e)| e.clone())
+            .collect()
     };
-    write_measurements(&output.join("measurements.csv"), &by_role(Role::Calibration))?;
+    write_measurements(
+        &output.join("measurements.csv"),
+        &by_role(Role::Calibration),
+    )?;
     write_measurements(&output.join("held-out.csv"), &by_role(Role::HeldOut))?;
 
     // Identification and evaluation per region, then over all calibration points.
     let mut solver = components.solver(&job.solver.plugin, &job.solver.settings_text(), &ctx)?;
-    let calib_options = CalibrationOptions { orientation_weight: job.plan.orientation_weight, seed_base: true };
+    let calib_options = CalibrationOptions {
+        orientation_weight: job.plan.orientation_weight,
+        seed_base: true,
+    };
     let chain = model.chain();
     let mut regions = Vec::new();
     let mut region_models = Vec::new();
@@ -219,38 +305,62 @@ pub fn run_job(job: &Job, components: &dyn ComponentSource, options: &RunOptions
         .filter(|(p, _)| p.role == Role::Calibration)
         .map(|(_, e)| observation(&model, e))
         .collect();
-    let overall = calibrate(&model, &all, solver.as_mut(), &calib_options).context("identification over all regions")?;
+    let overall = calibrate(&model, &all, solver.as_mut(), &calib_options)
+        .context("identification over all regions")?;
     let calibrated = model.with_delta(&overall.delta);
     write_text(&output.join("calibrated.toml"), &calibrated.to_toml())?;
     for (volume, m) in job.volumes.iter().zip(&region_models) {
-        write_text(&output.join(format!("calibrated-{}.toml", volume.name)), &m.to_toml())?;
+        write_text(
+            &output.join(format!("calibrated-{}.toml", volume.name)),
+            &m.to_toml(),
+        )?;
     }
 
     // Validation: targets sent uncompensated and compensated, and measured.
     let mut validation = Vec::new();
     if let (Some(section), Some(comp)) = (&job.validation, &job.compensator) {
-        let mut linear = components.compensator(&comp.plugin, &with_key(&comp.settings, "iterate", false), &ctx)?;
+        let mut linear = components.compensator(
+            &comp.plugin,
+            &with_key(&comp.settings, "iterate", false),
+            &ctx,
+        )?;
         let mut iterated = if section.iterate {
-            Some(components.compensator(&comp.plugin, &with_key(&comp.settings, "iterate", true), &ctx)?)
+            Some(components.compensator(
+                &comp.plugin,
+                &with_key(&comp.settings, "iterate", true),
+                &ctx,
+            )?)
         } else {
             None
         };
         let mut index = 0;
         for (targets, region_model) in plan.validation.iter().zip(&region_models) {
             let to_measuring = base_of(region_model, &[]) * base_of(&model, &[]).inverse();
-            let desired: Vec<Isometry3<f64>> = targets.targets.iter().map(|t| to_measuring * t).collect();
-            let seed = plan.points.iter().find(|p| p.region == targets.region).map(|p| p.joints.clone()).unwrap_or_default();
+            let desired: Vec<Isometry3<f64>> =
+                targets.targets.iter().map(|t| to_measuring * t).collect();
+            let seed = plan
+                .points
+                .iter()
+                .find(|p| p.region == targets.region)
+                .map(|p| p.joints.clone())
+                .unwrap_or_default();
             let request = CompensationRequest {
                 nominal: model.to_toml(),
                 calibrated: region_model.to_toml(),
                 targets: desired.clone(),
                 seed: seed.clone(),
             };
-            let mut measure = |cell: &mut Cell<'_>, role: &str, joints: &[Vec<f64>]| -> anyhow::Result<Vec<f64>> {
+            let measure = |cell: &mut Cell<'_>,
+                               role: &str,
+                               joints: &[Vec<f64>]|
+             -> anyhow::Result<Vec<f64>> {
                 let mut errors = Vec::new();
                 for (k, q) in joints.iter().enumerate() {
                     let e = cell.acquire(index + k, &targets.region, role, q)?;
-                    errors.push((Point3::from(e.measured) - Point3::from(desired[k].translation.vector)).norm());
+                    errors.push(
+                        (Point3::from(e.measured) - Point3::from(desired[k].translation.vector))
+                            .norm(),
+                    );
                 }
                 Ok(errors)
             };
@@ -261,7 +371,11 @@ pub fn run_job(job: &Job, components: &dyn ComponentSource, options: &RunOptions
             let iter_stats = match iterated.as_mut() {
                 Some(c) => {
                     let j = compensated_joints(c.as_mut(), &request, &targets.region)?;
-                    Some(ErrorStats::of(&measure(&mut cell, "validation-iterated", &j)?))
+                    Some(ErrorStats::of(&measure(
+                        &mut cell,
+                        "validation-iterated",
+                        &j,
+                    )?))
                 }
                 None => None,
             };
@@ -282,7 +396,10 @@ pub fn run_job(job: &Job, components: &dyn ComponentSource, options: &RunOptions
         calibration: CalibrationSummary::from(&overall),
         validation,
     };
-    write_text(&output.join("report.json"), &serde_json::to_string_pretty(&report)?)?;
+    write_text(
+        &output.join("report.json"),
+        &serde_json::to_string_pretty(&report)?,
+    )?;
     write_text(&output.join("regions.txt"), &report.region_table())?;
     Ok(RunOutcome { report, output })
 }
@@ -290,19 +407,35 @@ pub fn run_job(job: &Job, components: &dyn ComponentSource, options: &RunOptions
 /// The base link's transform of a model at δ (the first link, which holds no joint).
 fn base_of(model: &RobotModelFile, delta: &[f64]) -> Isometry3<f64> {
     let chain = model.chain();
-    let base = Chain { links: chain.links.iter().take(1).cloned().collect() };
-    let d: Vec<f64> = if delta.is_empty() { vec![] } else { delta[..base.error_parameters().len()].to_vec() };
+    let base = Chain {
+        links: chain.links.iter().take(1).cloned().collect(),
+    };
+    let d: Vec<f64> = if delta.is_empty() {
+        vec![]
+    } else {
+        delta[..base.error_parameters().len()].to_vec()
+    };
     base.forward(&[], &d)
 }
 
-fn nominal_ik(model: &RobotModelFile, targets: &[Isometry3<f64>], seed: &[f64]) -> anyhow::Result<Vec<Vec<f64>>> {
+fn nominal_ik(
+    model: &RobotModelFile,
+    targets: &[Isometry3<f64>],
+    seed: &[f64],
+) -> anyhow::Result<Vec<Vec<f64>>> {
     let options = robcal_sdk::kinematics::ik::IkOptions::default();
     let mut seed = seed.to_vec();
     targets
         .iter()
         .map(|t| {
-            let q = robcal_sdk::kinematics::ik::inverse_kinematics(model.chain(), t, &seed, &[], &options)
-                .map_err(|e| anyhow::anyhow!("validation target not reachable: {e}"))?;
+            let q = robcal_sdk::kinematics::ik::inverse_kinematics(
+                model.chain(),
+                t,
+                &seed,
+                &[],
+                &options,
+            )
+            .map_err(|e| anyhow::anyhow!("validation target not reachable: {e}"))?;
             seed = q.clone();
             Ok(q)
         })
@@ -314,14 +447,23 @@ fn compensated_joints(
     request: &CompensationRequest,
     region: &str,
 ) -> anyhow::Result<Vec<Vec<f64>>> {
-    let results = compensator.compensate(request).map_err(|e| anyhow::anyhow!("compensator: {e}"))?;
+    let results = compensator
+        .compensate(request)
+        .map_err(|e| anyhow::anyhow!("compensator: {e}"))?;
     if results.len() != request.targets.len() {
-        bail!("compensator returned {} results for {} targets", results.len(), request.targets.len());
+        bail!(
+            "compensator returned {} results for {} targets",
+            results.len(),
+            request.targets.len()
+        );
     }
     results
         .into_iter()
         .enumerate()
-        .map(|(k, r)| r.map(|c| c.joints).map_err(|e| anyhow::anyhow!("region `{region}`, validation target {}: {e}", k + 1)))
+        .map(|(k, r)| {
+            r.map(|c| c.joints)
+                .map_err(|e| anyhow::anyhow!("region `{region}`, validation target {}: {e}", k + 1))
+        })
         .collect()
 }
 
@@ -358,7 +500,9 @@ fn progress_bar(show: bool, len: u64, what: &str) -> indicatif::ProgressBar {
         return indicatif::ProgressBar::hidden();
     }
     let bar = indicatif::ProgressBar::new(len);
-    if let Ok(style) = indicatif::ProgressStyle::with_template("{msg} [{bar:40}] {pos}/{len} points") {
+    if let Ok(style) =
+        indicatif::ProgressStyle::with_template("{msg} [{bar:40}] {pos}/{len} points")
+    {
         bar.set_style(style.progress_chars("=> "));
     }
     bar.set_message(what.to_string());

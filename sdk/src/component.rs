@@ -219,5 +219,8 @@ pub struct CompensatedTarget {
 pub trait Compensator: Send {
     /// Compensates every target; a target that cannot be compensated gets its own error
     /// and the others are still done.
-    fn compensate(&mut self, request: &CompensationRequest) -> Result<Vec<Result<CompensatedTarget>>>;
+    fn compensate(
+        &mut self,
+        request: &CompensationRequest,
+    ) -> Result<Vec<Result<CompensatedTarget>>>;
 }

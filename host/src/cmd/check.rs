@@ -23,11 +23,28 @@ pub struct CheckArgs {
 pub fn run(job: &Job, components: &dyn ComponentSource) -> anyhow::Result<ExitCode> {
     let model = load_model(job, components)?;
     let plan = make_plan(job, &model)?;
-    println!("job `{}`: robot `{}`, {} joints", job.job.name, model.name(), model.chain().joint_count());
-    println!("{:<16} {:>6} {:>12} {:>9} {:>11}", "volume", "side", "calibration", "held-out", "validation");
+    println!(
+        "job `{}`: robot `{}`, {} joints",
+        job.job.name,
+        model.name(),
+        model.chain().joint_count()
+    );
+    println!(
+        "{:<16} {:>6} {:>12} {:>9} {:>11}",
+        "volume", "side", "calibration", "held-out", "validation"
+    );
     for volume in &job.volumes {
-        let count = |role: Role| plan.points.iter().filter(|p| p.region == volume.name && p.role == role).count();
-        let validation = plan.validation.iter().find(|v| v.region == volume.name).map_or(0, |v| v.targets.len());
+        let count = |role: Role| {
+            plan.points
+                .iter()
+                .filter(|p| p.region == volume.name && p.role == role)
+                .count()
+        };
+        let validation = plan
+            .validation
+            .iter()
+            .find(|v| v.region == volume.name)
+            .map_or(0, |v| v.targets.len());
         println!(
             "{:<16} {:>6.0} {:>12} {:>9} {:>11}",
             volume.name,
@@ -37,14 +54,26 @@ pub fn run(job: &Job, components: &dyn ComponentSource) -> anyhow::Result<ExitCo
             validation
         );
     }
-    println!("all {} points reachable within the joint limits", plan.points.len());
+    println!(
+        "all {} points reachable within the joint limits",
+        plan.points.len()
+    );
     let chain = model.chain();
-    let names: Vec<String> = chain.error_parameters().iter().map(|p| p.name.clone()).collect();
-    let cal: Vec<_> = plan.points.iter().filter(|p| p.role == Role::Calibration).collect();
+    let names: Vec<String> = chain
+        .error_parameters()
+        .iter()
+        .map(|p| p.name.clone())
+        .collect();
+    let cal: Vec<_> = plan
+        .points
+        .iter()
+        .filter(|p| p.role == Role::Calibration)
+        .collect();
     let mut j = DMatrix::zeros(3 * cal.len(), names.len());
     for (i, p) in cal.iter().enumerate() {
         let (_, jac) = chain.parameter_jacobian(&p.joints, &[]);
-        j.view_mut((3 * i, 0), (3, names.len())).copy_from(&jac.rows(0, 3));
+        j.view_mut((3 * i, 0), (3, names.len()))
+            .copy_from(&jac.rows(0, 3));
     }
     let id = analyze(&j, &names);
     println!(

@@ -62,8 +62,13 @@ pub fn identify_controller_model(
     params: &[String],
     solver: &mut dyn robcal_sdk::Solver,
 ) -> anyhow::Result<(Calibration, Vec<ControllerParameter>)> {
-    let restricted = model.with_identified(params).map_err(|e| anyhow::anyhow!("--params: {e}"))?;
-    let options = CalibrationOptions { seed_base: false, ..CalibrationOptions::default() };
+    let restricted = model
+        .with_identified(params)
+        .map_err(|e| anyhow::anyhow!("--params: {e}"))?;
+    let options = CalibrationOptions {
+        seed_base: false,
+        ..CalibrationOptions::default()
+    };
     let result = calibrate(&restricted, observations, solver, &options)?;
     let verdicts = result
         .parameters
@@ -79,17 +84,25 @@ pub fn identify_controller_model(
 }
 
 /// Observations whose "measured" position is the controller-reported TCP.
-pub fn controller_observations(model: &RobotModelFile, set: &MeasurementSet) -> anyhow::Result<Vec<Observation>> {
+pub fn controller_observations(
+    model: &RobotModelFile,
+    set: &MeasurementSet,
+) -> anyhow::Result<Vec<Observation>> {
     let kinds = model.chain().joint_kinds();
     set.points
         .iter()
         .enumerate()
         .map(|(i, p)| {
             let Some(tcp) = p.controller_tcp else {
-                bail!("row {}: no controller TCP (columns tcp_x, tcp_y, tcp_z are needed)", i + 1);
+                bail!(
+                    "row {}: no controller TCP (columns tcp_x, tcp_y, tcp_z are needed)",
+                    i + 1
+                );
             };
             Ok(Observation {
-                joints: model.mapping().to_model(&joints_from_file(&p.joints, &kinds)),
+                joints: model
+                    .mapping()
+                    .to_model(&joints_from_file(&p.joints, &kinds)),
                 position: Point3::from(tcp.coords),
                 orientation: None,
             })
@@ -98,33 +111,55 @@ pub fn controller_observations(model: &RobotModelFile, set: &MeasurementSet) -> 
 }
 
 /// Runs `robcal controller-model`.
-pub fn run(args: &ControllerModelArgs, components: &dyn ComponentSource) -> anyhow::Result<ExitCode> {
+pub fn run(
+    args: &ControllerModelArgs,
+    components: &dyn ComponentSource,
+) -> anyhow::Result<ExitCode> {
     let model = load_robot(&args.robot)?;
     let set = MeasurementSet::read(&args.data, model.chain().joint_count())?;
-    let obs = controller_observations(&model, &set).map_err(|e| anyhow::anyhow!("{}: {e}", args.data.display()))?;
+    let obs = controller_observations(&model, &set)
+        .map_err(|e| anyhow::anyhow!("{}: {e}", args.data.display()))?;
     let params: Vec<String> = match &args.params {
         Some(p) => p.clone(),
         None => TABLE2_PARAMETERS.iter().map(|s| s.to_string()).collect(),
     };
     let mut solver = components.solver(&args.solver, "", "--solver")?;
     let (result, verdicts) = identify_controller_model(&model, &obs, &params, solver.as_mut())?;
-    println!("controller model of `{}` from {} poses (base held at its nominal value)", model.name(), obs.len());
-    println!("{:<10} {:>10} {:>10}  verdict", "parameter", "value", "std error");
+    println!(
+        "controller model of `{}` from {} poses (base held at its nominal value)",
+        model.name(),
+        obs.len()
+    );
+    println!(
+        "{:<10} {:>10} {:>10}  verdict",
+        "parameter", "value", "std error"
+    );
     for v in &verdicts {
         let verdict = if v.significant {
             "significant: the controller's model differs".to_string()
         } else {
             format!("numerical noise (TCP resolution {} mm)", args.resolution)
         };
-        println!("{:<10} {:>10.4} {:>10.4}  {verdict}", v.name, v.value, v.std_error);
+        println!(
+            "{:<10} {:>10.4} {:>10.4}  {verdict}",
+            v.name, v.value, v.std_error
+        );
     }
-    println!("residual σ̂ = {:.4} mm (rounding alone gives {:.4} mm)", result.sigma, args.resolution / 12f64.sqrt());
+    println!(
+        "residual σ̂ = {:.4} mm (rounding alone gives {:.4} mm)",
+        result.sigma,
+        args.resolution / 12f64.sqrt()
+    );
     if let Some(out) = &args.output {
         // Fold the offsets into the nominal model, keeping its original identify flags.
-        let restricted = model.with_identified(&params).map_err(|e| anyhow::anyhow!("{e}"))?;
+        let restricted = model
+            .with_identified(&params)
+            .map_err(|e| anyhow::anyhow!("{e}"))?;
         let updated = restricted.with_delta(&result.delta);
         let original: Vec<String> = model.parameter_names();
-        let updated = updated.with_identified(&original).map_err(|e| anyhow::anyhow!("{e}"))?;
+        let updated = updated
+            .with_identified(&original)
+            .map_err(|e| anyhow::anyhow!("{e}"))?;
         crate::run::write_text(out, &updated.to_toml())?;
         println!("updated nominal model written to {}", out.display());
     }

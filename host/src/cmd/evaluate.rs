@@ -33,7 +33,11 @@ pub struct Evaluation {
     pub base_registered: ErrorStats,
 }
 
-fn evaluate(model: &robcal_sdk::model::RobotModelFile, region: &str, obs: &[Observation]) -> Evaluation {
+fn evaluate(
+    model: &robcal_sdk::model::RobotModelFile,
+    region: &str,
+    obs: &[Observation],
+) -> Evaluation {
     let chain = model.chain();
     let zeros = vec![0.0; chain.error_parameters().len()];
     let registered = seed_base(chain, obs, &zeros).unwrap_or_else(|| zeros.clone());
@@ -63,14 +67,20 @@ pub fn run(args: &EvaluateArgs) -> anyhow::Result<ExitCode> {
     if args.json {
         println!("{}", serde_json::to_string_pretty(&rows)?);
     } else {
-        println!("{:<16} {:>6} {:>24} {:>24}", "region", "points", "as given Ē ± σ (mm)", "base registered Ē ± σ");
+        println!(
+            "{:<16} {:>6} {:>24} {:>24}",
+            "region", "points", "as given Ē ± σ (mm)", "base registered Ē ± σ"
+        );
         for r in &rows {
             println!(
                 "{:<16} {:>6} {:>24} {:>24}",
                 r.region,
                 r.as_given.n,
                 format!("{:.4} ± {:.4}", r.as_given.mean, r.as_given.std_dev),
-                format!("{:.4} ± {:.4}", r.base_registered.mean, r.base_registered.std_dev)
+                format!(
+                    "{:.4} ± {:.4}",
+                    r.base_registered.mean, r.base_registered.std_dev
+                )
             );
         }
     }

@@ -63,7 +63,9 @@ pub fn observations(
     set.points
         .iter()
         .map(|p| Observation {
-            joints: model.mapping().to_model(&joints_from_file(&p.joints, &kinds)),
+            joints: model
+                .mapping()
+                .to_model(&joints_from_file(&p.joints, &kinds)),
             position: p.position,
             orientation: p.orientation.map(|o| {
                 robcal_sdk::kinematics::rotation_from_fixed_xyz(
@@ -78,16 +80,33 @@ pub fn observations(
 
 /// The parameters `--refit` names: `base` = every step of the first link, `tool` = the
 /// identified steps of the last link, otherwise a comma-separated list.
-pub fn refit_parameters(model: &robcal_sdk::model::RobotModelFile, what: &str) -> anyhow::Result<Vec<String>> {
+pub fn refit_parameters(
+    model: &robcal_sdk::model::RobotModelFile,
+    what: &str,
+) -> anyhow::Result<Vec<String>> {
     let chain = model.chain();
     let names: Vec<String> = match what {
-        "base" => chain.links.first().map(|l| l.steps.iter().map(|s| s.name.clone()).collect()).unwrap_or_default(),
+        "base" => chain
+            .links
+            .first()
+            .map(|l| l.steps.iter().map(|s| s.name.clone()).collect())
+            .unwrap_or_default(),
         "tool" => chain
             .links
             .last()
-            .map(|l| l.steps.iter().filter(|s| s.identify).map(|s| s.name.clone()).collect())
+            .map(|l| {
+                l.steps
+                    .iter()
+                    .filter(|s| s.identify)
+                    .map(|s| s.name.clone())
+                    .collect()
+            })
             .unwrap_or_default(),
-        list => list.split(',').map(|s| s.trim().to_string()).filter(|s| !s.is_empty()).collect(),
+        list => list
+            .split(',')
+            .map(|s| s.trim().to_string())
+            .filter(|s| !s.is_empty())
+            .collect(),
     };
     if names.is_empty() {
         anyhow::bail!("--refit {what}: no parameters to refit");
@@ -105,12 +124,17 @@ pub fn run(args: &IdentifyArgs, components: &dyn ComponentSource) -> anyhow::Res
         Some(what) => {
             let names = refit_parameters(&model, what)?;
             println!("refitting only: {}", names.join(", "));
-            let restricted = model.with_identified(&names).map_err(|e| anyhow::anyhow!("--refit: {e}"))?;
+            let restricted = model
+                .with_identified(&names)
+                .map_err(|e| anyhow::anyhow!("--refit: {e}"))?;
             (restricted, what == "base")
         }
         None => (model.clone(), true),
     };
-    let options = CalibrationOptions { orientation_weight: args.orientation_weight, seed_base };
+    let options = CalibrationOptions {
+        orientation_weight: args.orientation_weight,
+        seed_base,
+    };
     let result = calibrate(&fit_model, &obs, solver.as_mut(), &options)?;
     let summary = CalibrationSummary::from(&result);
     print!("{}", summary.parameter_table());
@@ -128,7 +152,9 @@ pub fn run(args: &IdentifyArgs, components: &dyn ComponentSource) -> anyhow::Res
     if let Some(out) = &args.output {
         let calibrated = fit_model.with_delta(&result.delta);
         // Keep the original identify flags so the file can be recalibrated as a whole later.
-        let calibrated = calibrated.with_identified(&model.parameter_names()).map_err(|e| anyhow::anyhow!("{e}"))?;
+        let calibrated = calibrated
+            .with_identified(&model.parameter_names())
+            .map_err(|e| anyhow::anyhow!("{e}"))?;
         crate::run::write_text(out, &calibrated.to_toml())?;
     }
     if let Some(path) = &args.report {

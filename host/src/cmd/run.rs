@@ -24,7 +24,11 @@ pub struct RunArgs {
 }
 
 /// Runs `robcal run`.
-pub fn run(args: &RunArgs, job: &Job, components: &dyn ComponentSource) -> anyhow::Result<ExitCode> {
+pub fn run(
+    args: &RunArgs,
+    job: &Job,
+    components: &dyn ComponentSource,
+) -> anyhow::Result<ExitCode> {
     let options = RunOptions {
         resume: args.resume,
         progress: !args.quiet && std::io::IsTerminal::is_terminal(&std::io::stderr()),

@@ -28,3 +28,9 @@ pub use bounds::BoxBounds;
 pub use settings::Settings;
 pub use solver::BoundedGaussNewton;
 pub use stopping::StoppingCriteria;
+
+robcal_sdk::export_plugin! {
+    name: "clarabel",
+    solver "clarabel": "Bounded trust-region Gauss–Newton, each step a Clarabel QP/SOCP"
+        => BoundedGaussNewton::from_settings,
+}

@@ -8,3 +8,11 @@
 pub mod adlp10;
 pub mod arap;
 pub mod model;
+
+robcal_sdk::export_plugin! {
+    name: "irb2000",
+    robot_model "irb2000": "ABB IRB2000, the kinematic model of Table 1 (25 error parameters)"
+        => |_settings: &str| Ok::<_, robcal_sdk::Error>(model::Irb2000Model::new()),
+    controller "irb2000-arap": "IRB2000 S3 controller over ADLP10/ARAP on a serial port (profile: a reconstruction)"
+        => arap::ArapController::from_settings,
+}

@@ -18,3 +18,9 @@ pub use damping::{Damping, MU_MAX, MU_MIN};
 pub use settings::{LAMBDA_RANGE, LmSettings, Scaling};
 pub use solver::{IterationObserver, LevenbergMarquardt};
 pub use step::LinearSolve;
+
+robcal_sdk::export_plugin! {
+    name: "lm",
+    solver "lm": "Levenberg–Marquardt with the μ law of Eq. 6 (Ginani & Motta)"
+        => LevenbergMarquardt::from_settings,
+}

@@ -18,3 +18,9 @@ pub use compensator::PoseRedefinition;
 pub use frames::{ControllerFrame, base_transform};
 pub use pose_error::PoseError;
 pub use settings::PoseRedefinitionSettings;
+
+robcal_sdk::export_plugin! {
+    name: "pose-redefinition",
+    compensator "pose-redefinition": "Pose redefinition (Eq. 7), linearised or iterated"
+        => PoseRedefinition::from_settings,
+}

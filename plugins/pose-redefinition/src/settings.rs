@@ -130,7 +130,11 @@ mod tests {
 
     #[test]
     fn non_positive_values_are_rejected() {
-        for text in ["max_correction_mm = 0.0", "tolerance_mm = -1.0", "max_iterations = 0"] {
+        for text in [
+            "max_correction_mm = 0.0",
+            "tolerance_mm = -1.0",
+            "max_iterations = 0",
+        ] {
             let err = PoseRedefinitionSettings::from_toml(text).unwrap_err();
             let key = text.split(' ').next().unwrap();
             assert!(err.to_string().contains(key), "{text}: {err}");

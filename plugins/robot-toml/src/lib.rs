@@ -112,3 +112,9 @@ mod tests {
         );
     }
 }
+
+robcal_sdk::export_plugin! {
+    name: "robot-toml",
+    robot_model "robot-toml": "Any robot described by a robot TOML file (settings: path = \"...\")"
+        => TomlRobotModel::from_settings,
+}

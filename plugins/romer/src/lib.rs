@@ -17,3 +17,9 @@ pub use arm::{RomerArm, RomerArmSettings};
 pub use format::{AngleUnit, Checksum, Field, LengthUnit, RecordFormat, Trigger};
 pub use record::{RecordCodec, RecordError, RomerRecord};
 pub use server::{RomerBackend, RomerServeSummary, RomerServer, RomerServerSettings};
+
+robcal_sdk::export_plugin! {
+    name: "romer",
+    device "romer": "ROMER measuring arm over a serial ASCII point stream (profile: a reconstruction)"
+        => RomerArm::from_settings,
+}

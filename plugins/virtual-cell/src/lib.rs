@@ -58,3 +58,11 @@ pub const TABLE2_CONTROLLER_OFFSETS: [(&str, f64); 5] = [
     ("4.Tz", 0.05),
     ("6.Tz", 0.08),
 ];
+
+robcal_sdk::export_plugin! {
+    name: "virtual-cell",
+    controller "virtual-controller": "Simulated controller of a simulated robot with true errors (creates the cell)"
+        => VirtualController::from_settings,
+    device "virtual-arm": "Simulated measuring arm (ROMER-class, 0.087 mm) attached to a virtual cell"
+        => VirtualArm::from_settings,
+}

@@ -222,7 +222,11 @@ impl ComplianceSettings {
         };
         let mut joints = Vec::new();
         for (key, number, value) in [
-            ("shoulder_joint", self.shoulder_joint, ("shoulder", self.shoulder)),
+            (
+                "shoulder_joint",
+                self.shoulder_joint,
+                ("shoulder", self.shoulder),
+            ),
             ("elbow_joint", self.elbow_joint, ("elbow", self.elbow)),
         ] {
             if non_negative(value.0, value.1)? > 0.0 {
@@ -234,8 +238,16 @@ impl ComplianceSettings {
         }
         let mut masses = Vec::new();
         for (site, mass_key, mass) in [
-            (Some(("elbow_joint", self.elbow_joint)), "elbow_mass", self.elbow_mass),
-            (Some(("wrist_joint", self.wrist_joint)), "wrist_mass", self.wrist_mass),
+            (
+                Some(("elbow_joint", self.elbow_joint)),
+                "elbow_mass",
+                self.elbow_mass,
+            ),
+            (
+                Some(("wrist_joint", self.wrist_joint)),
+                "wrist_mass",
+                self.wrist_mass,
+            ),
             (None, "tool_mass", self.tool_mass),
         ] {
             if non_negative(mass_key, mass)? > 0.0 {
