@@ -76,6 +76,10 @@ impl Frame {
     /// orthogonal to their axis, so no 3×3 product is needed.
     #[inline]
     fn apply(&mut self, kind: StepKind, value: f64) {
+        // Nominal zeros are common (Table 1 has many); skipping them saves a sin_cos.
+        if value == 0.0 {
+            return;
+        }
         let i = kind.axis();
         if kind.is_rotation() {
             let (j, k) = ((i + 1) % 3, (i + 2) % 3);

@@ -415,3 +415,24 @@ fn irb2000_fixed_orientation_position_only_rank_21() {
     assert_eq!(report.groups, expected);
     assert_eq!(report.unidentifiable, ["1.Tz", "6.Tx", "6.Ty", "6.Tz"]);
 }
+
+#[test]
+fn ik_reports_no_convergence_when_out_of_iterations() {
+    use ik::{IkError, IkOptions, inverse_kinematics};
+    let chain = irb2000();
+    let q = [0.5, 0.3, -0.4, 1.0, 0.8, -1.2];
+    let target = chain.forward(&q, &[]);
+    let options = IkOptions {
+        max_iterations: 2,
+        ..IkOptions::default()
+    };
+    let err = inverse_kinematics(&chain, &target, &[0.0; 6], &[], &options).unwrap_err();
+    assert!(
+        matches!(err, IkError::NoConvergence { iterations: 2, .. }),
+        "{err}"
+    );
+    // With the default budget the same problem converges.
+    let sol = inverse_kinematics(&chain, &target, &[0.0; 6], &[], &IkOptions::default()).unwrap();
+    let reached = chain.forward(&sol, &[]);
+    assert!((reached.translation.vector - target.translation.vector).norm() < 1e-6);
+}
