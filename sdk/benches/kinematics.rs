@@ -48,6 +48,24 @@ fn bench(c: &mut Criterion) {
     c.bench_function("irb2000/parameter_jacobian (6x25)", |b| {
         b.iter(|| black_box(chain.parameter_jacobian(black_box(next()), &delta)))
     });
+    let mut jac = nalgebra::Matrix6xX::zeros(delta.len());
+    c.bench_function("irb2000/parameter_jacobian_into (6x25, reused)", |b| {
+        b.iter(|| black_box(chain.parameter_jacobian_into(black_box(next()), &delta, &mut jac)))
+    });
+    // What one identification step does: the stacked 3m×25 position Jacobian of 10 000 poses.
+    let many = poses(&chain, 10_000);
+    let mut stacked = nalgebra::DMatrix::zeros(3 * many.len(), delta.len());
+    c.bench_function("irb2000/stacked position Jacobian, 10000 poses", |b| {
+        b.iter(|| {
+            for (i, q) in many.iter().enumerate() {
+                chain.parameter_jacobian_into(q, &delta, &mut jac);
+                stacked
+                    .view_mut((3 * i, 0), (3, jac.ncols()))
+                    .copy_from(&jac.rows(0, 3));
+            }
+            black_box(&stacked);
+        })
+    });
     c.bench_function("irb2000/joint_jacobian (6x6)", |b| {
         b.iter(|| black_box(chain.joint_jacobian(black_box(next()), &delta)))
     });

@@ -237,13 +237,37 @@ impl Chain {
     /// (rad per mm or rad).
     pub fn parameter_jacobian(&self, q: &[f64], delta: &[f64]) -> (Isometry3<f64>, Matrix6xX<f64>) {
         let mut jac = Matrix6xX::zeros(self.error_parameter_count());
+        let pose = self.parameter_jacobian_into(q, delta, &mut jac);
+        (pose, jac)
+    }
+
+    /// [`Chain::parameter_jacobian`] into a caller's 6×n matrix (overwritten), so that a loop
+    /// over many poses allocates nothing. Returns the pose.
+    ///
+    /// # Panics
+    /// When `jac` does not have one column per error parameter, or `q`/`delta` have the wrong
+    /// length.
+    pub fn parameter_jacobian_into(
+        &self,
+        q: &[f64],
+        delta: &[f64],
+        jac: &mut Matrix6xX<f64>,
+    ) -> Isometry3<f64> {
+        let n = self.error_parameter_count();
+        assert_eq!(
+            jac.ncols(),
+            n,
+            "Jacobian has {} columns, the chain {n} error parameters",
+            jac.ncols()
+        );
+        jac.fill(0.0);
         let end = self.walk(q, delta, |frame, kind, d, _| {
             if let Some(col) = d {
-                store_axis(&mut jac, col, frame, kind);
+                store_axis(jac, col, frame, kind);
             }
         });
-        finish_jacobian(&mut jac, &end.p);
-        (end.isometry(), jac)
+        finish_jacobian(jac, &end.p);
+        end.isometry()
     }
 
     /// Pose and the 6 × joint_count analytic Jacobian w.r.t. the joints, laid out as

@@ -196,6 +196,10 @@ pub(crate) fn check_jacobians(chain: &Chain, seed: u64) {
         let q = random_joints(chain, &mut rng);
         let delta = random_delta(chain, &mut rng);
         let (pose, jp) = chain.parameter_jacobian(&q, &delta);
+        let mut reused = Matrix6xX::from_element(delta.len(), 7.0);
+        let pose_into = chain.parameter_jacobian_into(&q, &delta, &mut reused);
+        assert_eq!(reused, jp);
+        assert_eq!(pose_into, pose);
         let fk = chain.forward(&q, &delta);
         assert!((pose.translation.vector - fk.translation.vector).norm() < 1e-12);
         let numeric = central_difference(delta.len(), 1e-5, |k, h| {
