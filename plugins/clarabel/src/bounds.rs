@@ -77,6 +77,25 @@ impl BoxBounds {
             .collect()
     }
 
+    /// `x` clamped into the box, with every entry within `tolerance · max(1, |bound|)` of a
+    /// finite bound moved onto it.
+    pub fn project_snapped(&self, x: &[f64], tolerance: f64) -> Vec<f64> {
+        let near = |v: f64, b: f64| b.is_finite() && (v - b).abs() <= tolerance * b.abs().max(1.0);
+        self.project(x)
+            .into_iter()
+            .zip(self.lower.iter().zip(&self.upper))
+            .map(|(v, (&lo, &hi))| {
+                if near(v, lo) {
+                    lo
+                } else if near(v, hi) {
+                    hi
+                } else {
+                    v
+                }
+            })
+            .collect()
+    }
+
     /// Max-norm of the projected gradient x − P(x − g): zero exactly at a first-order
     /// (KKT) point of the bounded problem.
     pub fn projected_gradient_norm(&self, x: &[f64], gradient: &[f64]) -> f64 {

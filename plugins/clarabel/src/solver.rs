@@ -153,10 +153,14 @@ impl Solver for BoundedGaussNewton {
                     mu: s.mu,
                 };
                 let raw = subproblem.step(radius)?;
-                // Clarabel meets the bounds only to its tolerance: clamp, and use the step
-                // actually taken for the model's prediction.
-                let trial_x =
-                    bounds.project(&x.iter().zip(&raw).map(|(a, b)| a + b).collect::<Vec<_>>());
+                // An interior-point step stops short of an active bound (and may cross it by
+                // its tolerance): clamp, snap what is within `bound_tolerance` onto the bound
+                // so the iteration does not creep towards it, and use the step actually taken
+                // for the model's prediction.
+                let trial_x = bounds.project_snapped(
+                    &x.iter().zip(&raw).map(|(a, b)| a + b).collect::<Vec<_>>(),
+                    s.bound_tolerance,
+                );
                 let step = DVector::from_iterator(n, trial_x.iter().zip(&x).map(|(a, b)| a - b));
                 if stopping.step_small(step.norm(), DVector::from_column_slice(&x).norm()) {
                     break 'iterate StopReason::StepSize;

@@ -6,8 +6,10 @@
 //!         ‖DΔx‖ ≤ Δ             (second-order cone)
 //! ```
 //!
-//! In Clarabel's form min ½ΔxᵀPΔx + qᵀΔx s.t. AΔx + s = b, s ∈ K, with P = JᵀJ + μI (upper
-//! triangle) and q = Jᵀr, both divided by the current cost so the objective lies in about
+//! Clarabel solves it in the scaled step y = DΔx, which turns the trust region into a round
+//! ball and gives P a unit-scale diagonal (the parameters mix mm and rad, so JᵀJ alone is badly
+//! scaled): min ½yᵀPy + qᵀy s.t. Ay + s = b, s ∈ K, with P = D⁻¹(JᵀJ + μI)D⁻¹ (upper
+//! triangle) and q = D⁻¹Jᵀr, both divided by the current cost so the objective lies in about
 //! [−1, 0] and Clarabel's absolute gap tolerance means the same at any residual scale.
 
 use clarabel::algebra::CscMatrix;
@@ -48,8 +50,9 @@ impl TrustRegionSubproblem<'_> {
     pub fn step(&self, radius: f64) -> Result<Vec<f64>> {
         let n = self.x.len();
         let weight = 1.0 / self.cost.max(f64::MIN_POSITIVE);
+        let d = self.scale;
 
-        // P: upper triangle of (JᵀJ + μI) / cost, column by column.
+        // P: upper triangle of D⁻¹(JᵀJ + μI)D⁻¹ / cost, column by column.
         let mut colptr = Vec::with_capacity(n + 1);
         let mut rowval = Vec::with_capacity(n * (n + 1) / 2);
         let mut nzval = Vec::with_capacity(n * (n + 1) / 2);
@@ -58,12 +61,17 @@ impl TrustRegionSubproblem<'_> {
             for i in 0..=j {
                 let diagonal = if i == j { self.mu } else { 0.0 };
                 rowval.push(i);
-                nzval.push((self.normal[(i, j)] + diagonal) * weight);
+                nzval.push((self.normal[(i, j)] + diagonal) / (d[i] * d[j]) * weight);
             }
             colptr.push(rowval.len());
         }
         let p = CscMatrix::new(n, n, colptr, rowval, nzval);
-        let q: Vec<f64> = self.gradient.iter().map(|g| g * weight).collect();
+        let q: Vec<f64> = self
+            .gradient
+            .iter()
+            .zip(d)
+            .map(|(g, d)| g / d * weight)
+            .collect();
 
         // A and b, cones in order: fixed parameters, bound rows, trust region.
         let (mut rows, mut cols, mut vals, mut b) = (vec![], vec![], vec![], vec![]);
@@ -75,26 +83,26 @@ impl TrustRegionSubproblem<'_> {
         };
         let lo = &self.bounds.lower;
         let hi = &self.bounds.upper;
-        // Δx_i = lo_i − x_i for a parameter fixed by lo = hi.
+        // y_i = D_i (lo_i − x_i) for a parameter fixed by lo = hi.
         for i in (0..n).filter(|&i| lo[i] == hi[i]) {
-            push(i, 1.0, lo[i] - self.x[i], &mut b);
+            push(i, 1.0, d[i] * (lo[i] - self.x[i]), &mut b);
         }
         let fixed = b.len();
         for i in (0..n).filter(|&i| lo[i] < hi[i]) {
             if hi[i].is_finite() {
-                // Δx_i + s = hi − x_i, s ≥ 0.
-                push(i, 1.0, hi[i] - self.x[i], &mut b);
+                // y_i + s = D_i (hi − x_i), s ≥ 0.
+                push(i, 1.0, d[i] * (hi[i] - self.x[i]), &mut b);
             }
             if lo[i].is_finite() {
-                // −Δx_i + s = x_i − lo_i, s ≥ 0.
-                push(i, -1.0, self.x[i] - lo[i], &mut b);
+                // −y_i + s = D_i (x_i − lo_i), s ≥ 0.
+                push(i, -1.0, d[i] * (self.x[i] - lo[i]), &mut b);
             }
         }
         let bounded = b.len() - fixed;
-        // s = (Δ, DΔx) ∈ SOC: row 0 of the cone has A = 0, b = Δ; then −D_i Δx_i + s_i = 0.
+        // s = (Δ, y) ∈ SOC: row 0 of the cone has A = 0, b = Δ; then −y_i + s_i = 0.
         b.push(radius);
-        for (i, &d) in self.scale.iter().enumerate() {
-            push(i, -d, 0.0, &mut b);
+        for i in 0..n {
+            push(i, -1.0, 0.0, &mut b);
         }
         let m = b.len();
         let a = CscMatrix::new_from_triplets(m, n, rows, cols, vals);
@@ -108,22 +116,39 @@ impl TrustRegionSubproblem<'_> {
         }
         cones.push(SecondOrderConeT(n + 1));
 
-        let settings = DefaultSettings {
+        // Tight tolerances first, so the step is accurate enough for a cost converged to
+        // 1e-8 relative; near-singular P (unidentifiable parameters) can stall Clarabel there,
+        // so retry once at its default tolerances before giving up.
+        let tight = DefaultSettings {
             verbose: false,
             tol_gap_abs: 1e-10,
             tol_gap_rel: 1e-10,
             tol_feas: 1e-10,
             ..DefaultSettings::default()
         };
-        let mut solver = DefaultSolver::new(&p, &q, &a, &b, &cones, settings)
-            .map_err(|e| Error::Numerical(format!("clarabel rejected the subproblem: {e}")))?;
-        solver.solve();
-        match solver.solution.status {
-            SolverStatus::Solved | SolverStatus::AlmostSolved => Ok(solver.solution.x.clone()),
-            status => Err(Error::Numerical(format!(
-                "clarabel subproblem ended with status {status:?} (trust radius {radius:e}, \
-                 {n} parameters, {bounded} bound rows, {fixed} fixed)"
-            ))),
+        let relaxed = DefaultSettings {
+            verbose: false,
+            ..DefaultSettings::default()
+        };
+        let mut status = SolverStatus::Unsolved;
+        for settings in [tight, relaxed] {
+            let mut solver = DefaultSolver::new(&p, &q, &a, &b, &cones, settings)
+                .map_err(|e| Error::Numerical(format!("clarabel rejected the subproblem: {e}")))?;
+            solver.solve();
+            status = solver.solution.status;
+            if matches!(status, SolverStatus::Solved | SolverStatus::AlmostSolved) {
+                return Ok(solver
+                    .solution
+                    .x
+                    .iter()
+                    .zip(d)
+                    .map(|(y, d)| y / d)
+                    .collect());
+            }
         }
+        Err(Error::Numerical(format!(
+            "clarabel subproblem ended with status {status:?} (trust radius {radius:e}, {n} \
+             parameters, {bounded} bound rows, {fixed} fixed)"
+        )))
     }
 }
