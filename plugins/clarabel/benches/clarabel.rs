@@ -3,7 +3,8 @@
 //! parallel axes 2–3, DH elsewhere — 3 tool offset and 2 base offset errors). The chain is
 //! IRB2000-like; the residual is smooth and nonlinear in the angle errors, and every parameter
 //! is identifiable (smallest singular value of the column-normalised Jacobian ≈ 0.03).
-//! The Jacobian is by central differences; the `evaluate` bench gives that share of the time, the subproblem bench the share of one Clarabel solve.
+//! The Jacobian is by central differences; the `evaluate` bench gives that share of the time,
+//! the subproblem bench the share of one Clarabel solve.
 
 use std::hint::black_box;
 

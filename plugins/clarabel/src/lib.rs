@@ -12,6 +12,12 @@
 //! parameters fixed by lo = hi, a second-order cone for the trust region), and adapts the
 //! trust radius Δ from the ratio of actual to predicted cost reduction.
 //!
+//! Each subproblem is first solved at tight Clarabel tolerances (1e-10) and, if Clarabel stalls
+//! there (it can when parameters are nearly unidentifiable), once more at its defaults (1e-8);
+//! any status but `Solved`/`AlmostSolved` after that is an error naming the status.
+//! Unidentifiable parameter combinations make the iteration crawl along the flat valley they
+//! span: remove them first (identifiability analysis), or raise `mu`.
+//!
 //! ```
 //! use robcal_clarabel::BoundedGaussNewton;
 //! let solver = BoundedGaussNewton::from_settings("max_iterations = 50\n[bounds]\n\"2.Tx\" = [-5.0, 5.0]").unwrap();

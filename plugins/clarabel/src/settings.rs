@@ -18,7 +18,7 @@ use robcal_sdk::{Error, Result};
 /// cost_tolerance = 1e-10      # stop when |Δcost| / cost ≤ this
 /// step_tolerance = 1e-10      # stop when ‖Δx‖ ≤ this · (‖x‖ + this)
 /// gradient_tolerance = 1e-10  # stop when ‖x − P(x − g)‖∞ ≤ this (projected gradient)
-/// bound_tolerance = 1e-6      # a parameter this close to a bound is reported active
+/// bound_tolerance = 1e-6      # this close to a bound = on it (snapped, reported active)
 ///
 /// [bounds]                    # per parameter name, in the problem's internal units
 /// "2.Tx" = [-5.0, 5.0]        # mm for lengths, rad for angles
@@ -50,8 +50,9 @@ pub struct Settings {
     pub step_tolerance: f64,
     /// Max-norm of the projected gradient x − P(x − Jᵀr) below which the solver stops.
     pub gradient_tolerance: f64,
-    /// Distance to a bound (parameter units, relative above 1) within which a parameter is
-    /// reported in `Solution::active_bounds`.
+    /// Distance to a bound (parameter units, relative above 1) within which a step's end
+    /// point is moved onto the bound (an interior-point step stops just short of it) and a
+    /// parameter is reported in `Solution::active_bounds`.
     pub bound_tolerance: f64,
     /// Per-parameter bound overrides `[lo, hi]` by parameter name (internal units).
     pub bounds: BTreeMap<String, [f64; 2]>,
