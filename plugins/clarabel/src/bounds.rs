@@ -34,7 +34,7 @@ impl BoxBounds {
         for (name, [lo, hi]) in overrides {
             let Some(i) = names.iter().position(|n| n == name) else {
                 return Err(Error::Config(format!(
-                    "clarabel solver settings: `bounds.\"{name}\"` names no parameter of the \
+                    "settings of solver clarabel: `bounds.\"{name}\"` names no parameter of the \
                      problem (its parameters: {})",
                     names.join(", ")
                 )));
@@ -96,14 +96,14 @@ impl BoxBounds {
             .collect()
     }
 
-    /// Max-norm of the projected gradient x − P(x − g): zero exactly at a first-order
-    /// (KKT) point of the bounded problem.
-    pub fn projected_gradient_norm(&self, x: &[f64], gradient: &[f64]) -> f64 {
+    /// The projected gradient x − P(x − g): zero exactly at a first-order (KKT) point of the
+    /// bounded problem; g itself where no bound is near.
+    pub fn projected_gradient(&self, x: &[f64], gradient: &[f64]) -> Vec<f64> {
         x.iter()
             .zip(gradient)
             .zip(self.lower.iter().zip(&self.upper))
-            .map(|((&v, &g), (&lo, &hi))| (v - (v - g).clamp(lo, hi)).abs())
-            .fold(0.0, f64::max)
+            .map(|((&v, &g), (&lo, &hi))| v - (v - g).clamp(lo, hi))
+            .collect()
     }
 
     /// Indices of the parameters within `tolerance · max(1, |bound|)` of a finite bound.
@@ -154,9 +154,15 @@ mod tests {
     fn projected_gradient_ignores_blocked_directions() {
         let b = BoxBounds::combine(&names(2), &[(0.0, 1.0), (0.0, 1.0)], &BTreeMap::new()).unwrap();
         // At the lower bound with a gradient pushing further down: blocked, so zero.
-        assert_eq!(b.projected_gradient_norm(&[0.0, 0.5], &[3.0, 0.0]), 0.0);
+        assert_eq!(
+            b.projected_gradient(&[0.0, 0.5], &[3.0, 0.0]),
+            vec![0.0, 0.0]
+        );
         // Pushing into the box counts, limited by the distance to the far bound.
-        assert_eq!(b.projected_gradient_norm(&[0.0, 0.5], &[-3.0, 0.0]), 1.0);
+        assert_eq!(
+            b.projected_gradient(&[0.0, 0.5], &[-3.0, 0.5]),
+            vec![-1.0, 0.5]
+        );
         assert_eq!(b.active(&[0.0, 0.5], 1e-9), vec![0]);
     }
 }

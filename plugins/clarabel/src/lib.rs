@@ -27,10 +27,8 @@
 pub mod bounds;
 pub mod settings;
 pub mod solver;
-pub mod stopping;
 pub mod subproblem;
 
 pub use bounds::BoxBounds;
 pub use settings::Settings;
 pub use solver::BoundedGaussNewton;
-pub use stopping::StoppingCriteria;

@@ -4,7 +4,11 @@ use std::collections::BTreeMap;
 
 use serde::Deserialize;
 
+use robcal_sdk::solver::{StoppingCriteria, parse_settings};
 use robcal_sdk::{Error, Result};
+
+/// Name used for this component in error messages.
+pub(crate) const COMPONENT: &str = "solver clarabel";
 
 /// Settings of [`crate::BoundedGaussNewton`].
 ///
@@ -15,9 +19,10 @@ use robcal_sdk::{Error, Result};
 /// initial_radius = 100.0      # trust radius Δ₀, in residual units (see below)
 /// max_radius = 1e10
 /// mu = 1e-8                   # proximal damping μ, residual units² per parameter unit²
-/// cost_tolerance = 1e-10      # stop when |Δcost| / cost ≤ this
-/// step_tolerance = 1e-10      # stop when ‖Δx‖ ≤ this · (‖x‖ + this)
-/// gradient_tolerance = 1e-10  # stop when ‖x − P(x − g)‖∞ ≤ this (projected gradient)
+/// cost_tolerance = 1e-12      # relative cost decrease on an accepted step
+/// step_tolerance = 1e-10      # ‖Δx‖ relative to ‖x‖
+/// gradient_tolerance = 1e-10  # largest cosine between r and a column of J, on the
+///                             # projected gradient x − P(x − Jᵀr)
 /// bound_tolerance = 1e-6      # this close to a bound = on it (snapped, reported active)
 ///
 /// [bounds]                    # per parameter name, in the problem's internal units
@@ -32,6 +37,9 @@ use robcal_sdk::{Error, Result};
 /// Bounds under `[bounds]` are in the problem's internal units (mm, rad — not the degrees of
 /// the files) and combine with the problem's own bounds: the tighter one wins on each side.
 /// `-inf`/`inf` (TOML `-inf`, `inf`) leave a side free.
+///
+/// The stopping tests are the shared ones of [`robcal_sdk::solver::stopping`] (a tolerance of
+/// 0 switches its test off); the gradient test is applied to the projected gradient.
 #[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct Settings {
@@ -44,11 +52,12 @@ pub struct Settings {
     /// Proximal damping μ of the subproblem ½‖JΔx + r‖² + ½μ‖Δx‖²; keeps it strictly convex
     /// when J is rank-deficient. It vanishes at a fixed point, so it does not bias the optimum.
     pub mu: f64,
-    /// Relative cost change |cost_k − cost_{k+1}| / cost_k below which the solver stops.
+    /// Relative cost decrease on an accepted step below which the solver stops.
     pub cost_tolerance: f64,
-    /// Relative step size ‖Δx‖ / (‖x‖ + tol) below which the solver stops.
+    /// Step length relative to ‖x‖ below which the solver stops.
     pub step_tolerance: f64,
-    /// Max-norm of the projected gradient x − P(x − Jᵀr) below which the solver stops.
+    /// Largest cosine between r and a Jacobian column, on the projected gradient, below which
+    /// the point counts as stationary.
     pub gradient_tolerance: f64,
     /// Distance to a bound (parameter units, relative above 1) within which a step's end
     /// point is moved onto the bound (an interior-point step stops just short of it) and a
@@ -60,14 +69,15 @@ pub struct Settings {
 
 impl Default for Settings {
     fn default() -> Self {
+        let stop = StoppingCriteria::default();
         Settings {
-            max_iterations: 100,
+            max_iterations: stop.max_iterations,
             initial_radius: 100.0,
             max_radius: 1e10,
             mu: 1e-8,
-            cost_tolerance: 1e-10,
-            step_tolerance: 1e-10,
-            gradient_tolerance: 1e-10,
+            cost_tolerance: stop.cost_tolerance,
+            step_tolerance: stop.step_tolerance,
+            gradient_tolerance: stop.gradient_tolerance,
             bound_tolerance: 1e-6,
             bounds: BTreeMap::new(),
         }
@@ -77,14 +87,24 @@ impl Default for Settings {
 impl Settings {
     /// Parses and checks the settings from TOML text (empty text = defaults).
     pub fn from_toml(text: &str) -> Result<Self> {
-        let settings: Settings = toml::from_str(text)
-            .map_err(|e| Error::Config(format!("clarabel solver settings: {e}")))?;
+        let settings: Settings = parse_settings(text, COMPONENT)?;
         settings.validate()?;
         Ok(settings)
     }
 
+    /// The stopping tests these settings ask for.
+    pub fn stopping(&self) -> StoppingCriteria {
+        StoppingCriteria {
+            max_iterations: self.max_iterations,
+            cost_tolerance: self.cost_tolerance,
+            step_tolerance: self.step_tolerance,
+            gradient_tolerance: self.gradient_tolerance,
+        }
+    }
+
     /// Checks that every value is in its range.
     pub fn validate(&self) -> Result<()> {
+        self.stopping().validate(COMPONENT)?;
         let positive = [
             ("initial_radius", self.initial_radius),
             ("max_radius", self.max_radius),
@@ -92,39 +112,28 @@ impl Settings {
         for (key, value) in positive {
             if !(value.is_finite() && value > 0.0) {
                 return Err(Error::Config(format!(
-                    "clarabel solver settings: `{key}` = {value}, expected a finite number > 0"
+                    "settings of {COMPONENT}: `{key}` = {value}, expected a finite number > 0"
                 )));
             }
         }
-        let nonnegative = [
-            ("mu", self.mu),
-            ("cost_tolerance", self.cost_tolerance),
-            ("step_tolerance", self.step_tolerance),
-            ("gradient_tolerance", self.gradient_tolerance),
-            ("bound_tolerance", self.bound_tolerance),
-        ];
+        let nonnegative = [("mu", self.mu), ("bound_tolerance", self.bound_tolerance)];
         for (key, value) in nonnegative {
             if !(value.is_finite() && value >= 0.0) {
                 return Err(Error::Config(format!(
-                    "clarabel solver settings: `{key}` = {value}, expected a finite number ≥ 0"
+                    "settings of {COMPONENT}: `{key}` = {value}, expected a finite number ≥ 0"
                 )));
             }
         }
-        if self.max_iterations == 0 {
-            return Err(Error::Config(
-                "clarabel solver settings: `max_iterations` = 0, expected at least 1".into(),
-            ));
-        }
         if self.initial_radius > self.max_radius {
             return Err(Error::Config(format!(
-                "clarabel solver settings: `initial_radius` = {} exceeds `max_radius` = {}",
+                "settings of {COMPONENT}: `initial_radius` = {} exceeds `max_radius` = {}",
                 self.initial_radius, self.max_radius
             )));
         }
         for (name, [lo, hi]) in &self.bounds {
             if lo.is_nan() || hi.is_nan() || lo > hi {
                 return Err(Error::Config(format!(
-                    "clarabel solver settings: `bounds.\"{name}\"` = [{lo}, {hi}], expected \
+                    "settings of {COMPONENT}: `bounds.\"{name}\"` = [{lo}, {hi}], expected \
                      [lower, upper] with lower ≤ upper"
                 )));
             }

@@ -2,11 +2,11 @@
 
 use nalgebra::{DMatrix, DVector};
 
+use robcal_sdk::solver::{StepMeasures, cost_reduction, scaled_gradient};
 use robcal_sdk::{Error, Iteration, Problem, Result, Solution, Solver, StopReason};
 
 use crate::bounds::BoxBounds;
 use crate::settings::Settings;
-use crate::stopping::StoppingCriteria;
 use crate::subproblem::TrustRegionSubproblem;
 
 /// Smallest ratio ρ = actual / predicted reduction for which a step is accepted.
@@ -50,6 +50,8 @@ impl BoundedGaussNewton {
 
 /// Residuals, Jacobian and the quantities derived from them at one point.
 struct Linearisation {
+    residuals: DVector<f64>,
+    jacobian: DMatrix<f64>,
     cost: f64,
     normal: DMatrix<f64>,
     gradient: DVector<f64>,
@@ -86,7 +88,15 @@ fn linearise(problem: &mut dyn Problem, x: &[f64]) -> Result<Option<Linearisatio
         normal: j.tr_mul(&j),
         gradient: j.tr_mul(&r),
         column_norms,
+        residuals: r,
+        jacobian: j,
     }))
+}
+
+/// The shared scaled-gradient measure on the projected gradient at `x`.
+fn stationarity(lin: &Linearisation, bounds: &BoxBounds, x: &[f64]) -> f64 {
+    let projected = DVector::from_vec(bounds.projected_gradient(x, lin.gradient.as_slice()));
+    scaled_gradient(&lin.jacobian, &lin.residuals, &projected)
 }
 
 /// Trust-region scaling D: the running maximum of the Jacobian's column norms (as MINPACK
@@ -124,7 +134,7 @@ impl Solver for BoundedGaussNewton {
             )));
         }
         let bounds = BoxBounds::combine(&names, &problem.bounds(), &s.bounds)?;
-        let stopping = StoppingCriteria::from(s);
+        let stopping = s.stopping();
 
         let mut x = bounds.project(&x0);
         let Some(mut lin) = linearise(problem, &x)? else {
@@ -139,8 +149,7 @@ impl Solver for BoundedGaussNewton {
 
         let stop = 'iterate: {
             for index in 1..=s.max_iterations {
-                let gradient: Vec<f64> = lin.gradient.iter().copied().collect();
-                if stopping.gradient_small(bounds.projected_gradient_norm(&x, &gradient)) {
+                if stopping.gradient_converged(stationarity(&lin, &bounds, &x)) {
                     break 'iterate StopReason::Gradient;
                 }
                 let subproblem = TrustRegionSubproblem {
@@ -162,9 +171,7 @@ impl Solver for BoundedGaussNewton {
                     s.bound_tolerance,
                 );
                 let step = DVector::from_iterator(n, trial_x.iter().zip(&x).map(|(a, b)| a - b));
-                if stopping.step_small(step.norm(), DVector::from_column_slice(&x).norm()) {
-                    break 'iterate StopReason::StepSize;
-                }
+                // Predicted decrease of ½‖r + JΔx‖² (the μ term only regularises the step).
                 let predicted = -(lin.gradient.dot(&step) + 0.5 * step.dot(&(&lin.normal * &step)));
                 let scaled_norm = step
                     .iter()
@@ -174,9 +181,13 @@ impl Solver for BoundedGaussNewton {
                     .sqrt();
 
                 let trial = linearise(problem, &trial_x)?;
-                let ratio = match &trial {
-                    Some(t) if predicted > 0.0 => (lin.cost - t.cost) / predicted,
-                    _ => f64::NEG_INFINITY,
+                let reduction = trial.as_ref().map_or(f64::NEG_INFINITY, |t| {
+                    cost_reduction(&lin.residuals, &t.residuals)
+                });
+                let ratio = if predicted > 0.0 {
+                    reduction / predicted
+                } else {
+                    f64::NEG_INFINITY
                 };
                 let used_radius = radius;
                 if ratio < SHRINK_RATIO {
@@ -185,7 +196,14 @@ impl Solver for BoundedGaussNewton {
                     radius = (2.0 * radius).min(s.max_radius);
                 }
                 let accepted = ratio > ACCEPT_RATIO;
-                let previous_cost = lin.cost;
+                let measures = StepMeasures {
+                    cost_before: lin.cost,
+                    reduction,
+                    accepted,
+                    step_norm: step.norm(),
+                    x_norm: DVector::from_column_slice(&x).norm(),
+                    iteration: index,
+                };
                 if let (true, Some(t)) = (accepted, trial) {
                     x = trial_x;
                     lin = t;
@@ -197,17 +215,18 @@ impl Solver for BoundedGaussNewton {
                     damping: used_radius,
                     accepted,
                 });
-                if accepted && stopping.cost_change_small(previous_cost, lin.cost) {
-                    break 'iterate StopReason::CostChange;
+                match stopping.after_step(&measures) {
+                    // The last step may have landed on a stationary point: say so.
+                    Some(StopReason::IterationLimit)
+                        if stopping.gradient_converged(stationarity(&lin, &bounds, &x)) =>
+                    {
+                        break 'iterate StopReason::Gradient;
+                    }
+                    Some(reason) => break 'iterate reason,
+                    None => {}
                 }
             }
-            // The last iteration may have landed on a stationary point.
-            let gradient: Vec<f64> = lin.gradient.iter().copied().collect();
-            if stopping.gradient_small(bounds.projected_gradient_norm(&x, &gradient)) {
-                StopReason::Gradient
-            } else {
-                StopReason::IterationLimit
-            }
+            StopReason::IterationLimit
         };
 
         Ok(Solution {
