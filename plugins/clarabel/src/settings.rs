@@ -30,7 +30,8 @@ pub(crate) const COMPONENT: &str = "solver clarabel";
 /// "3.Rz" = [-0.01, 0.01]
 /// ```
 ///
-/// The trust region is ‖DΔx‖ ≤ Δ with D the column norms of the Jacobian, so ‖DΔx‖ is about
+/// The trust region is ‖DΔx‖ ≤ Δ with D the column norms of the Jacobian (their running
+/// maximum over the iterations, floored at 1e-6 of the largest), so ‖DΔx‖ is about
 /// the change in the residuals a step may cause and Δ is in residual units (mm for position
 /// residuals).
 ///
@@ -139,5 +140,51 @@ impl Settings {
             }
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_key_is_read() {
+        let text = r#"
+            max_iterations = 7
+            initial_radius = 2.5
+            max_radius = 1e3
+            mu = 0.5
+            cost_tolerance = 1e-9
+            step_tolerance = 1e-7
+            gradient_tolerance = 0.0
+            bound_tolerance = 1e-4
+
+            [bounds]
+            "2.Tx" = [-5.0, 5.0]
+            "3.Rz" = [-inf, 0.01]
+        "#;
+        let s = Settings::from_toml(text).unwrap();
+        let expected = Settings {
+            max_iterations: 7,
+            initial_radius: 2.5,
+            max_radius: 1e3,
+            mu: 0.5,
+            cost_tolerance: 1e-9,
+            step_tolerance: 1e-7,
+            gradient_tolerance: 0.0,
+            bound_tolerance: 1e-4,
+            bounds: BTreeMap::from([
+                ("2.Tx".to_string(), [-5.0, 5.0]),
+                ("3.Rz".to_string(), [f64::NEG_INFINITY, 0.01]),
+            ]),
+        };
+        assert_eq!(s, expected);
+        assert_eq!(Settings::from_toml("  \n").unwrap(), Settings::default());
+    }
+
+    #[test]
+    fn radius_above_its_maximum_is_rejected() {
+        let err = Settings::from_toml("initial_radius = 10.0\nmax_radius = 1.0").unwrap_err();
+        assert!(err.to_string().contains("max_radius"), "{err}");
     }
 }
