@@ -152,3 +152,66 @@ impl TrustRegionSubproblem<'_> {
         )))
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use std::collections::BTreeMap;
+
+    use super::*;
+
+    fn free(n: usize) -> BoxBounds {
+        let names: Vec<String> = (0..n).map(|i| format!("p{i}")).collect();
+        BoxBounds::combine(
+            &names,
+            &vec![(f64::NEG_INFINITY, f64::INFINITY); n],
+            &BTreeMap::new(),
+        )
+        .unwrap()
+    }
+
+    #[test]
+    fn step_is_newton_inside_and_on_the_sphere_outside() {
+        // ½‖JΔx + r‖² with J = diag(2, 1), r = (−4, −1): Newton step (2, 1).
+        let normal = DMatrix::from_diagonal(&DVector::from_vec(vec![4.0, 1.0]));
+        let gradient = DVector::from_vec(vec![-8.0, -1.0]);
+        let bounds = free(2);
+        let sub = TrustRegionSubproblem {
+            normal: &normal,
+            gradient: &gradient,
+            cost: 8.5,
+            x: &[0.0, 0.0],
+            bounds: &bounds,
+            scale: &[2.0, 1.0],
+            mu: 0.0,
+        };
+        let inside = sub.step(100.0).unwrap();
+        assert!(
+            (inside[0] - 2.0).abs() < 1e-7 && (inside[1] - 1.0).abs() < 1e-7,
+            "{inside:?}"
+        );
+        // ‖DΔx‖ of the Newton step is √17; a radius of 1 must be met exactly.
+        let outside = sub.step(1.0).unwrap();
+        let scaled = ((2.0 * outside[0]).powi(2) + outside[1].powi(2)).sqrt();
+        assert!((scaled - 1.0).abs() < 1e-7, "‖DΔx‖ = {scaled}");
+    }
+
+    #[test]
+    fn bad_status_is_named() {
+        let normal = DMatrix::from_element(2, 2, f64::NAN);
+        let gradient = DVector::from_vec(vec![1.0, 1.0]);
+        let bounds = free(2);
+        let sub = TrustRegionSubproblem {
+            normal: &normal,
+            gradient: &gradient,
+            cost: 1.0,
+            x: &[0.0, 0.0],
+            bounds: &bounds,
+            scale: &[1.0, 1.0],
+            mu: 0.0,
+        };
+        let message = sub.step(1.0).unwrap_err().to_string();
+        // NaN data (the solver never passes it: it rejects non-finite evaluations) is the one
+        // sure way to make Clarabel end badly; its status must reach the message.
+        assert!(message.contains("status NumericalError"), "{message}");
+    }
+}
