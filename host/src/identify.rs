@@ -4,6 +4,7 @@
 use nalgebra::{
     DMatrix, Isometry3, Matrix3, Point3, Rotation3, Translation3, UnitQuaternion, Vector3,
 };
+use robcal_sdk::kinematics::identifiability::minimal_set_with_tolerance;
 use robcal_sdk::kinematics::{Chain, ErrorParameter, StepKind, intrinsic_xyz_from_rotation};
 use robcal_sdk::{Evaluation, Problem};
 
@@ -19,37 +20,62 @@ pub struct Observation {
 }
 
 /// The identification problem: residuals ΔP = M − P(q; δ) (Eq. 4) over all observations, and
-/// the Jacobian of Eq. 5 from the analytic kinematics. x is the vector of identified δ.
+/// the Jacobian of Eq. 5 from the analytic kinematics. The solver's x holds the *free* error
+/// parameters; the others stay at their starting values (see [`IdentificationProblem::restrict`]).
 pub struct IdentificationProblem<'a> {
     chain: &'a Chain,
     observations: &'a [Observation],
     parameters: Vec<ErrorParameter>,
-    initial: Vec<f64>,
+    /// Full δ (internal units); the free entries are overwritten by the solver's x.
+    start: Vec<f64>,
     bounds: Vec<(f64, f64)>,
+    /// Indices into δ of the parameters the solver moves.
+    free: Vec<usize>,
     /// Weight of orientation residuals (mm per rad).
     orientation_weight: f64,
 }
 
 impl<'a> IdentificationProblem<'a> {
-    /// A problem over `observations` for the identified parameters of `chain`, starting at
-    /// `initial` (δ, internal units), with per-parameter `bounds`.
+    /// A problem over `observations` for every identified parameter of `chain`, starting at
+    /// `start` (δ, internal units), with per-parameter `bounds` (empty = unbounded).
     pub fn new(
         chain: &'a Chain,
         observations: &'a [Observation],
-        initial: Vec<f64>,
+        start: Vec<f64>,
         bounds: Vec<(f64, f64)>,
         orientation_weight: f64,
     ) -> Self {
         let parameters = chain.error_parameters();
-        debug_assert_eq!(parameters.len(), initial.len());
+        let n = parameters.len();
+        let bounds = if bounds.len() == n {
+            bounds
+        } else {
+            vec![(f64::NEG_INFINITY, f64::INFINITY); n]
+        };
         IdentificationProblem {
             chain,
             observations,
             parameters,
-            initial,
+            start,
             bounds,
+            free: (0..n).collect(),
             orientation_weight,
         }
+    }
+
+    /// Lets the solver move only the parameters at `free` (indices into δ).
+    pub fn restrict(mut self, free: Vec<usize>) -> Self {
+        self.free = free;
+        self
+    }
+
+    /// The full δ for the free values `x`.
+    pub fn full_delta(&self, x: &[f64]) -> Vec<f64> {
+        let mut delta = self.start.clone();
+        for (&i, v) in self.free.iter().zip(x) {
+            delta[i] = *v;
+        }
+        delta
     }
 
     /// Number of residual rows the problem produces.
@@ -60,7 +86,7 @@ impl<'a> IdentificationProblem<'a> {
             .sum()
     }
 
-    /// Residuals and Jacobian at δ, without the trait's error wrapping.
+    /// Residuals and the Jacobian with respect to every error parameter, at the full δ.
     pub fn evaluate_at(&self, delta: &[f64]) -> Evaluation {
         let m = self.residual_count();
         let n = self.parameters.len();
@@ -97,26 +123,33 @@ impl<'a> IdentificationProblem<'a> {
 
 impl Problem for IdentificationProblem<'_> {
     fn parameter_names(&self) -> Vec<String> {
-        self.parameters.iter().map(|p| p.name.clone()).collect()
+        self.free
+            .iter()
+            .map(|&i| self.parameters[i].name.clone())
+            .collect()
     }
 
     fn initial(&self) -> Vec<f64> {
-        self.initial.clone()
+        self.free.iter().map(|&i| self.start[i]).collect()
     }
 
     fn bounds(&self) -> Vec<(f64, f64)> {
-        self.bounds.clone()
+        self.free.iter().map(|&i| self.bounds[i]).collect()
     }
 
     fn evaluate(&mut self, x: &[f64]) -> robcal_sdk::Result<Evaluation> {
-        if x.len() != self.parameters.len() || x.iter().any(|v| !v.is_finite()) {
+        if x.len() != self.free.len() || x.iter().any(|v| !v.is_finite()) {
             return Err(robcal_sdk::Error::Invalid(format!(
                 "solver asked for the residuals at a vector of {} values (expected {} finite values)",
                 x.len(),
-                self.parameters.len()
+                self.free.len()
             )));
         }
-        Ok(self.evaluate_at(x))
+        let full = self.evaluate_at(&self.full_delta(x));
+        Ok(Evaluation {
+            residuals: full.residuals,
+            jacobian: full.jacobian.select_columns(&self.free),
+        })
     }
 }
 
@@ -259,6 +292,11 @@ impl ErrorStats {
     }
 }
 
+/// Smallest relative singular value (unit-scaled Jacobian columns) of a direction the
+/// identification fits: noise is amplified by about its inverse, so weaker directions — left
+/// by one fixed TCP orientation, say — are not fitted. Their parameters keep their start values.
+pub const IDENTIFIABLE_RATIO: f64 = 1e-4;
+
 /// Settings of a calibration.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct CalibrationOptions {
@@ -288,9 +326,11 @@ pub struct ParameterResult {
     pub nominal: f64,
     /// Identified error δ.
     pub delta: f64,
-    /// Standard error of δ: σ̂·√diag((JᵀJ)⁺).
-    pub std_error: f64,
-    /// Whether δ is separately identifiable from the data (not in the Jacobian's null space).
+    /// Standard error of δ: σ̂·√diag((JᵀJ)⁺) over the fitted parameters; `None` for a
+    /// parameter that was not fitted because the data do not determine it.
+    pub std_error: Option<f64>,
+    /// Whether δ is separately identifiable from the data (it was fitted and lies outside the
+    /// Jacobian's numerical null space).
     pub identifiable: bool,
     /// Whether δ ended on one of its bounds.
     pub at_bound: bool,
@@ -333,6 +373,9 @@ pub fn calibrate(
             model.name()
         );
     }
+    if observations.is_empty() {
+        anyhow::bail!("no observations to identify from");
+    }
     let zeros = vec![0.0; n];
     let reference_delta = if options.seed_base {
         seed_base(chain, observations, &zeros).unwrap_or_else(|| zeros.clone())
@@ -340,31 +383,55 @@ pub fn calibrate(
         zeros.clone()
     };
     let bounds = model.bounds();
-    let mut problem = IdentificationProblem::new(
+    let names: Vec<String> = parameters.iter().map(|p| p.name.clone()).collect();
+    let problem = IdentificationProblem::new(
         chain,
         observations,
         reference_delta.clone(),
         bounds.clone(),
         options.orientation_weight,
     );
-    if problem.residual_count() < 1 {
-        anyhow::bail!("no observations to identify from");
+    // Fit only the directions the data determine: a parameter that would add a direction
+    // weaker than `IDENTIFIABLE_RATIO` keeps its start value (noise would swamp it).
+    let start_eval = problem.evaluate_at(&reference_delta);
+    let (free, dropped) =
+        minimal_set_with_tolerance(&start_eval.jacobian, &names, IDENTIFIABLE_RATIO);
+    if !dropped.is_empty() {
+        tracing::info!(
+            "not identifiable from these data, kept at their start values: {}",
+            dropped.join(", ")
+        );
     }
+    let mut problem = problem.restrict(free.clone());
     let solution = solver
         .solve(&mut problem)
         .map_err(|e| anyhow::anyhow!("solver failed: {e}"))?;
-    if solution.x.len() != n || solution.x.iter().any(|v| !v.is_finite()) {
+    if solution.x.len() != free.len() || solution.x.iter().any(|v| !v.is_finite()) {
         anyhow::bail!(
-            "the solver returned {} values (expected {n} finite values): refusing its answer",
-            solution.x.len()
+            "the solver returned {} values (expected {} finite values): refusing its answer",
+            solution.x.len(),
+            free.len()
         );
     }
-    let delta = solution.x.clone();
+    let delta = problem.full_delta(&solution.x);
     let eval = problem.evaluate_at(&delta);
-    let names: Vec<String> = parameters.iter().map(|p| p.name.clone()).collect();
     let identifiability = robcal_sdk::kinematics::identifiability::analyze(&eval.jacobian, &names);
-    let stats = robcal_sdk::solver::ParameterStatistics::new(&eval.jacobian, &eval.residuals)
-        .map_err(|e| anyhow::anyhow!("parameter statistics: {e}"))?;
+    let stats = robcal_sdk::solver::ParameterStatistics::new(
+        &eval.jacobian.select_columns(&free),
+        &eval.residuals,
+    )
+    .map_err(|e| anyhow::anyhow!("parameter statistics: {e}"))?;
+    let mut std_errors = vec![None; n];
+    let mut identifiable = vec![false; n];
+    for (k, &i) in free.iter().enumerate() {
+        std_errors[i] = Some(stats.standard_errors[k]);
+        identifiable[i] = stats.identifiable[k];
+    }
+    let active: Vec<usize> = solution
+        .active_bounds
+        .iter()
+        .filter_map(|&k| free.get(k).copied())
+        .collect();
     let results = parameters
         .iter()
         .enumerate()
@@ -388,9 +455,9 @@ pub fn calibrate(
                 },
                 nominal: p.nominal * scale,
                 delta: delta[i] * scale,
-                std_error: stats.standard_errors[i] * scale,
-                identifiable: stats.identifiable[i],
-                at_bound: solution.active_bounds.contains(&i)
+                std_error: std_errors[i].map(|e| e * scale),
+                identifiable: identifiable[i],
+                at_bound: active.contains(&i)
                     || (delta[i] - lo).abs() <= tol
                     || (hi - delta[i]).abs() <= tol,
             }

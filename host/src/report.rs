@@ -189,12 +189,12 @@ impl CalibrationSummary {
                 notes.push("at bound");
             }
             out.push_str(&format!(
-                "{:<10} {:>5} {:>12.4} {:>12.5} {:>12.5}  {}\n",
+                "{:<10} {:>5} {:>12.4} {:>12.5} {:>12}  {}\n",
                 p.name,
                 p.unit,
                 p.nominal,
                 p.delta,
-                p.std_error,
+                p.std_error.map_or("-".to_string(), |e| format!("{e:.5}")),
                 notes.join(", ")
             ));
         }

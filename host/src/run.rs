@@ -351,8 +351,8 @@ pub fn run_job(
                 seed: seed.clone(),
             };
             let measure = |cell: &mut Cell<'_>,
-                               role: &str,
-                               joints: &[Vec<f64>]|
+                           role: &str,
+                           joints: &[Vec<f64>]|
              -> anyhow::Result<Vec<f64>> {
                 let mut errors = Vec::new();
                 for (k, q) in joints.iter().enumerate() {

@@ -76,8 +76,8 @@ pub fn identify_controller_model(
         .map(|p| ControllerParameter {
             name: p.name.clone(),
             value: p.delta,
-            std_error: p.std_error,
-            significant: p.identifiable && p.delta.abs() > 3.0 * p.std_error,
+            std_error: p.std_error.unwrap_or(f64::NAN),
+            significant: p.identifiable && p.std_error.is_some_and(|e| p.delta.abs() > 3.0 * e),
         })
         .collect();
     Ok((result, verdicts))

@@ -165,6 +165,23 @@ fn null_space_groups(v: &DMatrix<f64>, rank: usize, names: &[String]) -> Vec<Vec
 /// # Panics
 /// When `names.len()` differs from the number of columns.
 pub fn minimal_set(jacobian: &DMatrix<f64>, names: &[String]) -> (Vec<usize>, Vec<String>) {
+    minimal_set_with_tolerance(jacobian, names, 0.0)
+}
+
+/// [`minimal_set`] with a floor on the relative singular value a kept parameter must add:
+/// a parameter is dropped when, with the columns scaled to unit norm, the smallest singular
+/// value of the kept set would fall below `relative_tolerance` (or the numerical rank
+/// tolerance, if larger). Noise in the data is amplified by about the inverse of that value
+/// along the weakest direction, so a floor such as 1e-4 keeps only directions the data can
+/// actually determine.
+///
+/// # Panics
+/// When `names.len()` differs from the number of columns.
+pub fn minimal_set_with_tolerance(
+    jacobian: &DMatrix<f64>,
+    names: &[String],
+    relative_tolerance: f64,
+) -> (Vec<usize>, Vec<String>) {
     let (m, n) = jacobian.shape();
     assert_eq!(
         names.len(),
@@ -180,7 +197,10 @@ pub fn minimal_set(jacobian: &DMatrix<f64>, names: &[String]) -> (Vec<usize>, Ve
         }
     }
     let full_sv = svd(&scaled).0;
-    let tol = rank_tolerance(&full_sv, m).max(1e-10);
+    let largest = full_sv.first().copied().unwrap_or(0.0);
+    let tol = rank_tolerance(&full_sv, m)
+        .max(1e-10)
+        .max(relative_tolerance * largest);
     let mut kept: Vec<usize> = Vec::new();
     let mut dropped = Vec::new();
     for (i, name) in names.iter().enumerate() {
