@@ -60,7 +60,10 @@ impl VirtualArm {
 
     /// An arm from parsed settings.
     pub fn new(settings: &ArmSettings) -> Result<VirtualArm> {
-        for (key, value) in [("sigma", settings.sigma), ("uncertainty", settings.uncertainty)] {
+        for (key, value) in [
+            ("sigma", settings.sigma),
+            ("uncertainty", settings.uncertainty),
+        ] {
             if !value.is_finite() || value < 0.0 {
                 return Err(Error::Config(format!(
                     "virtual-cell arm settings: {key} = {value}: expected a finite value ≥ 0 (mm)"

@@ -67,7 +67,13 @@ impl Cell {
         let limits = chain.joint_limits();
         let home: Vec<f64> = limits
             .iter()
-            .map(|&(lo, hi)| if lo <= 0.0 && 0.0 <= hi { 0.0 } else { 0.5 * (lo + hi) })
+            .map(|&(lo, hi)| {
+                if lo <= 0.0 && 0.0 <= hi {
+                    0.0
+                } else {
+                    0.5 * (lo + hi)
+                }
+            })
             .collect();
         let mut motion_rng = ChaCha8Rng::seed_from_u64(settings.seed);
         motion_rng.set_stream(MOTION_STREAM);
@@ -194,7 +200,10 @@ impl Cell {
     pub fn controller_tcp(&self) -> Isometry3<f64> {
         let q = self.mapping.to_model(&self.reported_joints());
         let mut pose = self.controller_chain.forward(&q, &[]);
-        let p = pose.translation.vector.map(|c| round_to(c, self.tcp_resolution));
+        let p = pose
+            .translation
+            .vector
+            .map(|c| round_to(c, self.tcp_resolution));
         pose.translation = Translation3::from(p);
         pose
     }

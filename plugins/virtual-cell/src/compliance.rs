@@ -152,10 +152,7 @@ mod tests {
     fn link(name: &str, steps: &[(StepKind, f64)], joint: Option<usize>) -> Link {
         Link {
             name: name.into(),
-            steps: steps
-                .iter()
-                .map(|&(k, v)| Step::new(name, k, v))
-                .collect(),
+            steps: steps.iter().map(|&(k, v)| Step::new(name, k, v)).collect(),
             joint: joint.map(|step| Joint {
                 kind: JointKind::Revolute,
                 step,
@@ -172,7 +169,17 @@ mod tests {
             link("B", &[(Tx, 10.0), (Rz, 0.3)], None),
             link("1", &[(Rz, 0.0), (Tz, 600.0), (Rx, -half_pi)], Some(0)),
             link("2", &[(Rz, -half_pi), (Tx, 700.0)], Some(0)),
-            link("3", &[(Rz, 0.0), (Tx, 150.0), (Rx, half_pi), (Tz, 800.0), (Rx, -half_pi)], Some(0)),
+            link(
+                "3",
+                &[
+                    (Rz, 0.0),
+                    (Tx, 150.0),
+                    (Rx, half_pi),
+                    (Tz, 800.0),
+                    (Rx, -half_pi),
+                ],
+                Some(0),
+            ),
             link("4", &[(Rz, 0.0), (Tx, 0.0)], Some(0)),
             link("T", &[(Tx, 120.0), (Tz, 80.0)], None),
         ])
@@ -187,9 +194,18 @@ mod tests {
                 })
                 .collect(),
             masses: vec![
-                PointMass { site: MassSite::JointAxis(2), mass: 40.0 },
-                PointMass { site: MassSite::JointAxis(3), mass: 25.0 },
-                PointMass { site: MassSite::Tcp, mass: 10.0 },
+                PointMass {
+                    site: MassSite::JointAxis(2),
+                    mass: 40.0,
+                },
+                PointMass {
+                    site: MassSite::JointAxis(3),
+                    mass: 25.0,
+                },
+                PointMass {
+                    site: MassSite::Tcp,
+                    mass: 10.0,
+                },
             ],
             gravity: Vector3::new(0.0, 0.0, -9.81),
         }
@@ -231,7 +247,11 @@ mod tests {
         let chain = arm();
         let g = model(&chain);
         g.validate(chain.joint_count()).unwrap();
-        for q in [[0.4, -0.3, 0.9, 1.2], [-1.0, 0.5, -0.2, 0.1], [2.0, 1.1, 0.4, -0.7]] {
+        for q in [
+            [0.4, -0.3, 0.9, 1.2],
+            [-1.0, 0.5, -0.2, 0.1],
+            [2.0, 1.1, 0.4, -0.7],
+        ] {
             // With unit compliance the deflection is the load itself (N·m).
             let load = g.deflection(&chain, &q);
             for j in 0..q.len() {

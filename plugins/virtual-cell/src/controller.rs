@@ -58,16 +58,15 @@ impl RobotController for VirtualController {
         let ik = &self.ik;
         self.cell.with(|c| {
             let seed = c.commanded().to_vec();
-            let q = inverse_kinematics(c.controller_chain(), target, &seed, &[], ik).map_err(
-                |e| {
+            let q =
+                inverse_kinematics(c.controller_chain(), target, &seed, &[], ik).map_err(|e| {
                     let p = target.translation.vector;
                     Error::Invalid(format!(
                         "virtual controller: no joint solution for the linear target \
                          ({:.3}, {:.3}, {:.3}) mm: {e}",
                         p.x, p.y, p.z
                     ))
-                },
-            )?;
+                })?;
             c.move_model_joints(&q)
         })?
     }

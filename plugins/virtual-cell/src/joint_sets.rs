@@ -97,11 +97,7 @@ pub fn cube_joints(
         )));
     }
     let center = chain.forward(center_joints, &[]);
-    let points = cube_points(
-        &Point3::from(center.translation.vector),
-        edge,
-        layout,
-    );
+    let points = cube_points(&Point3::from(center.translation.vector), edge, layout);
     joints_for_points(
         chain,
         &points,

@@ -36,11 +36,10 @@ pub fn kabsch(from: &[Point3<f64>], to: &[Point3<f64>]) -> Result<Isometry3<f64>
         return Err(Error::Numerical("rigid fit: SVD did not converge".into()));
     };
     let s = svd.singular_values;
-    let largest = s.max();
     // Two non-zero singular values are needed; the third may vanish for coplanar points.
     let mut sorted = [s[0], s[1], s[2]];
     sorted.sort_by(|a, b| b.total_cmp(a));
-    if !(largest > 0.0) || sorted[1] <= 1e-12 * largest {
+    if !sorted.iter().all(|v| v.is_finite()) || sorted[1] <= 1e-12 * sorted[0] || sorted[0] <= 0.0 {
         return Err(Error::Numerical(
             "rigid fit: the points are (nearly) collinear, the rotation is undetermined".into(),
         ));

@@ -96,7 +96,9 @@ impl SimulatedRobot {
     pub fn from_settings(settings: &ControllerSettings) -> Result<SimulatedRobot> {
         let nominal = settings.robot_model()?;
         let delta = settings.true_errors(nominal.chain())?;
-        let compliance = settings.compliance.to_model(nominal.chain().joint_count())?;
+        let compliance = settings
+            .compliance
+            .to_model(nominal.chain().joint_count())?;
         SimulatedRobot::new(nominal, delta, settings.base.isometry(), compliance)
     }
 

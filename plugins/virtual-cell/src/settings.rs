@@ -13,7 +13,7 @@
 //!
 //! [errors]
 //! length_sigma = 0.5      # mm
-//! angle_sigma = 0.03      # deg
+//! angle_sigma = 0.25      # deg
 //! values = { "3.Rx" = 0.05 }
 //!
 //! [base]
@@ -43,7 +43,9 @@ pub struct ControllerSettings {
     /// Name of the simulated cell; devices attach to it with the same `cell`. Default `"main"`.
     pub cell: String,
     /// Seed of every random draw in the cell (true errors, repeatability, and the arm's noise
-    /// unless it has its own seed). Default 1.
+    /// unless it has its own seed). Default 10: with the default σ it gives a mean nominal
+    /// error of 1.6 mm over the 600 mm test cube after the base fit, the median over seeds
+    /// 1–30 (whose spread is 0.7–3.7 mm).
     pub seed: u64,
     /// A robot TOML file (relative to the working directory) to simulate instead of the
     /// embedded IRB2000 (`configs/robots/irb2000.toml`). Default none.
@@ -80,7 +82,7 @@ impl Default for ControllerSettings {
     fn default() -> Self {
         ControllerSettings {
             cell: "main".into(),
-            seed: 1,
+            seed: 10,
             robot: None,
             errors: ErrorSettings::default(),
             base: BaseSettings::default(),
@@ -99,12 +101,14 @@ impl Default for ControllerSettings {
 #[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct ErrorSettings {
-    /// σ of each length error parameter (mm). Default 0.4 mm: machining and assembly
+    /// σ of each length error parameter (mm). Default 0.5 mm: machining and assembly
     /// tolerances of a medium-size arm.
     pub length_sigma: f64,
-    /// σ of each angle error parameter (deg). Default 0.03° (0.5 mrad): over lever arms of
-    /// 0.7–1.7 m these dominate, as on real arms, and with the length errors they give a mean
-    /// position error of about 1.5 mm after the base is fitted.
+    /// σ of each angle error parameter (deg). Default 0.25° (4.4 mrad): joint zero offsets
+    /// and axis misalignments of an uncalibrated arm. Over lever arms of 0.7–1.7 m they
+    /// dominate, as on real arms; much of their effect is a rigid motion the base fit absorbs,
+    /// so with the length errors they leave a median mean error of 1.6 mm over a 600 mm cube
+    /// (seeds 1–30), the paper's "1.5 mm before calibration".
     pub angle_sigma: f64,
     /// Exact true errors (mm or deg) for named error parameters, replacing their draws.
     pub values: BTreeMap<String, f64>,
@@ -113,8 +117,8 @@ pub struct ErrorSettings {
 impl Default for ErrorSettings {
     fn default() -> Self {
         ErrorSettings {
-            length_sigma: 0.4,
-            angle_sigma: 0.03,
+            length_sigma: 0.5,
+            angle_sigma: 0.25,
             values: BTreeMap::new(),
         }
     }
@@ -222,7 +226,11 @@ impl ComplianceSettings {
         };
         let mut joints = Vec::new();
         for (key, number, value) in [
-            ("shoulder_joint", self.shoulder_joint, ("shoulder", self.shoulder)),
+            (
+                "shoulder_joint",
+                self.shoulder_joint,
+                ("shoulder", self.shoulder),
+            ),
             ("elbow_joint", self.elbow_joint, ("elbow", self.elbow)),
         ] {
             if non_negative(value.0, value.1)? > 0.0 {
@@ -234,8 +242,16 @@ impl ComplianceSettings {
         }
         let mut masses = Vec::new();
         for (site, mass_key, mass) in [
-            (Some(("elbow_joint", self.elbow_joint)), "elbow_mass", self.elbow_mass),
-            (Some(("wrist_joint", self.wrist_joint)), "wrist_mass", self.wrist_mass),
+            (
+                Some(("elbow_joint", self.elbow_joint)),
+                "elbow_mass",
+                self.elbow_mass,
+            ),
+            (
+                Some(("wrist_joint", self.wrist_joint)),
+                "wrist_mass",
+                self.wrist_mass,
+            ),
             (None, "tool_mass", self.tool_mass),
         ] {
             if non_negative(mass_key, mass)? > 0.0 {

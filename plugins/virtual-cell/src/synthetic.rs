@@ -14,7 +14,9 @@ use rand_distr::StandardNormal;
 use robcal_sdk::kinematics::{Chain, JointKind, fixed_xyz_from_rotation};
 use robcal_sdk::{Error, Result};
 
-pub use crate::joint_sets::{CubeLayout, cube_joints, cube_points, joints_for_points, random_joints};
+pub use crate::joint_sets::{
+    CubeLayout, cube_joints, cube_points, joints_for_points, random_joints,
+};
 use crate::robot::{ErrorSigma, SimulatedRobot, draw_errors};
 
 /// One synthetic measurement.
@@ -114,9 +116,8 @@ impl Scenario {
         }
         let truth = self.chain.with_delta(&self.delta);
         let mut rng = ChaCha8Rng::seed_from_u64(self.seed);
-        let mut gaussian3 = |sigma: f64| {
-            Vector3::from_fn(|_, _| rng.sample::<f64, _>(StandardNormal)) * sigma
-        };
+        let mut gaussian3 =
+            |sigma: f64| Vector3::from_fn(|_, _| rng.sample::<f64, _>(StandardNormal)) * sigma;
         joints
             .iter()
             .enumerate()
@@ -195,7 +196,11 @@ pub fn write_csv<W: Write>(rows: &[SyntheticRow], kinds: &[JointKind], out: W) -
             record.extend(tcp.iter().map(f64::to_string));
         }
         if let Some(r) = &row.orientation {
-            record.extend(fixed_xyz_from_rotation(r).iter().map(|a| a.to_degrees().to_string()));
+            record.extend(
+                fixed_xyz_from_rotation(r)
+                    .iter()
+                    .map(|a| a.to_degrees().to_string()),
+            );
         }
         writer.write_record(&record).map_err(csv_error)?;
     }

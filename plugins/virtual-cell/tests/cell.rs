@@ -11,7 +11,7 @@ use robcal_virtual_cell::{
 };
 
 /// A mid-workspace IRB2000 pose (deg) in front of the robot: the centre of the test cubes.
-const CUBE_CENTRE_DEG: [f64; 6] = [0.0, 15.0, 5.0, 0.0, 60.0, 0.0];
+const CUBE_CENTRE_DEG: [f64; 6] = [0.0, 20.0, 20.0, 0.0, 50.0, 0.0];
 
 fn deg(q: &[f64]) -> Vec<f64> {
     q.iter().map(|v| v.to_radians()).collect()
@@ -57,12 +57,20 @@ fn acquire(
     (reported, measured)
 }
 
-type Run = (Vec<f64>, Vec<Vec<f64>>, Vec<Isometry3<f64>>, Vec<Point3<f64>>);
+type Run = (
+    Vec<f64>,
+    Vec<Vec<f64>>,
+    Vec<Isometry3<f64>>,
+    Vec<Point3<f64>>,
+);
 
 fn run(cell: &str, seed: u64) -> Run {
     let mut ctrl = controller(cell, &format!("seed = {seed}"));
     let mut arm = arm(cell);
-    let delta = ctrl.cell().with(|c| c.robot().true_delta().to_vec()).unwrap();
+    let delta = ctrl
+        .cell()
+        .with(|c| c.robot().true_delta().to_vec())
+        .unwrap();
     let (mut joints, mut tcps, mut points) = (Vec::new(), Vec::new(), Vec::new());
     for q in random_joints(&nominal_chain(), 10, 99) {
         ctrl.move_joints(&q).unwrap();
@@ -111,10 +119,16 @@ fn the_arm_measures_the_true_tcp_with_romer_noise() {
             mean[axis]
         );
         let sd = (sum_sq[axis] / n as f64 - mean[axis].powi(2)).sqrt();
-        assert!((sd / sigma - 1.0).abs() < 0.03, "axis {axis}: σ {sd} vs {sigma}");
+        assert!(
+            (sd / sigma - 1.0).abs() < 0.03,
+            "axis {axis}: σ {sd} vs {sigma}"
+        );
     }
     let rms = (sq3 / n as f64).sqrt();
-    assert!((rms / ROMER_ACCURACY - 1.0).abs() < 0.03, "3-D RMS {rms} mm");
+    assert!(
+        (rms / ROMER_ACCURACY - 1.0).abs() < 0.03,
+        "3-D RMS {rms} mm"
+    );
 }
 
 #[test]
@@ -127,22 +141,34 @@ fn reported_joints_are_encoder_quantised_and_the_tcp_rounded() {
     let mut differ = 0;
     for (r, t) in reported.iter().zip(&target) {
         let counts = r / resolution;
-        assert!((counts - counts.round()).abs() < 1e-6, "{r} is not a multiple of 0.001°");
+        assert!(
+            (counts - counts.round()).abs() < 1e-6,
+            "{r} is not a multiple of 0.001°"
+        );
         assert!((r - t).abs() <= 0.5 * resolution + 1e-12);
         if r != t {
             differ += 1;
         }
     }
-    assert!(differ >= 4, "quantisation should be visible, {differ} joints differ");
+    assert!(
+        differ >= 4,
+        "quantisation should be visible, {differ} joints differ"
+    );
     let tcp = ctrl.tcp().unwrap().translation.vector;
     for c in tcp.iter() {
         let steps = c / IRB2000_TCP_RESOLUTION;
-        assert!((steps - steps.round()).abs() < 1e-9, "{c} mm is not on the 0.125 mm grid");
+        assert!(
+            (steps - steps.round()).abs() < 1e-9,
+            "{c} mm is not on the 0.125 mm grid"
+        );
     }
     // The rounding is to the nearest step of the controller's own model.
     let exact = ctrl
         .cell()
-        .with(|c| c.controller_chain().forward(&c.mapping().to_model(&reported), &[]))
+        .with(|c| {
+            c.controller_chain()
+                .forward(&c.mapping().to_model(&reported), &[])
+        })
         .unwrap();
     assert!((exact.translation.vector - tcp).amax() <= 0.5 * IRB2000_TCP_RESOLUTION + 1e-9);
 }
@@ -156,11 +182,18 @@ fn repeatability_moves_the_arm_but_not_the_reported_joints() {
     for _ in 0..2 {
         ctrl.move_joints(&target).unwrap();
         reports.push(ctrl.joints().unwrap());
-        truths.push(ctrl.cell().with(|c| c.true_tcp().translation.vector).unwrap());
+        truths.push(
+            ctrl.cell()
+                .with(|c| c.true_tcp().translation.vector)
+                .unwrap(),
+        );
     }
     assert_eq!(reports[0], reports[1]);
     let spread = (truths[0] - truths[1]).norm();
-    assert!(spread > 1e-4 && spread < 0.2, "repeatability spread {spread} mm");
+    assert!(
+        spread > 1e-4 && spread < 0.2,
+        "repeatability spread {spread} mm"
+    );
 }
 
 #[test]
@@ -173,10 +206,20 @@ fn a_target_outside_the_joint_limits_is_refused() {
     let err = ctrl.move_joints(&target).unwrap_err();
     let message = err.to_string();
     assert!(matches!(err, Error::Invalid(_)), "{err:?}");
-    assert!(message.contains("joint 3") && message.contains("limits"), "{message}");
-    assert_eq!(ctrl.joints().unwrap(), before, "a refused move must not move the robot");
+    assert!(
+        message.contains("joint 3") && message.contains("limits"),
+        "{message}"
+    );
+    assert_eq!(
+        ctrl.joints().unwrap(),
+        before,
+        "a refused move must not move the robot"
+    );
     let err = ctrl.move_joints(&[0.0; 5]).unwrap_err().to_string();
-    assert!(err.contains("5 values") && err.contains("6 joints"), "{err}");
+    assert!(
+        err.contains("5 values") && err.contains("6 joints"),
+        "{err}"
+    );
 }
 
 #[test]
@@ -185,7 +228,8 @@ fn a_device_before_its_controller_is_a_clear_error() {
     let message = err.to_string();
     assert!(matches!(err, Error::Config(_)), "{err:?}");
     assert!(
-        message.contains("no-controller-yet") && message.contains("create the virtual-cell controller"),
+        message.contains("no-controller-yet")
+            && message.contains("create the virtual-cell controller"),
         "{message}"
     );
 }
@@ -199,7 +243,10 @@ fn a_new_controller_replaces_the_cell_and_old_devices_say_so() {
     let err = old_arm.measure().unwrap_err().to_string();
     assert!(err.contains("replaced"), "{err}");
     let mut first = first;
-    assert!(first.joints().is_err(), "the first controller's cell is gone");
+    assert!(
+        first.joints().is_err(),
+        "the first controller's cell is gone"
+    );
     let mut new_arm = arm("replaced");
     new_arm.measure().unwrap();
     let seed = second.cell().with(|c| c.seed()).unwrap();
@@ -213,11 +260,20 @@ fn settings_errors_name_the_key() {
         ("seed = \"one\"", "seed"),
         ("[errors]\nlength_sigma = -1.0", "errors.length_sigma"),
         ("[errors]\nvalues = { \"9.Tx\" = 0.1 }", "9.Tx"),
-        ("controller_offsets = { \"7.Qz\" = 0.1 }", "controller_offsets"),
-        ("[compliance]\nshoulder_joint = 9", "compliance.shoulder_joint"),
+        (
+            "controller_offsets = { \"7.Qz\" = 0.1 }",
+            "controller_offsets",
+        ),
+        (
+            "[compliance]\nshoulder_joint = 9",
+            "compliance.shoulder_joint",
+        ),
         ("[base]\nposition = [1.0, 2.0]", "position"),
         ("tcp_resolution = -0.125", "tcp_resolution"),
-        ("robot = \"/nonexistent/robot.toml\"", "/nonexistent/robot.toml"),
+        (
+            "robot = \"/nonexistent/robot.toml\"",
+            "/nonexistent/robot.toml",
+        ),
     ];
     for (text, key) in cases {
         let err = VirtualController::from_settings(text).unwrap_err();
@@ -242,8 +298,46 @@ fn default_errors_give_the_papers_accuracy_before_calibration() {
     let fit = kabsch(&predicted, &measured).unwrap();
     let mean = mean_distance(&fit, &predicted, &measured);
     println!("nominal model, base fitted: mean position error {mean:.3} mm over 27 points");
-    assert!(mean >= 1.4, "mean error {mean} mm: the default robot is too accurate");
-    assert!(mean <= 3.0, "mean error {mean} mm: the default robot is far worse than the paper's");
+    assert!(
+        mean >= 1.4,
+        "mean error {mean} mm: the default robot is too accurate"
+    );
+    assert!(
+        mean <= 3.0,
+        "mean error {mean} mm: the default robot is far worse than the paper's"
+    );
+}
+
+#[test]
+fn default_error_sigmas_are_typically_the_papers_magnitude() {
+    // Not only the default seed: the median over seeds of the same measure, geometry only.
+    let chain = nominal_chain();
+    let joints = cube(600.0, CubeLayout::Grid27);
+    let predicted: Vec<Point3<f64>> = joints
+        .iter()
+        .map(|q| Point3::from(chain.forward(q, &[]).translation.vector))
+        .collect();
+    let mut means: Vec<f64> = (1..=15)
+        .map(|seed| {
+            let settings = ControllerSettings {
+                seed,
+                ..ControllerSettings::default()
+            };
+            let robot = SimulatedRobot::from_settings(&settings).unwrap();
+            let truth: Vec<Point3<f64>> = joints
+                .iter()
+                .map(|q| Point3::from(robot.geometric_tcp(q).translation.vector))
+                .collect();
+            mean_distance(&kabsch(&predicted, &truth).unwrap(), &predicted, &truth)
+        })
+        .collect();
+    means.sort_by(f64::total_cmp);
+    let median = means[7];
+    println!(
+        "seeds 1–15: median {median:.3} mm, range {:.3}–{:.3} mm",
+        means[0], means[14]
+    );
+    assert!((1.2..=2.2).contains(&median), "median {median} mm");
 }
 
 #[test]
@@ -265,7 +359,10 @@ fn non_geometric_effects_stay_small() {
     // Without measurement noise: compliance, quantisation and repeatability alone.
     let sag: f64 = joints
         .iter()
-        .map(|q| (robot.true_tcp(q).translation.vector - robot.geometric_tcp(q).translation.vector).norm())
+        .map(|q| {
+            (robot.true_tcp(q).translation.vector - robot.geometric_tcp(q).translation.vector)
+                .norm()
+        })
         .fold(0.0, f64::max);
     println!("largest gravity sag over the cube: {sag:.4} mm");
     assert!(sag > 0.0 && sag < 0.3, "sag {sag} mm");
@@ -283,7 +380,10 @@ fn the_controller_model_of_table2_is_identifiable_from_its_tcp() {
         &format!("controller_offsets = {{ {} }}", offsets.join(", ")),
     );
     let model = ControllerSettings::default().robot_model().unwrap();
-    let names: Vec<String> = TABLE2_CONTROLLER_OFFSETS.iter().map(|(n, _)| n.to_string()).collect();
+    let names: Vec<String> = TABLE2_CONTROLLER_OFFSETS
+        .iter()
+        .map(|(n, _)| n.to_string())
+        .collect();
     let marked = model.with_identified(&names).unwrap();
     let chain = marked.chain();
     let mapping = model.mapping().clone();
@@ -306,11 +406,19 @@ fn the_controller_model_of_table2_is_identifiable_from_its_tcp() {
         .svd(true, true)
         .solve(&DVector::from_vec(rhs), 1e-12)
         .unwrap();
-    let order: Vec<String> = chain.error_parameters().into_iter().map(|p| p.name).collect();
+    let order: Vec<String> = chain
+        .error_parameters()
+        .into_iter()
+        .map(|p| p.name)
+        .collect();
     for (name, expected) in TABLE2_CONTROLLER_OFFSETS {
         let i = order.iter().position(|o| o == name).unwrap();
         println!("{name}: identified {:+.4} mm, set {expected:+.4} mm", x[i]);
-        assert!((x[i] - expected).abs() < 0.02, "{name}: {} vs {expected}", x[i]);
+        assert!(
+            (x[i] - expected).abs() < 0.02,
+            "{name}: {} vs {expected}",
+            x[i]
+        );
     }
 }
 
@@ -323,7 +431,10 @@ fn move_linear_reaches_the_target_on_the_controllers_model() {
     ctrl.move_linear(&target).unwrap();
     let reached = ctrl.tcp().unwrap();
     let miss = (reached.translation.vector - target.translation.vector).amax();
-    assert!(miss <= 0.07, "missed the linear target by {miss} mm per axis");
+    assert!(
+        miss <= 0.07,
+        "missed the linear target by {miss} mm per axis"
+    );
     assert!(reached.rotation.angle_to(&target.rotation) < 1e-4);
     let far = Translation3::new(10_000.0, 0.0, 0.0) * start;
     let err = ctrl.move_linear(&far).unwrap_err().to_string();

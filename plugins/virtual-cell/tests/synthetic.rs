@@ -1,8 +1,8 @@
 //! Synthetic measurements, joint sets and the rigid fit, without a cell.
 
 use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
-use robcal_sdk::kinematics::{Chain, JointKind};
 use robcal_sdk::Error;
+use robcal_sdk::kinematics::{Chain, JointKind};
 use robcal_virtual_cell::registration::{kabsch, mean_distance};
 use robcal_virtual_cell::synthetic::{
     ControllerTcp, CubeLayout, Scenario, cube_joints, cube_points, random_joints, to_csv,
@@ -22,8 +22,8 @@ fn scenario(seed: u64) -> Scenario {
     let mut s = Scenario::with_random_errors(
         chain(),
         ErrorSigma {
-            length: 0.4,
-            angle: 0.03f64.to_radians(),
+            length: 0.5,
+            angle: 0.25f64.to_radians(),
         },
         3,
         base,
@@ -66,8 +66,14 @@ fn noise_matches_sigma_and_the_truth_matches_the_simulated_robot() {
     for axis in 0..3 {
         let mean = sum[axis] / n;
         let sd = (sum_sq[axis] / n - mean * mean).sqrt();
-        assert!(mean.abs() < 4.0 * s.noise_sigma / n.sqrt(), "axis {axis}: bias {mean}");
-        assert!((sd / s.noise_sigma - 1.0).abs() < 0.05, "axis {axis}: σ {sd}");
+        assert!(
+            mean.abs() < 4.0 * s.noise_sigma / n.sqrt(),
+            "axis {axis}: bias {mean}"
+        );
+        assert!(
+            (sd / s.noise_sigma - 1.0).abs() < 0.05,
+            "axis {axis}: σ {sd}"
+        );
     }
     // Without noise the rows are the truth itself.
     let mut exact = s.clone();
@@ -94,7 +100,10 @@ fn controller_tcp_and_orientation_are_optional_columns() {
         let tcp = row.controller_tcp.unwrap();
         let exact = controller.chain().forward(&row.q, &[]).translation.vector;
         assert!((tcp.coords - exact).amax() <= 0.0625 + 1e-9);
-        assert!(tcp.iter().all(|c| ((c / 0.125) - (c / 0.125).round()).abs() < 1e-9));
+        assert!(
+            tcp.iter()
+                .all(|c| ((c / 0.125) - (c / 0.125).round()).abs() < 1e-9)
+        );
         let r = row.orientation.unwrap();
         let angle = r.angle_to(&(s.base * truth.forward(&row.q, &[])).rotation);
         assert!(angle > 0.0 && angle < 1e-3, "orientation noise {angle} rad");
@@ -113,7 +122,10 @@ fn controller_tcp_and_orientation_are_optional_columns() {
         .map(|v| v.parse().unwrap())
         .collect();
     assert_eq!(first.len(), 15);
-    assert!((first[0] - rows[0].q[0].to_degrees()).abs() < 1e-9, "joints in degrees");
+    assert!(
+        (first[0] - rows[0].q[0].to_degrees()).abs() < 1e-9,
+        "joints in degrees"
+    );
     assert_eq!(first[6], rows[0].measured.x);
     assert_eq!(csv.lines().count(), 31);
     assert!(kinds.iter().all(|k| *k == JointKind::Revolute));
@@ -122,7 +134,10 @@ fn controller_tcp_and_orientation_are_optional_columns() {
 #[test]
 fn wrong_input_is_an_error_not_a_panic() {
     let err = scenario(0).generate(&[vec![0.0; 5]]).unwrap_err();
-    assert!(matches!(err, Error::Invalid(_)) && err.to_string().contains("row 1"), "{err}");
+    assert!(
+        matches!(err, Error::Invalid(_)) && err.to_string().contains("row 1"),
+        "{err}"
+    );
     let mut s = scenario(0);
     s.delta.pop();
     assert!(s.generate(&[vec![0.0; 6]]).is_err());
@@ -135,26 +150,43 @@ fn cubes_have_the_papers_layouts() {
     assert_eq!(grid.len(), 27);
     let centroid: Vector3<f64> = grid.iter().map(|p| p.coords).sum::<Vector3<f64>>() / 27.0;
     assert!((centroid - c.coords).norm() < 1e-9);
-    let corners = grid.iter().filter(|p| ((*p - c).norm() - 300.0 * 3f64.sqrt()).abs() < 1e-9);
+    let corners = grid
+        .iter()
+        .filter(|p| ((*p - c).norm() - 300.0 * 3f64.sqrt()).abs() < 1e-9);
     assert_eq!(corners.count(), 8);
     let edges = cube_points(&c, 600.0, CubeLayout::EdgeMidpoints12);
     assert_eq!(edges.len(), 12);
-    assert!(edges.iter().all(|p| ((p - c).norm() - 300.0 * 2f64.sqrt()).abs() < 1e-9));
+    assert!(
+        edges
+            .iter()
+            .all(|p| ((p - c).norm() - 300.0 * 2f64.sqrt()).abs() < 1e-9)
+    );
 }
 
 #[test]
 fn cube_joints_put_the_nominal_tcp_on_the_cube() {
     let chain = chain();
-    let centre: Vec<f64> = [0.0f64, 15.0, 5.0, 0.0, 60.0, 0.0].iter().map(|d| d.to_radians()).collect();
+    let centre: Vec<f64> = [0.0f64, 20.0, 20.0, 0.0, 50.0, 0.0]
+        .iter()
+        .map(|d| d.to_radians())
+        .collect();
     let joints = cube_joints(&chain, &centre, 400.0, CubeLayout::Grid27).unwrap();
     let c = chain.forward(&centre, &[]);
-    let points = cube_points(&Point3::from(c.translation.vector), 400.0, CubeLayout::Grid27);
+    let points = cube_points(
+        &Point3::from(c.translation.vector),
+        400.0,
+        CubeLayout::Grid27,
+    );
     let limits = chain.joint_limits();
     for (q, p) in joints.iter().zip(&points) {
         let pose = chain.forward(q, &[]);
         assert!((pose.translation.vector - p.coords).norm() < 1e-3);
         assert!(pose.rotation.angle_to(&c.rotation) < 1e-6);
-        assert!(q.iter().zip(&limits).all(|(v, (lo, hi))| lo <= v && v <= hi));
+        assert!(
+            q.iter()
+                .zip(&limits)
+                .all(|(v, (lo, hi))| lo <= v && v <= hi)
+        );
     }
     let err = cube_joints(&chain, &centre, 20_000.0, CubeLayout::EdgeMidpoints12).unwrap_err();
     assert!(err.to_string().contains("no joint solution"), "{err}");
@@ -167,10 +199,15 @@ fn random_joints_stay_within_limits() {
     assert_eq!(a, random_joints(&chain, 500, 9));
     let limits = chain.joint_limits();
     for q in &a {
-        assert!(q.iter().zip(&limits).all(|(v, (lo, hi))| lo <= v && v <= hi));
+        assert!(
+            q.iter()
+                .zip(&limits)
+                .all(|(v, (lo, hi))| lo <= v && v <= hi)
+        );
     }
     // They spread over the range, not a corner of it.
-    let spread = a.iter().map(|q| q[0]).fold(f64::MIN, f64::max) - a.iter().map(|q| q[0]).fold(f64::MAX, f64::min);
+    let spread = a.iter().map(|q| q[0]).fold(f64::MIN, f64::max)
+        - a.iter().map(|q| q[0]).fold(f64::MAX, f64::min);
     assert!(spread > 0.9 * (limits[0].1 - limits[0].0));
 }
 
@@ -196,8 +233,16 @@ fn true_errors_follow_their_sigmas_and_spare_the_base() {
         }
     }
     let rms = |v: &[f64]| (v.iter().map(|x| x * x).sum::<f64>() / v.len() as f64).sqrt();
-    assert!((rms(&lengths) / 0.5 - 1.0).abs() < 0.08, "length σ {}", rms(&lengths));
-    assert!((rms(&angles) / 0.001 - 1.0).abs() < 0.08, "angle σ {}", rms(&angles));
+    assert!(
+        (rms(&lengths) / 0.5 - 1.0).abs() < 0.08,
+        "length σ {}",
+        rms(&lengths)
+    );
+    assert!(
+        (rms(&angles) / 0.001 - 1.0).abs() < 0.08,
+        "angle σ {}",
+        rms(&angles)
+    );
 }
 
 #[test]
@@ -219,5 +264,8 @@ fn kabsch_recovers_a_rigid_transform() {
     assert!(mean_distance(&fit, &from, &to) < 1e-8);
     let line: Vec<Point3<f64>> = (0..5).map(|i| Point3::new(i as f64, 0.0, 0.0)).collect();
     assert!(matches!(kabsch(&line, &line), Err(Error::Numerical(_))));
-    assert!(matches!(kabsch(&from[..3], &to[..4]), Err(Error::Invalid(_))));
+    assert!(matches!(
+        kabsch(&from[..3], &to[..4]),
+        Err(Error::Invalid(_))
+    ));
 }
