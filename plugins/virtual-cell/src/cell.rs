@@ -19,6 +19,29 @@ use crate::settings::ControllerSettings;
 /// RNG stream of the repeatability draws (stream 0 is the true errors, 2 the arm's noise).
 const MOTION_STREAM: u64 = 1;
 
+/// Why the controller refused a move; it shows in the status until the next move succeeds.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum MoveRefusal {
+    /// A joint target outside the joint limits.
+    JointLimit,
+    /// A Cartesian target without a joint solution (IK failed).
+    Unreachable,
+    /// A target of the wrong length.
+    BadTarget,
+}
+
+impl MoveRefusal {
+    /// The error name the controller reports in its status (`joint-limit`, `unreachable`,
+    /// `bad-target`).
+    pub fn as_str(self) -> &'static str {
+        match self {
+            MoveRefusal::JointLimit => "joint-limit",
+            MoveRefusal::Unreachable => "unreachable",
+            MoveRefusal::BadTarget => "bad-target",
+        }
+    }
+}
+
 /// One simulated robot cell: the robot, what its controller believes, and where it stands.
 #[derive(Debug)]
 pub struct Cell {
@@ -42,6 +65,8 @@ pub struct Cell {
     /// Where the drives actually hold the model joints: commanded ± repeatability (before
     /// gravity deflection, which the robot adds).
     held: Vec<f64>,
+    /// Why the last move was refused, until a move succeeds.
+    refusal: Option<MoveRefusal>,
 }
 
 impl Cell {
@@ -91,6 +116,7 @@ impl Cell {
             motion_rng,
             commanded: home.clone(),
             held: home.clone(),
+            refusal: None,
             robot,
         };
         cell.move_model_joints(&home)?;
@@ -133,6 +159,17 @@ impl Cell {
         &self.held
     }
 
+    /// Why the last move was refused, if it was (cleared by the next successful move).
+    pub fn last_refusal(&self) -> Option<MoveRefusal> {
+        self.refusal
+    }
+
+    /// Records a refusal decided outside the cell (e.g. a failed IK) and returns `error`.
+    pub(crate) fn refuse(&mut self, refusal: MoveRefusal, error: Error) -> Error {
+        self.refusal = Some(refusal);
+        error
+    }
+
     /// Moves to a target in controller joints (rad / mm).
     pub fn move_joints(&mut self, target: &[f64]) -> Result<()> {
         self.check_length(target, "controller joint target")?;
@@ -152,14 +189,16 @@ impl Cell {
                     JointKind::Revolute => (q.to_degrees(), lo.to_degrees(), hi.to_degrees(), "°"),
                     JointKind::Prismatic => (q, lo, hi, " mm"),
                 };
-                return Err(Error::Invalid(format!(
+                let error = Error::Invalid(format!(
                     "virtual controller: joint {} target {v:.4}{unit} is outside its limits \
                      [{l:.4}{unit}, {h:.4}{unit}]; move refused",
                     i + 1
-                )));
+                ));
+                return Err(self.refuse(MoveRefusal::JointLimit, error));
             }
         }
         self.commanded = target.to_vec();
+        self.refusal = None;
         self.held = target
             .iter()
             .zip(&self.repeatability)
@@ -171,13 +210,14 @@ impl Cell {
         Ok(())
     }
 
-    fn check_length(&self, target: &[f64], what: &str) -> Result<()> {
+    fn check_length(&mut self, target: &[f64], what: &str) -> Result<()> {
         if target.len() != self.limits.len() {
-            return Err(Error::Invalid(format!(
+            let error = Error::Invalid(format!(
                 "virtual controller: {what} has {} values, the robot has {} joints",
                 target.len(),
                 self.limits.len()
-            )));
+            ));
+            return Err(self.refuse(MoveRefusal::BadTarget, error));
         }
         Ok(())
     }

@@ -4,7 +4,7 @@ use nalgebra::Isometry3;
 use robcal_sdk::kinematics::ik::{IkOptions, inverse_kinematics};
 use robcal_sdk::{ControllerStatus, Error, Result, RobotController};
 
-use crate::cell::{Cell, CellHandle};
+use crate::cell::{Cell, CellHandle, MoveRefusal};
 use crate::settings::ControllerSettings;
 
 /// A simulated robot controller (a [`RobotController`]) driving the robot of a simulated
@@ -58,23 +58,31 @@ impl RobotController for VirtualController {
         let ik = &self.ik;
         self.cell.with(|c| {
             let seed = c.commanded().to_vec();
-            let q =
-                inverse_kinematics(c.controller_chain(), target, &seed, &[], ik).map_err(|e| {
+            match inverse_kinematics(c.controller_chain(), target, &seed, &[], ik) {
+                Ok(q) => c.move_model_joints(&q),
+                Err(e) => {
                     let p = target.translation.vector;
-                    Error::Invalid(format!(
+                    let error = Error::Invalid(format!(
                         "virtual controller: no joint solution for the linear target \
                          ({:.3}, {:.3}, {:.3}) mm: {e}",
                         p.x, p.y, p.z
-                    ))
-                })?;
-            c.move_model_joints(&q)
+                    ));
+                    Err(c.refuse(MoveRefusal::Unreachable, error))
+                }
+            }
         })?
     }
 
     fn status(&mut self) -> Result<ControllerStatus> {
-        self.cell.with(|_| ControllerStatus {
+        // The robot always completes an accepted move before returning, so it is always ready;
+        // a refused move leaves its reason in the errors until the next move succeeds.
+        self.cell.with(|c| ControllerStatus {
             ready: true,
-            errors: Vec::new(),
+            errors: c
+                .last_refusal()
+                .iter()
+                .map(|r| r.as_str().to_owned())
+                .collect(),
         })
     }
 }

@@ -31,7 +31,7 @@ pub mod settings;
 pub mod synthetic;
 
 pub use arm::{ArmSettings, VirtualArm};
-pub use cell::{Cell, CellHandle};
+pub use cell::{Cell, CellHandle, MoveRefusal};
 pub use compliance::{GravityCompliance, JointCompliance, MassSite, PointMass};
 pub use controller::VirtualController;
 pub use robot::{ErrorSigma, SimulatedRobot, draw_errors};

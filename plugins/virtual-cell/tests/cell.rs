@@ -439,5 +439,7 @@ fn move_linear_reaches_the_target_on_the_controllers_model() {
     let far = Translation3::new(10_000.0, 0.0, 0.0) * start;
     let err = ctrl.move_linear(&far).unwrap_err().to_string();
     assert!(err.contains("no joint solution"), "{err}");
-    assert!(ctrl.status().unwrap().ready);
+    let status = ctrl.status().unwrap();
+    assert!(status.ready);
+    assert_eq!(status.errors, vec!["unreachable".to_string()]);
 }
