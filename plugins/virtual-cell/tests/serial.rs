@@ -1,0 +1,161 @@
+//! The real ARAP and ROMER client plugins against the virtual cell, over pseudo-terminals.
+//! Needs the `serial` feature: `cargo test -p robcal-virtual-cell --features serial`.
+
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::thread;
+
+use robcal_irb2000::arap::{ArapController, ArapServer, ArapServerSettings};
+use robcal_romer::{RomerArm, RomerServer, RomerServerSettings};
+use robcal_sdk::{MeasurementDevice, RobotController};
+use robcal_serial_link::SerialStream;
+use robcal_virtual_cell::{ArmSettings, CellHandle, VirtualArm, VirtualController};
+
+/// Fast link timing for tests, the same on both ends.
+const FAST_LINK: &str = "[link]\nchar_timeout_ms = 30\nack_timeout_ms = 100\nretries = 6\n";
+
+fn deg(v: &[f64]) -> Vec<f64> {
+    v.iter().map(|d| d.to_radians()).collect()
+}
+
+/// Both simulators serving the cell `name` on pty masters, until dropped.
+struct Simulators {
+    arap_path: String,
+    romer_path: String,
+    stop: Arc<AtomicBool>,
+    threads: Vec<thread::JoinHandle<()>>,
+    _slaves: Vec<robcal_serial_link::TTYPort>,
+}
+
+impl Simulators {
+    fn start(name: &str) -> Simulators {
+        let controller = VirtualController::from_settings(&format!("cell = \"{name}\"")).unwrap();
+        let arm = VirtualArm::new(&ArmSettings {
+            cell: name.into(),
+            ..ArmSettings::default()
+        })
+        .unwrap();
+        let (arap_master, arap_path, arap_slave) = SerialStream::pty_pair().unwrap();
+        let (romer_master, romer_path, romer_slave) = SerialStream::pty_pair().unwrap();
+        let stop = Arc::new(AtomicBool::new(false));
+        let mut arap = ArapServer::new(
+            arap_master,
+            &ArapServerSettings::from_toml(FAST_LINK).unwrap(),
+            controller,
+        )
+        .unwrap();
+        let mut romer = RomerServer::new(
+            romer_master,
+            &RomerServerSettings::from_toml("").unwrap(),
+            arm,
+        )
+        .unwrap();
+        let (s1, s2) = (stop.clone(), stop.clone());
+        let threads = vec![
+            thread::spawn(move || {
+                arap.serve_until(&s1).unwrap();
+            }),
+            thread::spawn(move || {
+                romer.serve_until(&s2).unwrap();
+            }),
+        ];
+        Simulators {
+            arap_path,
+            romer_path,
+            stop,
+            threads,
+            _slaves: vec![arap_slave, romer_slave],
+        }
+    }
+}
+
+impl Drop for Simulators {
+    fn drop(&mut self) {
+        self.stop.store(true, Ordering::Relaxed);
+        for t in self.threads.drain(..) {
+            let _ = t.join();
+        }
+    }
+}
+
+fn arap_client(path: &str) -> ArapController {
+    // The client's own limits are wider than the robot's, so the controller has to refuse.
+    let settings = format!(
+        "joint_limits = [[-179, 179], [-170, 170], [-170, 170], [-200, 200], [-170, 170], [-300, 300]]\n\
+         request_retries = 2\nreply_timeout_ms = 1000\nmove_timeout_ms = 3000\n\
+         [port]\npath = \"{path}\"\n{FAST_LINK}"
+    );
+    ArapController::from_settings(&settings).unwrap()
+}
+
+#[test]
+fn the_arap_client_drives_the_virtual_controller() {
+    let sim = Simulators::start("serial-arap");
+    let cell = CellHandle::attach("serial-arap", "test").unwrap();
+    let mut client = arap_client(&sim.arap_path);
+    let target = deg(&[12.3456, 20.0, 15.0, -30.0, 50.0, 10.0]);
+    client.move_joints(&target).unwrap();
+    let joints = client.joints().unwrap();
+    let reported = cell.with(|c| c.reported_joints()).unwrap();
+    for (a, b) in joints.iter().zip(&reported) {
+        // ARAP carries 0.001° per bit, the encoder resolution: nothing is lost.
+        assert!((a - b).abs() < 1e-9, "{a} vs {b}");
+    }
+    let tcp = client.tcp().unwrap();
+    let want = cell.with(|c| c.controller_tcp()).unwrap();
+    assert!((tcp.translation.vector - want.translation.vector).amax() <= 0.0625 + 1e-9);
+
+    // The robot's joint 3 stops at 65°: the controller refuses, by name.
+    let err = client
+        .move_joints(&deg(&[0.0, 0.0, 100.0, 0.0, 0.0, 0.0]))
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("joint-limit"), "{err}");
+    assert_eq!(
+        client.status().unwrap().errors,
+        vec!["joint-limit".to_string()]
+    );
+    let err = client
+        .move_linear(&(nalgebra::Translation3::new(9000.0, 0.0, 0.0) * tcp))
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("unreachable"), "{err}");
+
+    let goal = nalgebra::Translation3::new(40.0, 30.0, -20.0) * tcp;
+    client.move_linear(&goal).unwrap();
+    let reached = client.tcp().unwrap();
+    assert!((reached.translation.vector - goal.translation.vector).amax() <= 0.2);
+    assert!(client.status().unwrap().errors.is_empty());
+}
+
+#[test]
+fn the_romer_client_reads_the_virtual_arm() {
+    let sim = Simulators::start("serial-romer");
+    let cell = CellHandle::attach("serial-romer", "test").unwrap();
+    cell.with(|c| c.move_model_joints(&deg(&[5.0, 20.0, 20.0, 0.0, 50.0, 0.0])))
+        .unwrap()
+        .unwrap();
+    // A second arm on the same cell and seed draws the same noise as the served one.
+    let mut local = VirtualArm::new(&ArmSettings {
+        cell: "serial-romer".into(),
+        ..ArmSettings::default()
+    })
+    .unwrap();
+    let settings = format!(
+        "reply_timeout_ms = 1000\nchar_timeout_ms = 50\n[port]\npath = \"{}\"\n",
+        sim.romer_path
+    );
+    let mut client = RomerArm::from_settings(&settings).unwrap();
+    for _ in 0..5 {
+        let served = client.measure().unwrap();
+        let expected = local.measure().unwrap();
+        // The record carries four decimals (half a unit: 0.00005 mm).
+        assert!(
+            (served.position - expected.position).amax() <= 0.00005 + 1e-9,
+            "{} vs {}",
+            served.position,
+            expected.position
+        );
+        assert_eq!(served.uncertainty, 0.087);
+    }
+}
