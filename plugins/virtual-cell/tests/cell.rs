@@ -443,3 +443,47 @@ fn move_linear_reaches_the_target_on_the_controllers_model() {
     assert!(status.ready);
     assert_eq!(status.errors, vec!["unreachable".to_string()]);
 }
+
+#[test]
+fn any_robot_toml_can_be_simulated_including_prismatic_joints_and_mappings() {
+    let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/../../configs/robots");
+    // The SCARA has 4 joints: the default wrist mass on joint 5 must be switched off, and the
+    // error says so.
+    let scara = format!("robot = \"{dir}/scara.toml\"");
+    let err = VirtualController::from_settings(&format!("cell = \"scara\"\n{scara}"))
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("compliance.wrist_joint") && err.contains("4"),
+        "{err}"
+    );
+    let mut ctrl = controller("scara", &format!("{scara}\n[compliance]\nwrist_mass = 0.0"));
+    let mut arm = arm("scara");
+    // Its controller reports joint 3 (the quill, mm) with the opposite sign of the model's.
+    let target = [0.3, -0.4, -120.00037, 0.5];
+    ctrl.move_joints(&target).unwrap();
+    let reported = ctrl.joints().unwrap();
+    assert!(
+        (reported[2] - -120.0).abs() < 1e-9,
+        "quill quantised to 0.001 mm: {}",
+        reported[2]
+    );
+    let model_q = ctrl.cell().with(|c| c.commanded().to_vec()).unwrap();
+    assert!(
+        (model_q[2] - 120.00037).abs() < 1e-9,
+        "model quill {}",
+        model_q[2]
+    );
+    let err = ctrl
+        .move_joints(&[0.3, -0.4, 50.0, 0.5])
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("joint 3") && err.contains("mm"), "{err}");
+    let truth = ctrl.cell().with(|c| c.true_tcp()).unwrap();
+    let m = arm.measure().unwrap();
+    assert!((m.position.coords - truth.translation.vector).norm() < 0.5);
+
+    let mut puma = controller("puma", &format!("robot = \"{dir}/puma560.toml\""));
+    puma.move_joints(&[0.1, -0.2, 0.3, 0.4, 0.5, 0.6]).unwrap();
+    assert_eq!(puma.joints().unwrap().len(), 6);
+}
