@@ -14,7 +14,7 @@
 //! - [`synthetic`], [`joint_sets`] and [`registration`]: measurement rows without a cell, joint
 //!   sets (random, cubes by IK) and the rigid best fit of point sets, for tests and benchmarks.
 //!
-//! With the `serial` feature, [`serial`] makes the controller and the arm the backends of the
+//! With the `serial` feature, the `serial` module makes the controller and the arm the backends of the
 //! ARAP and ROMER simulators, to drive the real serial client plugins over pseudo-terminals.
 //!
 //! The controller creates a named simulated [`Cell`]; devices attach to it by that name (see

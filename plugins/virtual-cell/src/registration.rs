@@ -4,7 +4,7 @@
 use nalgebra::{Isometry3, Matrix3, Point3, Rotation3, Translation3, UnitQuaternion, Vector3};
 use robcal_sdk::{Error, Result};
 
-/// The rigid transform T minimising Σ‖T·from[i] − to[i]‖² (Kabsch, by nalgebra's SVD).
+/// The rigid transform T minimising Σᵢ ‖T·fromᵢ − toᵢ‖² (Kabsch, by nalgebra's SVD).
 ///
 /// Needs at least three corresponding points, not all on one line.
 pub fn kabsch(from: &[Point3<f64>], to: &[Point3<f64>]) -> Result<Isometry3<f64>> {
@@ -53,7 +53,7 @@ pub fn kabsch(from: &[Point3<f64>], to: &[Point3<f64>]) -> Result<Isometry3<f64>
     Ok(Isometry3::from_parts(Translation3::from(t), rotation))
 }
 
-/// Mean distance ‖transform·from[i] − to[i]‖ (mm), Eq. 8's Ē.
+/// Mean distance ‖transform·fromᵢ − toᵢ‖ (mm) over the pairs: Eq. 8's Ē.
 pub fn mean_distance(transform: &Isometry3<f64>, from: &[Point3<f64>], to: &[Point3<f64>]) -> f64 {
     let sum: f64 = from
         .iter()
