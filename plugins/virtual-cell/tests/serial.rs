@@ -1,15 +1,11 @@
 //! The real ARAP and ROMER client plugins against the virtual cell, over pseudo-terminals.
 //! Needs the `serial` feature: `cargo test -p robcal-virtual-cell --features serial`.
 
-use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, Ordering};
-use std::thread;
-
-use robcal_irb2000::arap::{ArapController, ArapServer, ArapServerSettings};
-use robcal_romer::{RomerArm, RomerServer, RomerServerSettings};
+use robcal_irb2000::arap::ArapController;
+use robcal_romer::RomerArm;
 use robcal_sdk::{MeasurementDevice, RobotController};
-use robcal_serial_link::SerialStream;
-use robcal_virtual_cell::{ArmSettings, CellHandle, VirtualArm, VirtualController};
+use robcal_virtual_cell::serial::PtySimulators;
+use robcal_virtual_cell::{ArmSettings, CellHandle, VirtualArm};
 
 /// Fast link timing for tests, the same on both ends.
 const FAST_LINK: &str = "[link]\nchar_timeout_ms = 30\nack_timeout_ms = 100\nretries = 6\n";
@@ -18,64 +14,8 @@ fn deg(v: &[f64]) -> Vec<f64> {
     v.iter().map(|d| d.to_radians()).collect()
 }
 
-/// Both simulators serving the cell `name` on pty masters, until dropped.
-struct Simulators {
-    arap_path: String,
-    romer_path: String,
-    stop: Arc<AtomicBool>,
-    threads: Vec<thread::JoinHandle<()>>,
-    _slaves: Vec<robcal_serial_link::TTYPort>,
-}
-
-impl Simulators {
-    fn start(name: &str) -> Simulators {
-        let controller = VirtualController::from_settings(&format!("cell = \"{name}\"")).unwrap();
-        let arm = VirtualArm::new(&ArmSettings {
-            cell: name.into(),
-            ..ArmSettings::default()
-        })
-        .unwrap();
-        let (arap_master, arap_path, arap_slave) = SerialStream::pty_pair().unwrap();
-        let (romer_master, romer_path, romer_slave) = SerialStream::pty_pair().unwrap();
-        let stop = Arc::new(AtomicBool::new(false));
-        let mut arap = ArapServer::new(
-            arap_master,
-            &ArapServerSettings::from_toml(FAST_LINK).unwrap(),
-            controller,
-        )
-        .unwrap();
-        let mut romer = RomerServer::new(
-            romer_master,
-            &RomerServerSettings::from_toml("").unwrap(),
-            arm,
-        )
-        .unwrap();
-        let (s1, s2) = (stop.clone(), stop.clone());
-        let threads = vec![
-            thread::spawn(move || {
-                arap.serve_until(&s1).unwrap();
-            }),
-            thread::spawn(move || {
-                romer.serve_until(&s2).unwrap();
-            }),
-        ];
-        Simulators {
-            arap_path,
-            romer_path,
-            stop,
-            threads,
-            _slaves: vec![arap_slave, romer_slave],
-        }
-    }
-}
-
-impl Drop for Simulators {
-    fn drop(&mut self) {
-        self.stop.store(true, Ordering::Relaxed);
-        for t in self.threads.drain(..) {
-            let _ = t.join();
-        }
-    }
+fn start(name: &str) -> PtySimulators {
+    PtySimulators::start(&format!("cell = \"{name}\""), "", FAST_LINK, "").unwrap()
 }
 
 fn arap_client(path: &str) -> ArapController {
@@ -90,9 +30,9 @@ fn arap_client(path: &str) -> ArapController {
 
 #[test]
 fn the_arap_client_drives_the_virtual_controller() {
-    let sim = Simulators::start("serial-arap");
+    let sim = start("serial-arap");
     let cell = CellHandle::attach("serial-arap", "test").unwrap();
-    let mut client = arap_client(&sim.arap_path);
+    let mut client = arap_client(sim.arap_path());
     let target = deg(&[12.3456, 20.0, 15.0, -30.0, 50.0, 10.0]);
     client.move_joints(&target).unwrap();
     let joints = client.joints().unwrap();
@@ -126,11 +66,13 @@ fn the_arap_client_drives_the_virtual_controller() {
     let reached = client.tcp().unwrap();
     assert!((reached.translation.vector - goal.translation.vector).amax() <= 0.2);
     assert!(client.status().unwrap().errors.is_empty());
+    drop(client);
+    sim.stop().unwrap();
 }
 
 #[test]
 fn the_romer_client_reads_the_virtual_arm() {
-    let sim = Simulators::start("serial-romer");
+    let sim = start("serial-romer");
     let cell = CellHandle::attach("serial-romer", "test").unwrap();
     cell.with(|c| c.move_model_joints(&deg(&[5.0, 20.0, 20.0, 0.0, 50.0, 0.0])))
         .unwrap()
@@ -143,7 +85,7 @@ fn the_romer_client_reads_the_virtual_arm() {
     .unwrap();
     let settings = format!(
         "reply_timeout_ms = 1000\nchar_timeout_ms = 50\n[port]\npath = \"{}\"\n",
-        sim.romer_path
+        sim.romer_path()
     );
     let mut client = RomerArm::from_settings(&settings).unwrap();
     for _ in 0..5 {
@@ -158,4 +100,15 @@ fn the_romer_client_reads_the_virtual_arm() {
         );
         assert_eq!(served.uncertainty, 0.087);
     }
+    drop(client);
+    sim.stop().unwrap();
+}
+
+#[test]
+fn bad_simulator_settings_are_errors() {
+    let err = PtySimulators::start("cell = \"serial-bad\"\nsed = 1", "", "", "").unwrap_err();
+    assert!(err.to_string().contains("sed"), "{err}");
+    let err = PtySimulators::start("cell = \"serial-bad\"", "", "[link]\nretries = \"x\"", "")
+        .unwrap_err();
+    assert!(err.to_string().contains("retries"), "{err}");
 }
