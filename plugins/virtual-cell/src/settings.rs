@@ -170,7 +170,9 @@ pub struct ComplianceSettings {
     /// The joint on whose axis the wrist mass sits (1-based). Default 5, the wrist centre.
     pub wrist_joint: usize,
     /// Shoulder compliance, rad/(N·m). Default 1e-7: the effective stiffness (10 MN·m/rad)
-    /// left after the IRB2000's gravity balancing; its pose-dependent sag stays ≲ 0.1 mm.
+    /// left after the IRB2000's gravity balancing. With the elbow's it sags the TCP by up to
+    /// 0.11 mm over the 600 mm test cube, of which only ≈ 0.013 mm (mean) is not a rigid
+    /// motion a base fit absorbs: visible, but well under the 0.3 mm a calibration must reach.
     pub shoulder: f64,
     /// Elbow compliance, rad/(N·m). Default 1e-7.
     pub elbow: f64,
