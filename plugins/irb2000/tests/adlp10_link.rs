@@ -47,9 +47,10 @@ fn payload(i: usize) -> Vec<u8> {
 #[test]
 fn blocks_cross_in_both_directions_with_both_block_checks() {
     for check in [BlockCheck::Xor, BlockCheck::Crc16, BlockCheck::None] {
+        // Default (generous) timing: no timeout may fire here, even on a loaded machine.
         let profile = Adlp10Profile {
             block_check: check,
-            ..fast_profile()
+            ..Default::default()
         };
         let (master, client, _slave) = pair();
         let server = echo_server(master, profile.clone());

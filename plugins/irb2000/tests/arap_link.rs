@@ -4,7 +4,7 @@ mod common;
 
 use std::time::{Duration, Instant};
 
-use common::{FAST_LINK, Sim, client_settings, fake_tcp};
+use common::{FAST_LINK, LINK, Sim, client_settings, fake_tcp};
 use nalgebra::{Isometry3, Translation3, UnitQuaternion};
 use robcal_irb2000::arap::{ArapController, ArapControllerSettings};
 use robcal_sdk::{Error, RobotController};
@@ -16,8 +16,8 @@ fn deg(v: &[f64]) -> Vec<f64> {
 
 #[test]
 fn every_message_round_trips() {
-    let sim = Sim::start(FAST_LINK);
-    let mut c = ArapController::from_settings(&client_settings(&sim.path, "")).unwrap();
+    let sim = Sim::start(LINK);
+    let mut c = ArapController::from_settings(&client_settings(&sim.path, LINK, "")).unwrap();
 
     assert_eq!(c.joints().unwrap(), vec![0.0; 6]);
     let target = deg(&[30.0, -20.0, 15.0, 45.0, 60.0, -90.0]);
@@ -67,9 +67,9 @@ fn every_message_round_trips() {
 
 #[test]
 fn controller_error_codes_are_reported_by_name() {
-    let sim = Sim::start(FAST_LINK);
+    let sim = Sim::start(LINK);
     sim.cell.lock().unwrap().limit = 1.0; // the controller's own limit is tighter than the client's
-    let mut c = ArapController::from_settings(&client_settings(&sim.path, "")).unwrap();
+    let mut c = ArapController::from_settings(&client_settings(&sim.path, LINK, "")).unwrap();
     let err = c
         .move_joints(&deg(&[80.0, 0.0, 0.0, 0.0, 0.0, 0.0]))
         .unwrap_err()
@@ -92,7 +92,7 @@ fn controller_error_codes_are_reported_by_name() {
 #[test]
 fn target_outside_the_limits_is_refused_with_nothing_sent() {
     let (master, path, _slave) = SerialStream::pty_pair().unwrap();
-    let mut c = ArapController::from_settings(&client_settings(&path, "")).unwrap();
+    let mut c = ArapController::from_settings(&client_settings(&path, FAST_LINK, "")).unwrap();
     let err = c
         .move_joints(&deg(&[0.0, 0.0, 171.0, 0.0, 0.0, 0.0]))
         .unwrap_err();
@@ -117,7 +117,7 @@ fn target_outside_the_limits_is_refused_with_nothing_sent() {
 fn a_silent_controller_is_reported_with_the_port_after_the_retries() {
     // Nobody serves the master end: every bid goes unanswered.
     let (_master, path, _slave) = SerialStream::pty_pair().unwrap();
-    let mut c = ArapController::from_settings(&client_settings(&path, "")).unwrap();
+    let mut c = ArapController::from_settings(&client_settings(&path, FAST_LINK, "")).unwrap();
     let t = Instant::now();
     let err = c.joints().unwrap_err();
     let took = t.elapsed();
@@ -141,7 +141,7 @@ fn a_lost_move_reply_blocks_moves_until_the_status_is_read() {
     let sim = Sim::start(&format!(
         "{FAST_LINK}[faults]\nsilent_after = 1\nsilent_requests = 3\n"
     ));
-    let mut c = ArapController::from_settings(&client_settings(&sim.path, "")).unwrap();
+    let mut c = ArapController::from_settings(&client_settings(&sim.path, FAST_LINK, "")).unwrap();
     c.joints().unwrap();
     let target = deg(&[5.0, 0.0, 0.0, 0.0, 0.0, 0.0]);
     let err = c.move_joints(&target).unwrap_err().to_string();
@@ -161,7 +161,7 @@ fn a_lost_move_reply_blocks_moves_until_the_status_is_read() {
 #[test]
 fn a_controller_that_hangs_up_is_reported_with_the_port() {
     let sim = Sim::start(&format!("{FAST_LINK}[faults]\ndisconnect_after = 2\n"));
-    let mut c = ArapController::from_settings(&client_settings(&sim.path, "")).unwrap();
+    let mut c = ArapController::from_settings(&client_settings(&sim.path, FAST_LINK, "")).unwrap();
     c.joints().unwrap();
     c.tcp().unwrap();
     let err = c.status().unwrap_err().to_string();
@@ -179,10 +179,8 @@ fn survives_one_percent_corruption_and_drops_both_ways() {
     let faults = "[faults]\nseed = 2026\ncorrupt_probability = 0.01\ndrop_probability = 0.01\n";
     let link = format!("{FAST_LINK}block_check = \"crc16\"\n");
     let sim = Sim::start(&format!("{link}{faults}"));
-    let settings = ArapControllerSettings::from_toml(
-        &client_settings(&sim.path, "").replace(FAST_LINK, &link),
-    )
-    .unwrap();
+    let settings =
+        ArapControllerSettings::from_toml(&client_settings(&sim.path, &link, "")).unwrap();
     let port = PortSettings::new(&sim.path).open().unwrap();
     let client_faults = FaultSettings {
         seed: 2027,
@@ -255,13 +253,71 @@ fn settings_errors_name_the_field() {
         .to_string();
     assert!(err.contains("bogus"), "{err}");
     let err = ArapController::from_settings(
-        &client_settings("/dev/null", "").replace("retries = 6", "retries = -1"),
+        &client_settings("/dev/null", FAST_LINK, "").replace("retries = 6", "retries = -1"),
     )
     .unwrap_err()
     .to_string();
     assert!(err.contains("retries"), "{err}");
-    let err = ArapController::from_settings(&client_settings("/dev/robcal-missing", ""))
+    let err = ArapController::from_settings(&client_settings("/dev/robcal-missing", FAST_LINK, ""))
         .unwrap_err()
         .to_string();
     assert!(err.contains("/dev/robcal-missing"), "{err}");
+}
+
+#[test]
+fn late_answers_within_the_timeouts_still_arrive() {
+    // Every frame the controller sends (acknowledgements included) is 40 ms late.
+    let sim = Sim::start(&format!("{LINK}[faults]\ndelay_ms = 40\n"));
+    let mut c = ArapController::from_settings(&client_settings(&sim.path, LINK, "")).unwrap();
+    let t = Instant::now();
+    for _ in 0..5 {
+        c.joints().unwrap();
+    }
+    // Per exchange the controller sends DLE, DLE, its bid and its block: at least 4 × 40 ms.
+    let took = t.elapsed();
+    assert!(took >= Duration::from_millis(5 * 160), "took {took:?}");
+    assert_eq!(sim.stop().link.failed_attempts, 0);
+}
+
+#[test]
+fn the_session_trace_records_every_byte() {
+    let dir = tempfile::tempdir().unwrap();
+    let trace = dir.path().join("irb2000.trace");
+    let sim = Sim::start(LINK);
+    let extra = format!("trace_file = \"{}\"", trace.display());
+    let mut c = ArapController::from_settings(&client_settings(&sim.path, LINK, &extra)).unwrap();
+    c.joints().unwrap();
+    drop(c);
+    sim.stop();
+    let text = std::fs::read_to_string(&trace).unwrap();
+    assert!(text.starts_with("# robcal serial trace of /dev/"), "{text}");
+    // Merge consecutive lines of one direction: how reads are grouped depends on timing.
+    let mut turns: Vec<(String, String)> = Vec::new();
+    for line in text.lines().skip(1) {
+        let mut parts = line.splitn(3, ' ');
+        let (_time, dir, hex) = (
+            parts.next().unwrap(),
+            parts.next().unwrap(),
+            parts.next().unwrap_or(""),
+        );
+        match turns.last_mut() {
+            Some((d, h)) if d == dir => *h = format!("{h} {hex}"),
+            _ => turns.push((dir.to_string(), hex.to_string())),
+        }
+    }
+    let reply = format!("81 01 00 00{} 10 03 93", " 00".repeat(24));
+    let want = [
+        (">", "02"),             // bid
+        ("<", "10"),             // controller ready
+        (">", "01 01 10 03 13"), // read_joints, seq 1, DLE ETX, XOR BCC
+        ("<", "10 02"),          // block acknowledged; the controller bids for its reply
+        (">", "10"),             // computer ready
+        ("<", reply.as_str()),   // six zero joints, result 0
+        (">", "10"),             // reply acknowledged
+    ];
+    let got: Vec<(&str, &str)> = turns
+        .iter()
+        .map(|(d, h)| (d.as_str(), h.as_str()))
+        .collect();
+    assert_eq!(got, want, "{text}");
 }

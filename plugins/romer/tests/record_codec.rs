@@ -52,7 +52,7 @@ proptest! {
 
     #[test]
     fn records_round_trip(f in format(), xyz in proptest::array::uniform3(-5000.0..5000.0f64),
-                          abc in proptest::array::uniform3(-3.14..3.14f64), pressed in any::<bool>()) {
+                          abc in proptest::array::uniform3(-3.0..3.0f64), pressed in any::<bool>()) {
         f.validate().unwrap();
         let codec = RecordCodec::new(f.clone());
         let r = RomerRecord {

@@ -281,10 +281,14 @@ impl ArapCodec {
         value: f64,
         f: NumberFormat,
     ) -> Result<(), ArapError> {
-        let max = f.max_value();
         let raw = (value / f.scale).round();
-        if !value.is_finite() || raw.abs() * f.scale > max {
-            return Err(ArapError::OutOfRange { field, value, max });
+        // Compare integers, not scaled values, so every decodable raw value encodes again.
+        if !value.is_finite() || raw > f.max_raw() || raw < -f.max_raw() - 1.0 {
+            return Err(ArapError::OutOfRange {
+                field,
+                value,
+                max: f.max_value(),
+            });
         }
         self.put_int(out, raw as i64, f.width);
         Ok(())
@@ -522,6 +526,21 @@ mod tests {
         for (a, b) in q.iter().zip(&back) {
             assert!((a - b).abs() < 0.0006f64.to_radians(), "{a} vs {b}");
         }
+    }
+
+    #[test]
+    fn extreme_raw_values_decode_and_encode_again() {
+        let codec = ArapCodec::new(ArapProfile::default());
+        let mut bytes = vec![0x03, 9];
+        for i in 0..6 {
+            bytes.extend(if i % 2 == 0 {
+                [0x7f, 0xff, 0xff, 0xff]
+            } else {
+                [0x80, 0, 0, 0]
+            });
+        }
+        let (seq, request) = codec.decode_request(&bytes).unwrap();
+        assert_eq!(codec.encode_request(seq, &request).unwrap(), bytes);
     }
 
     #[test]

@@ -45,14 +45,18 @@ impl NumberFormat {
         Ok(())
     }
 
-    /// Largest magnitude this format can carry (physical units).
-    pub fn max_value(&self) -> f64 {
-        let max_raw = if self.width == 8 {
+    /// Largest raw integer of this width.
+    pub fn max_raw(&self) -> f64 {
+        if self.width == 8 {
             i64::MAX as f64
         } else {
             ((1i64 << (8 * self.width as u32 - 1)) - 1) as f64
-        };
-        max_raw * self.scale
+        }
+    }
+
+    /// Largest magnitude this format can carry (physical units).
+    pub fn max_value(&self) -> f64 {
+        self.max_raw() * self.scale
     }
 }
 

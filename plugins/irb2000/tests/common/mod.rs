@@ -106,13 +106,18 @@ impl Sim {
     }
 }
 
-/// Fast link timing for tests (the defaults are the slow 3964R ones).
+/// Link timing for tests where no timeout should ever fire: generous, so a loaded machine
+/// does not turn scheduling delays into retries.
+pub const LINK: &str = "[link]\nchar_timeout_ms = 200\nack_timeout_ms = 1000\nretries = 6\n";
+
+/// Fast link timing for tests that provoke timeouts (faults, silence).
 pub const FAST_LINK: &str = "[link]\nchar_timeout_ms = 30\nack_timeout_ms = 100\nretries = 6\n";
 
 pub const LIMITS: &str = "joint_limits = [[-170, 170], [-170, 170], [-170, 170], [-170, 170], [-170, 170], [-170, 170]]\n";
 
-pub fn client_settings(path: &str, extra: &str) -> String {
+/// Client settings on `path` with `link` timing (a `[link]` table) and `extra` top-level keys.
+pub fn client_settings(path: &str, link: &str, extra: &str) -> String {
     format!(
-        "{LIMITS}request_retries = 2\nreply_timeout_ms = 500\nmove_timeout_ms = 2000\n{extra}\n[port]\npath = \"{path}\"\n{FAST_LINK}"
+        "{LIMITS}request_retries = 2\nreply_timeout_ms = 500\nmove_timeout_ms = 2000\n{extra}\n[port]\npath = \"{path}\"\n{link}"
     )
 }
