@@ -4,7 +4,7 @@
 use nalgebra::{Isometry3, Matrix3, Point3, Rotation3, Translation3, UnitQuaternion, Vector3};
 use robcal_sdk::{Error, Result};
 
-/// The rigid transform T minimising Σ‖T·from[i] − to[i]‖² (Kabsch, by nalgebra's SVD).
+/// The rigid transform T minimising Σᵢ ‖T·fromᵢ − toᵢ‖² (Kabsch, by nalgebra's SVD).
 ///
 /// Needs at least three corresponding points, not all on one line.
 pub fn kabsch(from: &[Point3<f64>], to: &[Point3<f64>]) -> Result<Isometry3<f64>> {
@@ -36,11 +36,10 @@ pub fn kabsch(from: &[Point3<f64>], to: &[Point3<f64>]) -> Result<Isometry3<f64>
         return Err(Error::Numerical("rigid fit: SVD did not converge".into()));
     };
     let s = svd.singular_values;
-    let largest = s.max();
     // Two non-zero singular values are needed; the third may vanish for coplanar points.
     let mut sorted = [s[0], s[1], s[2]];
     sorted.sort_by(|a, b| b.total_cmp(a));
-    if !(largest > 0.0) || sorted[1] <= 1e-12 * largest {
+    if !sorted.iter().all(|v| v.is_finite()) || sorted[1] <= 1e-12 * sorted[0] || sorted[0] <= 0.0 {
         return Err(Error::Numerical(
             "rigid fit: the points are (nearly) collinear, the rotation is undetermined".into(),
         ));
@@ -54,7 +53,7 @@ pub fn kabsch(from: &[Point3<f64>], to: &[Point3<f64>]) -> Result<Isometry3<f64>
     Ok(Isometry3::from_parts(Translation3::from(t), rotation))
 }
 
-/// Mean distance ‖transform·from[i] − to[i]‖ (mm), Eq. 8's Ē.
+/// Mean distance ‖transform·fromᵢ − toᵢ‖ (mm) over the pairs: Eq. 8's Ē.
 pub fn mean_distance(transform: &Isometry3<f64>, from: &[Point3<f64>], to: &[Point3<f64>]) -> f64 {
     let sum: f64 = from
         .iter()

@@ -11,7 +11,7 @@ use robcal_virtual_cell::{
 };
 
 /// A mid-workspace IRB2000 pose (deg) in front of the robot: the centre of the test cubes.
-const CUBE_CENTRE_DEG: [f64; 6] = [0.0, 15.0, 5.0, 0.0, 60.0, 0.0];
+const CUBE_CENTRE_DEG: [f64; 6] = [0.0, 20.0, 20.0, 0.0, 50.0, 0.0];
 
 fn deg(q: &[f64]) -> Vec<f64> {
     q.iter().map(|v| v.to_radians()).collect()
@@ -306,6 +306,41 @@ fn default_errors_give_the_papers_accuracy_before_calibration() {
         mean <= 3.0,
         "mean error {mean} mm: the default robot is far worse than the paper's"
     );
+<<<<<<< HEAD
+=======
+}
+
+#[test]
+fn default_error_sigmas_are_typically_the_papers_magnitude() {
+    // Not only the default seed: the median over seeds of the same measure, geometry only.
+    let chain = nominal_chain();
+    let joints = cube(600.0, CubeLayout::Grid27);
+    let predicted: Vec<Point3<f64>> = joints
+        .iter()
+        .map(|q| Point3::from(chain.forward(q, &[]).translation.vector))
+        .collect();
+    let mut means: Vec<f64> = (1..=15)
+        .map(|seed| {
+            let settings = ControllerSettings {
+                seed,
+                ..ControllerSettings::default()
+            };
+            let robot = SimulatedRobot::from_settings(&settings).unwrap();
+            let truth: Vec<Point3<f64>> = joints
+                .iter()
+                .map(|q| Point3::from(robot.geometric_tcp(q).translation.vector))
+                .collect();
+            mean_distance(&kabsch(&predicted, &truth).unwrap(), &predicted, &truth)
+        })
+        .collect();
+    means.sort_by(f64::total_cmp);
+    let median = means[7];
+    println!(
+        "seeds 1–15: median {median:.3} mm, range {:.3}–{:.3} mm",
+        means[0], means[14]
+    );
+    assert!((1.2..=2.2).contains(&median), "median {median} mm");
+>>>>>>> vcell
 }
 
 #[test]
@@ -407,5 +442,51 @@ fn move_linear_reaches_the_target_on_the_controllers_model() {
     let far = Translation3::new(10_000.0, 0.0, 0.0) * start;
     let err = ctrl.move_linear(&far).unwrap_err().to_string();
     assert!(err.contains("no joint solution"), "{err}");
-    assert!(ctrl.status().unwrap().ready);
+    let status = ctrl.status().unwrap();
+    assert!(status.ready);
+    assert_eq!(status.errors, vec!["unreachable".to_string()]);
+}
+
+#[test]
+fn any_robot_toml_can_be_simulated_including_prismatic_joints_and_mappings() {
+    let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/../../configs/robots");
+    // The SCARA has 4 joints: the default wrist mass on joint 5 must be switched off, and the
+    // error says so.
+    let scara = format!("robot = \"{dir}/scara.toml\"");
+    let err = VirtualController::from_settings(&format!("cell = \"scara\"\n{scara}"))
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("compliance.wrist_joint") && err.contains("4"),
+        "{err}"
+    );
+    let mut ctrl = controller("scara", &format!("{scara}\n[compliance]\nwrist_mass = 0.0"));
+    let mut arm = arm("scara");
+    // Its controller reports joint 3 (the quill, mm) with the opposite sign of the model's.
+    let target = [0.3, -0.4, -120.00037, 0.5];
+    ctrl.move_joints(&target).unwrap();
+    let reported = ctrl.joints().unwrap();
+    assert!(
+        (reported[2] - -120.0).abs() < 1e-9,
+        "quill quantised to 0.001 mm: {}",
+        reported[2]
+    );
+    let model_q = ctrl.cell().with(|c| c.commanded().to_vec()).unwrap();
+    assert!(
+        (model_q[2] - 120.00037).abs() < 1e-9,
+        "model quill {}",
+        model_q[2]
+    );
+    let err = ctrl
+        .move_joints(&[0.3, -0.4, 50.0, 0.5])
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("joint 3") && err.contains("mm"), "{err}");
+    let truth = ctrl.cell().with(|c| c.true_tcp()).unwrap();
+    let m = arm.measure().unwrap();
+    assert!((m.position.coords - truth.translation.vector).norm() < 0.5);
+
+    let mut puma = controller("puma", &format!("robot = \"{dir}/puma560.toml\""));
+    puma.move_joints(&[0.1, -0.2, 0.3, 0.4, 0.5, 0.6]).unwrap();
+    assert_eq!(puma.joints().unwrap().len(), 6);
 }

@@ -22,8 +22,8 @@ fn scenario(seed: u64) -> Scenario {
     let mut s = Scenario::with_random_errors(
         chain(),
         ErrorSigma {
-            length: 0.4,
-            angle: 0.03f64.to_radians(),
+            length: 0.5,
+            angle: 0.25f64.to_radians(),
         },
         3,
         base,
@@ -166,7 +166,7 @@ fn cubes_have_the_papers_layouts() {
 #[test]
 fn cube_joints_put_the_nominal_tcp_on_the_cube() {
     let chain = chain();
-    let centre: Vec<f64> = [0.0f64, 15.0, 5.0, 0.0, 60.0, 0.0]
+    let centre: Vec<f64> = [0.0f64, 20.0, 20.0, 0.0, 50.0, 0.0]
         .iter()
         .map(|d| d.to_radians())
         .collect();
