@@ -46,7 +46,12 @@ pub struct CompensateArgs {
     pub max_correction: Option<f64>,
     /// Joints to start the first inverse kinematics from (model joints, deg or mm,
     /// comma-separated; default all zero).
-    #[arg(long, value_name = "Q1,..,QN", value_delimiter = ',', allow_hyphen_values = true)]
+    #[arg(
+        long,
+        value_name = "Q1,..,QN",
+        value_delimiter = ',',
+        allow_hyphen_values = true
+    )]
     pub seed: Option<Vec<f64>>,
 }
 
@@ -121,7 +126,13 @@ pub fn run(args: &CompensateArgs, compensator: &mut dyn Compensator) -> anyhow::
     let mut header: Vec<String> = POSE_COLUMNS.iter().map(|c| c.to_string()).collect();
     header.extend((1..=joint_kinds.len()).map(|i| format!("q{i}")));
     header.extend(
-        ["predicted_residual_mm", "correction_mm", "iterations", "status"].map(String::from),
+        [
+            "predicted_residual_mm",
+            "correction_mm",
+            "iterations",
+            "status",
+        ]
+        .map(String::from),
     );
     writer.write_record(&header)?;
 
@@ -132,12 +143,12 @@ pub fn run(args: &CompensateArgs, compensator: &mut dyn Compensator) -> anyhow::
                 let p = target.pose.translation.vector;
                 let r = fixed_xyz_from_rotation(&target.pose.rotation);
                 let mut fields = vec![mm(p.x), mm(p.y), mm(p.z), deg(r[0]), deg(r[1]), deg(r[2])];
-                fields.extend(target.joints.iter().zip(&joint_kinds).map(|(&q, &kind)| {
-                    match kind {
+                fields.extend(target.joints.iter().zip(&joint_kinds).map(
+                    |(&q, &kind)| match kind {
                         JointKind::Revolute => deg(q),
                         JointKind::Prismatic => mm(q),
-                    }
-                }));
+                    },
+                ));
                 fields.push(format!("{:.3e}", target.predicted_residual));
                 fields.push(mm(target.correction));
                 fields.push(target.iterations.to_string());
@@ -181,8 +192,8 @@ fn read_model(path: &Path) -> anyhow::Result<(String, RobotModelFile)> {
 /// Reads the targets CSV; every bad field is reported as `file:line:column: …`.
 fn read_targets(path: &Path) -> anyhow::Result<Vec<TargetRow>> {
     let file = path.display().to_string();
-    let text = std::fs::read_to_string(path)
-        .with_context(|| format!("cannot read targets {file}"))?;
+    let text =
+        std::fs::read_to_string(path).with_context(|| format!("cannot read targets {file}"))?;
     let lines: Vec<&str> = text.lines().collect();
     let mut reader = csv::ReaderBuilder::new()
         .trim(csv::Trim::All)
@@ -444,8 +455,14 @@ mod tests {
         let mut compensator = PoseRedefinition::from_settings(&args.settings_toml()).unwrap();
         let err = run(&args, &mut compensator).unwrap_err().to_string();
         let file = args.targets.display().to_string();
-        assert!(err.contains(&format!("{file}:3:6: `y`: expected a number in mm")), "{err}");
-        assert!(err.contains(&format!("{file}:4: expected 6 fields")), "{err}");
+        assert!(
+            err.contains(&format!("{file}:3:6: `y`: expected a number in mm")),
+            "{err}"
+        );
+        assert!(
+            err.contains(&format!("{file}:4: expected 6 fields")),
+            "{err}"
+        );
         assert!(!args.output.exists(), "no output for unreadable input");
     }
 

@@ -70,10 +70,7 @@ fn bench(c: &mut Criterion) {
     group.sample_size(10);
     group.warm_up_time(Duration::from_secs(1));
     group.measurement_time(Duration::from_secs(10));
-    for (name, settings) in [
-        ("linearised_100k", ""),
-        ("iterated_100k", "iterate = true"),
-    ] {
+    for (name, settings) in [("linearised_100k", ""), ("iterated_100k", "iterate = true")] {
         let mut compensator = PoseRedefinition::from_settings(settings).expect("settings");
         // Fail loudly if the benchmark would measure failing targets.
         let results = compensator.compensate(&request).expect("request");

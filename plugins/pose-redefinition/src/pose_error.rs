@@ -58,7 +58,10 @@ mod tests {
         let reference = pose([100.0, 0.0, 0.0], [0.0, 0.0, std::f64::consts::FRAC_PI_2]);
         let actual = pose([101.0, 0.0, 0.0], [0.0, 0.0, std::f64::consts::FRAC_PI_2]);
         let e = PoseError::between(&reference, &actual);
-        assert!((e.translation - Vector3::new(0.0, -1.0, 0.0)).norm() < 1e-12, "{e:?}");
+        assert!(
+            (e.translation - Vector3::new(0.0, -1.0, 0.0)).norm() < 1e-12,
+            "{e:?}"
+        );
         assert!(e.rotation.iter().all(|a| a.abs() < 1e-12));
     }
 
@@ -76,12 +79,15 @@ mod tests {
         let reference = pose([500.0, 200.0, 1200.0], [0.3, -0.7, 1.1]);
         let translated = reference * pose([0.8, -0.5, 0.3], [0.0; 3]);
         let c = PoseError::between(&reference, &translated).correction();
-        assert!(((translated * c).translation.vector - reference.translation.vector).norm() < 1e-12);
+        assert!(
+            ((translated * c).translation.vector - reference.translation.vector).norm() < 1e-12
+        );
 
         // d ≈ 1 mm, φ ≈ 2e-3 rad: the translation/rotation order costs ≈ |d|·|φ| ≈ 2 µm.
         let both = reference * pose([0.8, -0.5, 0.3], [1e-3, -2e-3, 5e-4]);
         let e = PoseError::between(&reference, &both);
-        let miss = ((both * e.correction()).translation.vector - reference.translation.vector).norm();
+        let miss =
+            ((both * e.correction()).translation.vector - reference.translation.vector).norm();
         let bound = e.translation.norm() * 3e-3;
         assert!(miss > 0.0 && miss < bound, "miss {miss} bound {bound}");
     }

@@ -71,8 +71,7 @@ impl PoseRedefinitionSettings {
             ("ik_tolerance_deg", self.ik_tolerance_deg),
         ];
         for (key, value) in positive {
-            // `!(x > 0)` also rejects NaN.
-            if !(value > 0.0) || value.is_infinite() {
+            if !(value.is_finite() && value > 0.0) {
                 return Err(Error::Config(format!(
                     "pose-redefinition settings: `{key}` must be a positive finite number, found {value}"
                 )));
@@ -130,7 +129,11 @@ mod tests {
 
     #[test]
     fn non_positive_values_are_rejected() {
-        for text in ["max_correction_mm = 0.0", "tolerance_mm = -1.0", "max_iterations = 0"] {
+        for text in [
+            "max_correction_mm = 0.0",
+            "tolerance_mm = -1.0",
+            "max_iterations = 0",
+        ] {
             let err = PoseRedefinitionSettings::from_toml(text).unwrap_err();
             let key = text.split(' ').next().unwrap();
             assert!(err.to_string().contains(key), "{text}: {err}");

@@ -50,7 +50,10 @@ fn true_robot() -> String {
 }
 
 fn chain(text: &str) -> Chain {
-    RobotModelFile::from_toml(text, "model").unwrap().chain().clone()
+    RobotModelFile::from_toml(text, "model")
+        .unwrap()
+        .chain()
+        .clone()
 }
 
 /// Joint vectors well inside the IRB2000 workspace and away from the wrist singularity.
@@ -123,9 +126,18 @@ fn rotation_error_is_corrected_in_the_target_frame_and_not_in_the_world_frame() 
         let landed = calibrated_chain.forward(&target.joints, &[]);
         let right_miss = position_miss(&landed, p_d);
         let right_angle = landed.rotation.angle_to(&p_d.rotation);
-        assert!(right_miss < 1e-6, "right-multiplied correction misses by {right_miss} mm");
-        assert!(right_angle < 1e-8, "right-multiplied correction off by {right_angle} rad");
-        assert!(target.correction < 1e-6, "a pure rotation needs no position correction");
+        assert!(
+            right_miss < 1e-6,
+            "right-multiplied correction misses by {right_miss} mm"
+        );
+        assert!(
+            right_angle < 1e-8,
+            "right-multiplied correction off by {right_angle} rad"
+        );
+        assert!(
+            target.correction < 1e-6,
+            "a pure rotation needs no position correction"
+        );
         assert!((target.predicted_residual - right_miss).abs() < 1e-9);
 
         // The same correction left-multiplied (as if the error were in the base frame).
@@ -169,16 +181,27 @@ fn iterated_compensation_lands_on_the_true_robot_and_beats_the_linearised_one() 
         assert!(it_miss < 1e-6, "iterated misses by {it_miss} mm");
         assert!(it_landed.rotation.angle_to(&p_d.rotation) < 1e-8);
         assert!(lin_miss < 0.05, "linearised misses by {lin_miss} mm");
-        assert!(it_miss <= lin_miss, "iterated {it_miss} > linearised {lin_miss}");
+        assert!(
+            it_miss <= lin_miss,
+            "iterated {it_miss} > linearised {lin_miss}"
+        );
         assert_eq!(lin.iterations, 1);
-        assert!(it.iterations > 1 && it.iterations <= 10, "{}", it.iterations);
+        assert!(
+            it.iterations > 1 && it.iterations <= 10,
+            "{}",
+            it.iterations
+        );
         worst_linear = worst_linear.max(lin_miss);
 
         // The output is in the controller's frame: its nominal IK gives the reported joints.
         let controller_pose = nominal_chain.forward(&it.joints, &[]);
         assert!(position_miss(&controller_pose, &it.pose) < 1e-6);
         // Without compensation the robot would miss by the correction's size.
-        let q_plain = nominal_ik(&nominal_chain, &to_controller(&calibrated_chain, p_d), &it.joints);
+        let q_plain = nominal_ik(
+            &nominal_chain,
+            &to_controller(&calibrated_chain, p_d),
+            &it.joints,
+        );
         let plain_miss = position_miss(&calibrated_chain.forward(&q_plain, &[]), p_d);
         assert!((plain_miss - it.correction).abs() < 0.05 * plain_miss + 1e-3);
         uncompensated_sum += plain_miss;
@@ -186,7 +209,10 @@ fn iterated_compensation_lands_on_the_true_robot_and_beats_the_linearised_one() 
     // The errors are realistic (≈ 1 mm uncompensated), and the linearised method removes most.
     let uncompensated_mean = uncompensated_sum / desired.len() as f64;
     assert!(uncompensated_mean > 0.3, "{uncompensated_mean}");
-    assert!(worst_linear < 0.05 * uncompensated_mean, "{worst_linear} vs {uncompensated_mean}");
+    assert!(
+        worst_linear < 0.05 * uncompensated_mean,
+        "{worst_linear} vs {uncompensated_mean}"
+    );
 }
 
 /// The desired pose in the controller's frame when the nominal base is the identity.
@@ -228,11 +254,22 @@ fn correction_above_the_maximum_fails_alone() {
         .map(|q| nominal_chain.forward(q, &[]))
         .collect();
 
-    let free = compensate("max_correction_mm = 100.0", IRB2000, &calibrated_text, &desired);
-    let corrections: Vec<f64> = free.iter().map(|r| r.as_ref().unwrap().correction).collect();
+    let free = compensate(
+        "max_correction_mm = 100.0",
+        IRB2000,
+        &calibrated_text,
+        &desired,
+    );
+    let corrections: Vec<f64> = free
+        .iter()
+        .map(|r| r.as_ref().unwrap().correction)
+        .collect();
     let lo = corrections.iter().cloned().fold(f64::INFINITY, f64::min);
     let hi = corrections.iter().cloned().fold(0.0, f64::max);
-    assert!(hi > 1.2 * lo, "the sample should spread the corrections: {lo}..{hi}");
+    assert!(
+        hi > 1.2 * lo,
+        "the sample should spread the corrections: {lo}..{hi}"
+    );
     let limit = 0.5 * (lo + hi);
 
     let bounded = compensate(
