@@ -33,8 +33,8 @@ pub struct CompensateArgs {
     #[arg(long, value_name = "FILE")]
     pub targets: PathBuf,
     /// Output CSV, one row per target: compensated `x,y,z,rx,ry,rz` in the controller's base
-    /// frame, `q1..qN` (model joints, deg or mm), `predicted_residual_mm`, `correction_mm`,
-    /// `iterations`, `status`.
+    /// frame, `q1..qN` (the controller's joints, deg or mm, as `robcal predict` reads them),
+    /// `predicted_residual_mm`, `correction_mm`, `iterations`, `status`.
     #[arg(long, value_name = "FILE")]
     pub output: PathBuf,
     /// Repeat the correction until the calibrated model lands on the target (default: the
@@ -44,8 +44,8 @@ pub struct CompensateArgs {
     /// Largest position correction accepted (mm; the compensator's default is 5 mm).
     #[arg(long, value_name = "MM")]
     pub max_correction: Option<f64>,
-    /// Joints to start the first inverse kinematics from (model joints, deg or mm,
-    /// comma-separated; default all zero).
+    /// Joints to start the first inverse kinematics from (the controller's joints, deg or mm,
+    /// comma-separated; default: model joints all zero).
     #[arg(
         long,
         value_name = "Q1,..,QN",
@@ -97,11 +97,12 @@ pub fn run(args: &CompensateArgs, compensator: &mut dyn Compensator) -> anyhow::
                     values.len()
                 );
             }
-            values
+            let controller: Vec<f64> = values
                 .iter()
                 .zip(&joint_kinds)
                 .map(|(&v, &kind)| from_file_units(v, kind))
-                .collect()
+                .collect();
+            nominal.mapping().to_model(&controller)
         }
     };
     let request = CompensationRequest {
@@ -143,12 +144,17 @@ pub fn run(args: &CompensateArgs, compensator: &mut dyn Compensator) -> anyhow::
                 let p = target.pose.translation.vector;
                 let r = fixed_xyz_from_rotation(&target.pose.rotation);
                 let mut fields = vec![mm(p.x), mm(p.y), mm(p.z), deg(r[0]), deg(r[1]), deg(r[2])];
-                fields.extend(target.joints.iter().zip(&joint_kinds).map(
-                    |(&q, &kind)| match kind {
-                        JointKind::Revolute => deg(q),
-                        JointKind::Prismatic => mm(q),
-                    },
-                ));
+                // The controller's convention, through the nominal (controller) model's mapping.
+                let joints = nominal.mapping().to_controller(&target.joints);
+                fields.extend(
+                    joints
+                        .iter()
+                        .zip(&joint_kinds)
+                        .map(|(&q, &kind)| match kind {
+                            JointKind::Revolute => deg(q),
+                            JointKind::Prismatic => mm(q),
+                        }),
+                );
                 fields.push(format!("{:.3e}", target.predicted_residual));
                 fields.push(mm(target.correction));
                 fields.push(target.iterations.to_string());
@@ -341,9 +347,17 @@ mod tests {
         }
     }
 
+    /// The IRB2000 with a parallelogram mapping: its controller reports q3 against the ground.
+    fn irb2000_parallelogram() -> String {
+        format!(
+            "{IRB2000}\n[mapping]\ncoupling = [[1, 0, 0, 0, 0, 0], [0, 1, 0, 0, 0, 0], \
+             [0, -1, 1, 0, 0, 0], [0, 0, 0, 1, 0, 0], [0, 0, 0, 0, 1, 0], [0, 0, 0, 0, 0, 1]]\n"
+        )
+    }
+
     /// Nominal + a base placement and a few link errors, as a calibrated model.
-    fn calibrated_model() -> RobotModelFile {
-        let nominal = RobotModelFile::from_toml(IRB2000, "irb2000.toml").unwrap();
+    fn calibrated_model(nominal: &str) -> RobotModelFile {
+        let nominal = RobotModelFile::from_toml(nominal, "nominal.toml").unwrap();
         let delta: Vec<f64> = nominal
             .chain()
             .error_parameters()
@@ -361,16 +375,20 @@ mod tests {
         nominal.with_delta(&delta)
     }
 
-    fn args(s: &Scratch, targets: &str, iterate: bool) -> CompensateArgs {
+    fn args_for(s: &Scratch, nominal: &str, targets: &str, iterate: bool) -> CompensateArgs {
         CompensateArgs {
-            nominal: s.write("nominal.toml", IRB2000),
-            calibrated: s.write("calibrated.toml", &calibrated_model().to_toml()),
+            nominal: s.write("nominal.toml", nominal),
+            calibrated: s.write("calibrated.toml", &calibrated_model(nominal).to_toml()),
             targets: s.write("targets.csv", targets),
             output: s.0.join("out.csv"),
             iterate,
             max_correction: None,
             seed: None,
         }
+    }
+
+    fn args(s: &Scratch, targets: &str, iterate: bool) -> CompensateArgs {
+        args_for(s, IRB2000, targets, iterate)
     }
 
     fn csv_row(pose: &Isometry3<f64>) -> String {
@@ -389,8 +407,19 @@ mod tests {
 
     #[test]
     fn compensates_a_small_csv_row_for_row_and_marks_the_unreachable_row() {
-        let s = Scratch::new("small");
-        let calibrated = calibrated_model();
+        small_csv_round_trip("small", IRB2000);
+    }
+
+    #[test]
+    fn writes_the_controllers_joints_through_the_mapping() {
+        small_csv_round_trip("mapped", &irb2000_parallelogram());
+    }
+
+    /// Compensates three reachable targets and one unreachable one, then checks every written
+    /// row against the models, reading the joints as `robcal predict` does.
+    fn small_csv_round_trip(name: &str, nominal_text: &str) {
+        let s = Scratch::new(name);
+        let calibrated = calibrated_model(nominal_text);
         let chain = calibrated.chain();
         let joints: Vec<[f64; 6]> = vec![
             [10.0, 5.0, -5.0, 20.0, 40.0, 30.0],
@@ -406,7 +435,7 @@ mod tests {
         text.push_str("5000,0,800,0,90,0\n"); // line 3: far out of reach
         text.push_str(&(csv_row(&desired[1]) + "\n"));
         text.push_str(&(csv_row(&desired[2]) + "\n"));
-        let args = args(&s, &text, true);
+        let args = args_for(&s, nominal_text, &text, true);
 
         let mut compensator = PoseRedefinition::from_settings(&args.settings_toml()).unwrap();
         let code = run(&args, &mut compensator).unwrap();
@@ -423,11 +452,12 @@ mod tests {
         assert!(rows[1][15].starts_with("error: "), "{:?}", &rows[1]);
         assert!(rows[1][0].is_empty());
 
-        let nominal = RobotModelFile::from_toml(IRB2000, "nominal").unwrap();
+        let nominal = RobotModelFile::from_toml(nominal_text, "nominal").unwrap();
         for (row, p_d) in [&rows[0], &rows[2], &rows[3]].into_iter().zip(&desired) {
             assert_eq!(&row[15], "ok");
             let num = |i: usize| row[i].parse::<f64>().unwrap();
-            let q: Vec<f64> = (6..12).map(|i| num(i).to_radians()).collect();
+            let q_controller: Vec<f64> = (6..12).map(|i| num(i).to_radians()).collect();
+            let q = calibrated.mapping().to_model(&q_controller);
             // The written joints put the calibrated robot on the desired pose…
             let landed = chain.forward(&q, &[]);
             let miss = (landed.translation.vector - p_d.translation.vector).norm();
