@@ -1,4 +1,4 @@
-//! Compensated targets per second: one batch of 100 000 IRB2000 targets along a program path,
+//! Compensated targets per second: a batch of 100 000 IRB2000 targets along a program path,
 //! calibrated model = nominal + realistic errors (base placement, ±0.5 mm, ±0.05°).
 //!
 //! `cargo bench -p robcal-pose-redefinition --bench compensate`
@@ -59,23 +59,30 @@ fn targets(calibrated: &str) -> Vec<Isometry3<f64>> {
 
 fn bench(c: &mut Criterion) {
     let calibrated = calibrated_model();
-    let request = CompensationRequest {
+    let targets = targets(&calibrated);
+    let request = |n: usize| CompensationRequest {
         nominal: IRB2000.to_string(),
         calibrated: calibrated.clone(),
-        targets: targets(&calibrated),
+        targets: targets[..n].to_vec(),
         seed: vec![0.0, 0.0, 0.0, 0.0, 50f64.to_radians(), 0.0],
     };
     let mut group = c.benchmark_group("compensate");
-    group.throughput(Throughput::Elements(TARGETS as u64));
     group.sample_size(10);
-    group.warm_up_time(Duration::from_secs(1));
-    group.measurement_time(Duration::from_secs(10));
-    for (name, settings) in [("linearised_100k", ""), ("iterated_100k", "iterate = true")] {
+    group.warm_up_time(Duration::from_millis(1));
+    group.measurement_time(Duration::from_secs(5));
+    // The headline figure is the linearised batch of 100 000; the iterated variant runs on a
+    // shorter batch of the same path so the whole bench stays under a minute.
+    for (name, settings, n) in [
+        ("linearised_100k", "", TARGETS),
+        ("iterated_20k", "iterate = true", TARGETS / 5),
+    ] {
+        let request = request(n);
         let mut compensator = PoseRedefinition::from_settings(settings).expect("settings");
         // Fail loudly if the benchmark would measure failing targets.
         let results = compensator.compensate(&request).expect("request");
         let failed = results.iter().filter(|r| r.is_err()).count();
         assert_eq!(failed, 0, "{name}: {failed} targets failed");
+        group.throughput(Throughput::Elements(n as u64));
         group.bench_function(name, |b| {
             b.iter(|| compensator.compensate(&request).expect("request"))
         });

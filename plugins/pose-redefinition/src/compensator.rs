@@ -15,8 +15,11 @@ use crate::settings::PoseRedefinitionSettings;
 ///
 /// For a desired pose P_d (measuring frame) the controller's joints are the nominal IK of P_d
 /// (in the controller's frame); the calibrated model predicts where the robot really goes, the
-/// error [d φ] of that prediction is taken in P_d's own frame ([`PoseError`]), and the target
-/// sent is P_c = P_d·Tx(−dx)Ty(−dy)Tz(−dz)Rx(−φx)Ry(−φy)Rz(−φz).
+/// error [d φ] of that prediction against P_d (which the nominal model reaches at those joints,
+/// to the IK tolerance) is taken in P_d's own frame ([`PoseError`]), and the target sent is
+/// P_c = P_d·Tx(−dx)Ty(−dy)Tz(−dz)Rx(−φx)Ry(−φy)Rz(−φz). Joint configuration: the nominal IK
+/// follows its start, the previous target's joints (or the request's seed), so a path keeps
+/// its configuration.
 ///
 /// With `iterate = true` the correction is repeated: the residual of the calibrated model at the
 /// nominal-IK joints of the current P_c against P_d (again in P_d's frame) is turned into an
