@@ -329,3 +329,52 @@ fn bad_requests_are_rejected_whole() {
         .unwrap_err();
     assert!(err.to_string().contains("seed"), "{err}");
 }
+
+#[test]
+fn a_controller_base_that_is_not_the_identity_is_undone() {
+    // The controller's own frame puts the robot on a 400 mm pedestal, turned by 15°.
+    let base = ["B.Tx", "B.Tz", "B.Rz"];
+    let nominal_text = perturbed(&base, &[100.0, 400.0, 15f64.to_radians()]);
+    let nominal_chain = chain(&nominal_text);
+    // The measuring frame sees the robot elsewhere, with a 0.5 mm link error on top.
+    let calibrated_text = RobotModelFile::from_toml(&nominal_text, "nominal")
+        .unwrap()
+        .with_identified(&["B.Tx", "B.Ty", "B.Rz", "2.Tx"].map(String::from))
+        .unwrap()
+        .with_delta(&[900.0, -250.0, 25f64.to_radians(), 0.5])
+        .to_toml();
+    let calibrated_chain = chain(&calibrated_text);
+    let desired: Vec<Isometry3<f64>> = joint_samples(6, 6)
+        .iter()
+        .map(|q| calibrated_chain.forward(q, &[]))
+        .collect();
+
+    let results = compensate("iterate = true", &nominal_text, &calibrated_text, &desired);
+    for (p_d, r) in desired.iter().zip(&results) {
+        let r = r.as_ref().unwrap();
+        let miss = position_miss(&calibrated_chain.forward(&r.joints, &[]), p_d);
+        assert!(miss < 1e-4, "miss {miss} mm");
+        // The pose sent is in the controller's frame: the nominal model's pose at the joints.
+        let sent = nominal_chain.forward(&r.joints, &[]);
+        assert!(position_miss(&sent, &r.pose) < 1e-6);
+        assert!(sent.rotation.angle_to(&r.pose.rotation) < 1e-9);
+        // Only the link error is corrected; the bases are a change of frame, not an error.
+        assert!(r.correction < 1.0, "correction {} mm", r.correction);
+    }
+}
+
+#[test]
+fn iterations_that_do_not_reach_the_tolerance_fail_each_target() {
+    let calibrated_text = true_robot();
+    let calibrated_chain = chain(&calibrated_text);
+    let desired: Vec<Isometry3<f64>> = joint_samples(3, 8)
+        .iter()
+        .map(|q| calibrated_chain.forward(q, &[]))
+        .collect();
+    let settings = "iterate = true\nmax_iterations = 1\ntolerance_mm = 1e-9";
+    for r in compensate(settings, IRB2000, &calibrated_text, &desired) {
+        let err = r.unwrap_err();
+        assert!(matches!(err, Error::Numerical(_)), "{err:?}");
+        assert!(err.to_string().contains("after 1 iterations"), "{err}");
+    }
+}
