@@ -378,3 +378,25 @@ fn iterations_that_do_not_reach_the_tolerance_fail_each_target() {
         assert!(err.to_string().contains("after 1 iterations"), "{err}");
     }
 }
+
+#[test]
+fn target_beyond_a_joint_limit_fails_alone() {
+    let calibrated_text = true_robot();
+    let calibrated_chain = chain(&calibrated_text);
+    let limits = calibrated_chain.joint_limits();
+    let mut samples = joint_samples(3, 9);
+    // Joint 3 10° past its upper limit (the shipped model: 65°); FK does not check limits.
+    let mut beyond = samples[0].clone();
+    beyond[2] = limits[2].1 + 10f64.to_radians();
+    samples.insert(1, beyond);
+    let desired: Vec<Isometry3<f64>> = samples
+        .iter()
+        .map(|q| calibrated_chain.forward(q, &[]))
+        .collect();
+
+    let results = compensate("", IRB2000, &calibrated_text, &desired);
+    assert!(results[0].is_ok() && results[2].is_ok() && results[3].is_ok());
+    let err = results[1].as_ref().unwrap_err();
+    assert!(matches!(err, Error::Invalid(_)), "{err:?}");
+    assert!(err.to_string().contains("limit"), "{err}");
+}
