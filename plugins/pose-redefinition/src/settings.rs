@@ -71,8 +71,7 @@ impl PoseRedefinitionSettings {
             ("ik_tolerance_deg", self.ik_tolerance_deg),
         ];
         for (key, value) in positive {
-            // `!(x > 0)` also rejects NaN.
-            if !(value > 0.0) || value.is_infinite() {
+            if !(value.is_finite() && value > 0.0) {
                 return Err(Error::Config(format!(
                     "pose-redefinition settings: `{key}` must be a positive finite number, found {value}"
                 )));
