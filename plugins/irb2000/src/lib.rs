@@ -8,7 +8,6 @@
 pub mod adlp10;
 pub mod arap;
 pub mod model;
-<<<<<<< HEAD
 
 robcal_sdk::export_plugin! {
     name: "irb2000",
@@ -17,5 +16,3 @@ robcal_sdk::export_plugin! {
     controller "irb2000-arap": "IRB2000 S3 controller over ADLP10/ARAP on a serial port (profile: a reconstruction)"
         => arap::ArapController::from_settings,
 }
-=======
->>>>>>> vcell

@@ -58,29 +58,18 @@ impl RobotController for VirtualController {
         let ik = &self.ik;
         self.cell.with(|c| {
             let seed = c.commanded().to_vec();
-<<<<<<< HEAD
-            let q =
-                inverse_kinematics(c.controller_chain(), target, &seed, &[], ik).map_err(|e| {
-=======
             match inverse_kinematics(c.controller_chain(), target, &seed, &[], ik) {
                 Ok(q) => c.move_model_joints(&q),
                 Err(e) => {
->>>>>>> vcell
                     let p = target.translation.vector;
                     let error = Error::Invalid(format!(
                         "virtual controller: no joint solution for the linear target \
                          ({:.3}, {:.3}, {:.3}) mm: {e}",
                         p.x, p.y, p.z
-<<<<<<< HEAD
-                    ))
-                })?;
-            c.move_model_joints(&q)
-=======
                     ));
                     Err(c.refuse(MoveRefusal::Unreachable, error))
                 }
             }
->>>>>>> vcell
         })?
     }
 

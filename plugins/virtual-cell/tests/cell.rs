@@ -306,8 +306,6 @@ fn default_errors_give_the_papers_accuracy_before_calibration() {
         mean <= 3.0,
         "mean error {mean} mm: the default robot is far worse than the paper's"
     );
-<<<<<<< HEAD
-=======
 }
 
 #[test]
@@ -340,7 +338,6 @@ fn default_error_sigmas_are_typically_the_papers_magnitude() {
         means[0], means[14]
     );
     assert!((1.2..=2.2).contains(&median), "median {median} mm");
->>>>>>> vcell
 }
 
 #[test]
