@@ -10,7 +10,9 @@ use robcal_sdk::{CompensationRequest, MeasurementDevice, RobotController};
 use sha2::{Digest, Sha256};
 
 use crate::components::ComponentSource;
-use crate::identify::{CalibrationOptions, ErrorStats, Observation, calibrate, position_errors};
+use crate::identify::{
+    CalibrationOptions, ErrorStats, Observation, calibrate, position_errors, seed_base,
+};
 use crate::job::Job;
 use crate::journal::{Journal, JournalEntry, JournalHeader, now};
 use crate::measurements::{MeasuredPoint, MeasurementSet};
@@ -270,6 +272,18 @@ pub fn run_job(
         seed_base: true,
     };
     let chain = model.chain();
+    let all: Vec<Observation> = plan
+        .points
+        .iter()
+        .zip(&entries)
+        .filter(|(p, _)| p.role == Role::Calibration)
+        .map(|(_, e)| observation(&model, e))
+        .collect();
+    // "Before calibration": the nominal model with only its base placement fitted, once for
+    // the whole cell (rigid registration on every calibration point) — the base cannot be
+    // measured, and an offline program would place the robot once, not once per region.
+    let zeros = vec![0.0; chain.error_parameters().len()];
+    let reference = seed_base(chain, &all, &zeros).unwrap_or_else(|| zeros.clone());
     let mut regions = Vec::new();
     let mut region_models = Vec::new();
     for volume in &job.volumes {
@@ -290,7 +304,7 @@ pub fn run_job(
             side_mm: volume.side,
             calibration_points: cal.len(),
             evaluation_points: eval_on.len(),
-            before: ErrorStats::of(&position_errors(chain, &result.reference_delta, eval_on)),
+            before: ErrorStats::of(&position_errors(chain, &reference, eval_on)),
             after: ErrorStats::of(&position_errors(chain, &result.delta, eval_on)),
             iterations: result.solution.iterations,
             stop: result.solution.stop.as_str().to_string(),
@@ -298,13 +312,6 @@ pub fn run_job(
         });
         region_models.push(model.with_delta(&result.delta));
     }
-    let all: Vec<Observation> = plan
-        .points
-        .iter()
-        .zip(&entries)
-        .filter(|(p, _)| p.role == Role::Calibration)
-        .map(|(_, e)| observation(&model, e))
-        .collect();
     let overall = calibrate(&model, &all, solver.as_mut(), &calib_options)
         .context("identification over all regions")?;
     let calibrated = model.with_delta(&overall.delta);
@@ -335,7 +342,9 @@ pub fn run_job(
         };
         let mut index = 0;
         for (targets, region_model) in plan.validation.iter().zip(&region_models) {
-            let to_measuring = base_of(region_model, &[]) * base_of(&model, &[]).inverse();
+            // The offline program's targets, placed in the measuring frame with the reference
+            // base: sent as they are (nominal IK), the robot misses them by the "before" error.
+            let to_measuring = base_of(&model, &reference) * base_of(&model, &[]).inverse();
             let desired: Vec<Isometry3<f64>> =
                 targets.targets.iter().map(|t| to_measuring * t).collect();
             let seed = plan
@@ -349,6 +358,7 @@ pub fn run_job(
                 calibrated: region_model.to_toml(),
                 targets: desired.clone(),
                 seed: seed.clone(),
+                controller_frame: Some(to_measuring),
             };
             let measure = |cell: &mut Cell<'_>,
                            role: &str,

@@ -198,6 +198,11 @@ pub struct CompensationRequest {
     pub targets: Vec<Isometry3<f64>>,
     /// Joint vector to start the inverse kinematics from (model joints, rad / mm).
     pub seed: Vec<f64>,
+    /// Where the controller's base frame stands in the measuring frame (measuring ←
+    /// controller), when the caller knows it better than the two models' base links do — e.g.
+    /// the rigid registration of the nominal model onto the measurements. `None`: the
+    /// compensator derives it from the models (B_cal · B_nom⁻¹).
+    pub controller_frame: Option<Isometry3<f64>>,
 }
 
 /// One compensated target.

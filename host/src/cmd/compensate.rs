@@ -110,6 +110,7 @@ pub fn run(args: &CompensateArgs, compensator: &mut dyn Compensator) -> anyhow::
         calibrated: calibrated_text,
         targets: targets.iter().map(|t| t.pose).collect(),
         seed,
+        controller_frame: None,
     };
     let results = compensator
         .compensate(&request)

@@ -65,6 +65,7 @@ fn bench(c: &mut Criterion) {
         calibrated: calibrated.clone(),
         targets: targets[..n].to_vec(),
         seed: vec![0.0, 0.0, 0.0, 0.0, 50f64.to_radians(), 0.0],
+        controller_frame: None,
     };
     let mut group = c.benchmark_group("compensate");
     group.sample_size(10);

@@ -68,7 +68,20 @@ impl PoseRedefinition {
         targets: &[Isometry3<f64>],
         seed: &[f64],
     ) -> Result<Vec<Result<CompensatedTarget>>> {
-        let models = Models::new(nominal, calibrated)?;
+        self.compensate_in_frame(nominal, calibrated, None, targets, seed)
+    }
+
+    /// [`Self::compensate_chains`] with the measuring ← controller transform given
+    /// (`None`: B_cal · B_nom⁻¹ from the models' base links).
+    pub fn compensate_in_frame(
+        &self,
+        nominal: &Chain,
+        calibrated: &Chain,
+        controller_frame: Option<&Isometry3<f64>>,
+        targets: &[Isometry3<f64>],
+        seed: &[f64],
+    ) -> Result<Vec<Result<CompensatedTarget>>> {
+        let models = Models::new(nominal, calibrated, controller_frame)?;
         let joint_count = nominal.joint_count();
         let seed = if seed.is_empty() {
             vec![0.0; joint_count]
@@ -197,12 +210,22 @@ impl Compensator for PoseRedefinition {
         };
         let nominal = parse(&request.nominal, "nominal model")?;
         let calibrated = parse(&request.calibrated, "calibrated model")?;
-        self.compensate_chains(&nominal, &calibrated, &request.targets, &request.seed)
+        self.compensate_in_frame(
+            &nominal,
+            &calibrated,
+            request.controller_frame.as_ref(),
+            &request.targets,
+            &request.seed,
+        )
     }
 }
 
 impl<'a> Models<'a> {
-    fn new(nominal: &'a Chain, calibrated: &'a Chain) -> Result<Models<'a>> {
+    fn new(
+        nominal: &'a Chain,
+        calibrated: &'a Chain,
+        controller_frame: Option<&Isometry3<f64>>,
+    ) -> Result<Models<'a>> {
         if nominal.joint_kinds() != calibrated.joint_kinds() {
             return Err(Error::Invalid(format!(
                 "the nominal model has joints {:?} but the calibrated model {:?}; they must \
@@ -214,7 +237,10 @@ impl<'a> Models<'a> {
         Ok(Models {
             nominal,
             calibrated,
-            frame: ControllerFrame::new(nominal, calibrated)?,
+            frame: match controller_frame {
+                Some(f) => ControllerFrame::from_transform(*f),
+                None => ControllerFrame::new(nominal, calibrated)?,
+            },
         })
     }
 }

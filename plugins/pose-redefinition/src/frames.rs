@@ -49,6 +49,14 @@ impl ControllerFrame {
         })
     }
 
+    /// A controller frame given directly as measuring ← controller.
+    pub fn from_transform(measuring_from_controller: Isometry3<f64>) -> ControllerFrame {
+        ControllerFrame {
+            measuring_from_controller,
+            controller_from_measuring: measuring_from_controller.inverse(),
+        }
+    }
+
     /// A pose in the measuring frame, expressed in the controller's base frame.
     pub fn to_controller(&self, pose: &Isometry3<f64>) -> Isometry3<f64> {
         self.controller_from_measuring * pose

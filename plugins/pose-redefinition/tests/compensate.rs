@@ -90,6 +90,7 @@ fn compensate(
             calibrated: calibrated.to_string(),
             targets: targets.to_vec(),
             seed: Vec::new(),
+            controller_frame: None,
         })
         .unwrap()
 }
@@ -319,6 +320,7 @@ fn bad_requests_are_rejected_whole() {
         calibrated: IRB2000.to_string(),
         targets: vec![Isometry3::identity()],
         seed,
+        controller_frame: None,
     };
     let err = compensator
         .compensate(&request("not = [toml", Vec::new()))

@@ -391,6 +391,8 @@ pub struct FfiCompensationRequest {
     pub targets: RVec<FfiPose>,
     /// IK seed (model joints, rad / mm).
     pub seed: RVec<f64>,
+    /// Measuring ← controller transform, when the caller gives one.
+    pub controller_frame: ROption<FfiPose>,
 }
 
 impl From<&CompensationRequest> for FfiCompensationRequest {
@@ -400,6 +402,7 @@ impl From<&CompensationRequest> for FfiCompensationRequest {
             calibrated: r.calibrated.as_str().into(),
             targets: r.targets.iter().map(FfiPose::from).collect(),
             seed: r.seed.clone().into(),
+            controller_frame: r.controller_frame.as_ref().map(FfiPose::from).into(),
         }
     }
 }
@@ -416,6 +419,10 @@ impl FfiCompensationRequest {
                 .map(FfiPose::to_isometry)
                 .collect::<Result<_>>()?,
             seed: self.seed.to_vec(),
+            controller_frame: match &self.controller_frame {
+                ROption::RSome(p) => Some(p.to_isometry()?),
+                ROption::RNone => None,
+            },
         })
     }
 }

@@ -362,6 +362,7 @@ fn compensator_takes_the_batch_and_keeps_per_target_errors() {
             Isometry3::translation(-5.0, 0.0, 0.0),
         ],
         seed: vec![0.1; 6],
+        controller_frame: None,
     };
     let out = compensator.compensate(&request).unwrap();
     assert_eq!(out.len(), 2);
