@@ -283,13 +283,51 @@ fn library_error(path: &Path, error: LibraryError) -> PluginError {
         LibraryError::AbiInstability(report) => PluginError::IncompatibleLayout {
             path,
             host: SDK_VERSION.to_owned(),
-            detail: first_lines(&report.to_string(), 12),
+            detail: layout_mismatches(&report.to_string()),
         },
         other => PluginError::LoadFailed {
             path,
             detail: first_lines(&other.to_string(), 12),
         },
     }
+}
+
+/// The mismatches in abi_stable's layout report (thousands of lines): for each `Error:` entry,
+/// the type it was found in, what was expected and what was found.
+fn layout_mismatches(report: &str) -> String {
+    let lines: Vec<&str> = report.lines().map(str::trim).collect();
+    let mut found: Vec<String> = Vec::new();
+    let mut current_type = "?";
+    let mut in_found_layout = false;
+    for (i, line) in lines.iter().enumerate() {
+        if *line == "Layout of found type:" {
+            in_found_layout = true;
+        } else if in_found_layout && let Some(ty) = line.strip_prefix("type:") {
+            current_type = ty;
+            in_found_layout = false;
+        } else if let Some(what) = line.strip_prefix("Error:") {
+            let value_after = |label: &str| {
+                lines[i..]
+                    .iter()
+                    .position(|l| *l == label)
+                    .and_then(|k| lines.get(i + k + 1))
+                    .copied()
+                    .unwrap_or("?")
+            };
+            let entry = format!(
+                "{current_type}: {what} (this robcal: {}, the library: {})",
+                value_after("Expected:"),
+                value_after("Found:")
+            );
+            if !found.contains(&entry) {
+                found.push(entry);
+            }
+        }
+    }
+    if found.is_empty() {
+        return first_lines(report, 12);
+    }
+    found.join("; ")
 }
 
 /// The first `n` non-empty lines of `text`, joined with ` | `, with a note if cut.
@@ -368,10 +406,15 @@ fn file_identity(path: &Path) -> Option<(u64, u64)> {
     }
 }
 
-fn content_hash(path: &Path) -> Option<[u8; 32]> {
-    std::fs::read(path)
-        .ok()
-        .map(|bytes| Sha256::digest(&bytes).into())
+/// Whether two files hold the same bytes (sizes first, then SHA-256).
+fn same_content(a: &Path, b: &Path) -> bool {
+    let size = |p: &Path| std::fs::metadata(p).map(|m| m.len()).ok();
+    let hash = |p: &Path| {
+        std::fs::read(p)
+            .ok()
+            .map(|bytes| <[u8; 32]>::from(Sha256::digest(&bytes)))
+    };
+    size(a).is_some() && size(a) == size(b) && hash(a).is_some() && hash(a) == hash(b)
 }
 
 impl PluginRegistry {
@@ -389,64 +432,72 @@ impl PluginRegistry {
         let mut registry = PluginRegistry::default();
         let mut by_canonical: HashMap<PathBuf, usize> = HashMap::new();
         let mut by_inode: HashMap<(u64, u64), usize> = HashMap::new();
-        // Hash only files whose size matches an earlier one: reading every library is slow.
-        let mut by_size: HashMap<u64, Vec<usize>> = HashMap::new();
-        let mut hashes: HashMap<usize, Option<[u8; 32]>> = HashMap::new();
+        // Distinct files that load as the same (library, version) are compared by content;
+        // hashing is left to that rare case because reading every library is slow.
+        let mut by_name_version: HashMap<(String, String), Vec<usize>> = HashMap::new();
         for path in files {
             let canonical = std::fs::canonicalize(&path).unwrap_or_else(|_| path.clone());
             let inode = file_identity(&canonical);
-            let size = std::fs::metadata(&canonical).map(|m| m.len()).ok();
-            let mut same = by_canonical.get(&canonical).copied();
-            if same.is_none() {
-                same = inode.and_then(|id| by_inode.get(&id).copied());
-            }
-            if same.is_none()
-                && let Some(candidates) = size.and_then(|s| by_size.get(&s))
-            {
-                let hash = content_hash(&canonical);
-                same = candidates.iter().copied().find(|&i| {
-                    let earlier = *hashes
-                        .entry(i)
-                        .or_insert_with(|| content_hash(&registry.libraries[i].path));
-                    hash.is_some() && earlier == hash
-                });
-            }
-            let index = registry.libraries.len();
+            let same = by_canonical
+                .get(&canonical)
+                .copied()
+                .or_else(|| inode.and_then(|id| by_inode.get(&id).copied()));
             if let Some(first) = same {
-                let first_path = registry.libraries[first].path.clone();
-                tracing::debug!(path = %path.display(), same_as = %first_path.display(), "same plugin library found twice");
-                registry.libraries.push(LibraryEntry {
-                    path,
-                    state: LibraryState::SameAs(first_path),
-                });
+                registry.push_same_as(path, first);
                 continue;
             }
+            let index = registry.libraries.len();
             by_canonical.insert(canonical, index);
             if let Some(id) = inode {
                 by_inode.insert(id, index);
             }
-            if let Some(size) = size {
-                by_size.entry(size).or_default().push(index);
-            }
-            let state = match load_library(&path) {
-                Ok(library) => {
-                    for info in &library.manifest().components {
-                        registry
-                            .components
-                            .entry((info.kind, info.name.clone()))
-                            .or_default()
-                            .push(index);
-                    }
-                    LibraryState::Loaded(library)
-                }
+            let library = match load_library(&path) {
+                Ok(library) => library,
                 Err(error) => {
                     tracing::warn!("{error}");
-                    LibraryState::Failed(error)
+                    registry.libraries.push(LibraryEntry {
+                        path,
+                        state: LibraryState::Failed(error),
+                    });
+                    continue;
                 }
             };
-            registry.libraries.push(LibraryEntry { path, state });
+            let key = (
+                library.manifest().library.clone(),
+                library.manifest().version.clone(),
+            );
+            let earlier = by_name_version.entry(key).or_default();
+            if let Some(first) = earlier
+                .iter()
+                .copied()
+                .find(|&i| same_content(&registry.libraries[i].path, &path))
+            {
+                registry.push_same_as(path, first);
+                continue;
+            }
+            earlier.push(index);
+            for info in &library.manifest().components {
+                registry
+                    .components
+                    .entry((info.kind, info.name.clone()))
+                    .or_default()
+                    .push(index);
+            }
+            registry.libraries.push(LibraryEntry {
+                path,
+                state: LibraryState::Loaded(library),
+            });
         }
         registry
+    }
+
+    fn push_same_as(&mut self, path: PathBuf, first: usize) {
+        let first_path = self.libraries[first].path.clone();
+        tracing::debug!(path = %path.display(), same_as = %first_path.display(), "same plugin library found twice");
+        self.libraries.push(LibraryEntry {
+            path,
+            state: LibraryState::SameAs(first_path),
+        });
     }
 
     /// Every plugin file seen, in search order, with what became of it.
@@ -705,12 +756,12 @@ mod tests {
     }
 
     #[test]
-    fn an_identical_copy_is_the_same_library() {
+    fn a_repeated_path_or_symlink_is_the_same_library() {
         let dir = tempfile::tempdir().unwrap();
         let a = dir.path().join("librobcal_a.so");
         let b = dir.path().join("librobcal_b.so");
-        std::fs::write(&a, "same bytes").unwrap();
-        std::fs::write(&b, "same bytes").unwrap();
+        std::fs::write(&a, "not a library").unwrap();
+        std::os::unix::fs::symlink(&a, &b).unwrap();
         let registry = PluginRegistry::load([a.clone(), b.clone(), a.clone()]);
         let states: Vec<_> = registry.libraries().iter().map(|e| &e.state).collect();
         assert!(matches!(states[0], LibraryState::Failed(_)));

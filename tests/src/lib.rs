@@ -1,1 +1,100 @@
-//! Support for the end-to-end tests: where the built binary and plugins are.
+//! Support for the end-to-end tests: where the built binary and plugins are, and the test
+//! fixture plugins (each its own crate, built on demand into `target/fixtures`).
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::sync::OnceLock;
+
+/// The repository root (the workspace's directory).
+pub fn workspace_root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .parent()
+        .expect("tests/ has a parent directory")
+        .to_path_buf()
+}
+
+/// `target/<profile>` of the build running these tests (the test executable lives in its
+/// `deps/`), so a custom `CARGO_TARGET_DIR` or `--release` is followed.
+pub fn profile_dir() -> PathBuf {
+    let exe = std::env::current_exe().expect("the test executable has a path");
+    exe.parent()
+        .and_then(Path::parent)
+        .expect("the test executable lives in target/<profile>/deps")
+        .to_path_buf()
+}
+
+/// The `robcal` binary of this build (`target/<profile>/robcal`).
+///
+/// # Panics
+/// If it has not been built, with what to run.
+pub fn robcal_bin() -> PathBuf {
+    let bin = profile_dir().join(format!("robcal{}", std::env::consts::EXE_SUFFIX));
+    assert!(
+        bin.is_file(),
+        "{} is missing: run the tests with `cargo test --workspace` (which builds it), or run \
+         `cargo build -p robcal` first",
+        bin.display()
+    );
+    bin
+}
+
+/// Where `cargo test --workspace` leaves the first-party plugin cdylibs (`target/<profile>/deps`).
+pub fn plugin_dir() -> PathBuf {
+    profile_dir().join("deps")
+}
+
+/// The one target directory shared by all fixture builds (abi_stable etc. compile once). It is
+/// not the outer cargo's target directory, whose lock is held while tests run.
+pub fn fixtures_target_dir() -> PathBuf {
+    workspace_root().join("target").join("fixtures")
+}
+
+/// The fixture and example plugin crates, by directory relative to the workspace root.
+pub const FIXTURE_CRATES: [&str; 5] = [
+    "examples/vendor-device",
+    "tests/fixtures/second-device",
+    "tests/fixtures/panicking-plugin",
+    "tests/fixtures/sdk-skew-layout",
+    "tests/fixtures/sdk-skew-version",
+];
+
+/// Builds every crate of [`FIXTURE_CRATES`] once per test process (debug profile) and returns
+/// the directory holding their libraries (`target/fixtures/debug`).
+///
+/// # Panics
+/// If a build fails, with cargo's output.
+pub fn fixture_plugin_dir() -> &'static Path {
+    static DIR: OnceLock<PathBuf> = OnceLock::new();
+    DIR.get_or_init(|| {
+        let cargo = std::env::var_os("CARGO").unwrap_or_else(|| "cargo".into());
+        let target_dir = fixtures_target_dir();
+        for krate in FIXTURE_CRATES {
+            let manifest = workspace_root().join(krate).join("Cargo.toml");
+            let output = Command::new(&cargo)
+                .arg("build")
+                .arg("--manifest-path")
+                .arg(&manifest)
+                .arg("--target-dir")
+                .arg(&target_dir)
+                .env_remove("CARGO_TARGET_DIR")
+                .output()
+                .unwrap_or_else(|e| panic!("could not run cargo to build {krate}: {e}"));
+            assert!(
+                output.status.success(),
+                "building the fixture {krate} failed:\n{}",
+                String::from_utf8_lossy(&output.stderr)
+            );
+        }
+        target_dir.join("debug")
+    })
+}
+
+/// The path of a fixture library by its crate's library name (e.g. `robcal_fixture_second`).
+pub fn fixture_library(lib_name: &str) -> PathBuf {
+    let file = format!(
+        "{}{lib_name}{}",
+        std::env::consts::DLL_PREFIX,
+        std::env::consts::DLL_SUFFIX
+    );
+    fixture_plugin_dir().join(file)
+}
