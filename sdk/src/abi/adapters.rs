@@ -7,6 +7,7 @@
 //! - The `Imported*` types wrap a trait object received across the ABI and implement the plain
 //!   trait again, so code on the other side never sees abi_stable types.
 
+use std::mem::ManuallyDrop;
 use std::panic::{AssertUnwindSafe, catch_unwind};
 
 use abi_stable::{
@@ -71,7 +72,18 @@ fn from_peer(label: &str, error: Error) -> Error {
 /// A plain component (or problem) made ready to cross the ABI as a `#[sabi_trait]` object.
 pub struct Exported<T: ?Sized> {
     label: String,
-    inner: Box<T>,
+    // Dropped by hand, inside `catch_unwind`: the drop runs behind abi_stable's `extern "C"`
+    // destructor, where an unwinding panic would abort the process.
+    inner: ManuallyDrop<Box<T>>,
+}
+
+impl<T: ?Sized> Drop for Exported<T> {
+    fn drop(&mut self) {
+        let inner = &mut self.inner;
+        // A panic while dropping has nowhere to go but the panic hook, which has printed it.
+        // SAFETY: `inner` is dropped exactly once, here, and never used afterwards.
+        let _ = catch_unwind(AssertUnwindSafe(|| unsafe { ManuallyDrop::drop(inner) }));
+    }
 }
 
 impl<T: ?Sized> Exported<T> {
@@ -79,7 +91,7 @@ impl<T: ?Sized> Exported<T> {
     pub fn new(label: impl Into<String>, inner: Box<T>) -> Self {
         Exported {
             label: label.into(),
-            inner,
+            inner: ManuallyDrop::new(inner),
         }
     }
 }

@@ -41,6 +41,18 @@ impl MeasurementDevice for Broken {
     }
 }
 
+struct PanicsOnDrop;
+impl MeasurementDevice for PanicsOnDrop {
+    fn measure(&mut self) -> Result<Measurement> {
+        Err(Error::Device("no target".into()))
+    }
+}
+impl Drop for PanicsOnDrop {
+    fn drop(&mut self) {
+        panic!("dropping the device panicked");
+    }
+}
+
 struct Controller {
     joints: Vec<f64>,
 }
@@ -151,6 +163,7 @@ crate::export_plugin! {
     device "tracker": "Tracker with a settable offset" => Tracker::from_settings,
     device "broken": "Panics on measure" => |_: &str| Ok(Broken),
     device "panics-on-create": "Panics in its constructor" => |_: &str| -> Result<Broken> { panic!("no settings for you") },
+    device "panics-on-drop": "Panics when dropped" => |_: &str| Ok(PanicsOnDrop),
     controller "ctl": "In-memory controller" => |_: &str| Ok(Controller { joints: vec![0.0; 6] }),
     robot_model "model": "Fixed description" => |_: &str| Ok(Model),
     solver "one-step": "One Gauss–Newton step" => |_: &str| Ok(OneStep),
@@ -190,7 +203,7 @@ fn manifest_lists_name_versions_and_components() {
         .iter()
         .map(|c| (c.kind, c.name.as_str()))
         .collect();
-    assert_eq!(names.len(), 7);
+    assert_eq!(names.len(), 8);
     assert!(names.contains(&(ComponentKind::Solver, "one-step")));
     assert_eq!(
         m.components[0].description,
@@ -372,4 +385,12 @@ fn compensator_takes_the_batch_and_keeps_per_target_errors() {
         out[1],
         Err(Error::Invalid("target behind the robot".into()))
     );
+}
+
+#[test]
+fn a_panic_while_dropping_a_component_does_not_abort() {
+    let device = plugin().device("panics-on-drop", "").unwrap();
+    drop(device);
+    // Reaching this line is the test: an unwinding panic in the `extern "C"` destructor
+    // would have aborted the test process.
 }
