@@ -90,7 +90,12 @@ pub enum PluginError {
         detail: String,
     },
     /// No loaded library offers the component.
-    #[error("no {kind} named `{name}` in the loaded plugins (available {kind}s: {available})")]
+    #[error(
+        "no {kind} named `{name}` in the loaded plugins (available {kind}s: {available}){}",
+        if *failed == 0 { String::new() } else {
+            format!("; {failed} plugin file(s) failed to load, `robcal plugins` shows why")
+        }
+    )]
     UnknownComponent {
         /// Requested kind.
         kind: ComponentKind,
@@ -98,6 +103,8 @@ pub enum PluginError {
         name: String,
         /// The names of that kind that are available, comma-separated, or `none`.
         available: String,
+        /// How many plugin files failed to load (one of them may have offered it).
+        failed: usize,
     },
     /// More than one library offers the component.
     #[error(
@@ -454,7 +461,8 @@ impl PluginRegistry {
             let library = match load_library(&path) {
                 Ok(library) => library,
                 Err(error) => {
-                    tracing::warn!("{error}");
+                    // Not a warning: unrelated files fail too; a missing component says so.
+                    tracing::debug!("{error}");
                     registry.libraries.push(LibraryEntry {
                         path,
                         state: LibraryState::Failed(error),
@@ -557,6 +565,11 @@ impl PluginRegistry {
                     } else {
                         available.join(", ")
                     },
+                    failed: self
+                        .libraries
+                        .iter()
+                        .filter(|e| matches!(e.state, LibraryState::Failed(_)))
+                        .count(),
                 })
             }
             [index] => {
@@ -767,5 +780,16 @@ mod tests {
         assert!(matches!(states[0], LibraryState::Failed(_)));
         assert!(matches!(states[1], LibraryState::SameAs(p) if *p == a));
         assert!(matches!(states[2], LibraryState::SameAs(p) if *p == a));
+    }
+}
+
+#[cfg(test)]
+mod thread_safety {
+    /// The registry is shared by the pipeline's stages; this fails to compile if it stops being
+    /// `Send + Sync`.
+    #[test]
+    fn registry_is_send_and_sync() {
+        fn assert_send_sync<T: Send + Sync>() {}
+        assert_send_sync::<super::PluginRegistry>();
     }
 }

@@ -153,11 +153,24 @@ fn a_plugin_built_against_a_changed_sdk_layout_is_refused() {
     assert!(message.contains(&path.display().to_string()), "{message}");
     assert!(message.contains("incompatible ABI layout"), "{message}");
     assert!(message.contains("FfiPose: too many fields"), "{message}");
-    // Its component is not offered.
-    assert!(matches!(
-        registry.create_device("skewed-layout", "", "test job"),
-        Err(PluginError::UnknownComponent { .. })
-    ));
+    // Its component is not offered, and the error points at the failures.
+    let err = expect_err(registry.create_device("skewed-layout", "", "test job"));
+    assert!(
+        matches!(err, PluginError::UnknownComponent { failed, .. } if failed >= 2),
+        "{err:?}"
+    );
+    let message = err.to_string();
+    assert!(
+        message.starts_with(
+            "no device named `skewed-layout` in the loaded plugins (available devices: "
+        ),
+        "{message}"
+    );
+    assert!(message.contains("sim-tracker"), "{message}");
+    assert!(
+        message.contains("failed to load, `robcal plugins` shows why"),
+        "{message}"
+    );
 }
 
 #[test]
