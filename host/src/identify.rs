@@ -415,7 +415,12 @@ pub fn calibrate(
     }
     let delta = problem.full_delta(&solution.x);
     let eval = problem.evaluate_at(&delta);
-    let identifiability = robcal_sdk::kinematics::identifiability::analyze(&eval.jacobian, &names);
+    // Identifiability as the fit saw it: at the start point, where the free set was chosen.
+    let identifiability = robcal_sdk::kinematics::identifiability::analyze_with_tolerance(
+        &start_eval.jacobian,
+        &names,
+        IDENTIFIABLE_RATIO,
+    );
     let stats = robcal_sdk::solver::ParameterStatistics::new(
         &eval.jacobian.select_columns(&free),
         &eval.residuals,

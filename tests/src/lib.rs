@@ -98,3 +98,9 @@ pub fn fixture_library(lib_name: &str) -> PathBuf {
     );
     fixture_plugin_dir().join(file)
 }
+
+/// The plugin registry over the first-party plugins built with the workspace.
+pub fn registry() -> robcal::plugins::PluginRegistry {
+    robcal::plugins::PluginRegistry::discover(&[plugin_dir()])
+        .expect("the workspace's plugin folder exists")
+}

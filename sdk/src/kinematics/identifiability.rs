@@ -116,6 +116,53 @@ pub fn analyze(jacobian: &DMatrix<f64>, names: &[String]) -> Identifiability {
     }
 }
 
+/// [`analyze`] at the precision of real data: the columns are scaled to unit norm (so mm and
+/// rad parameters count alike) and singular values below `relative_tolerance · σmax` count as
+/// zero, as in [`minimal_set_with_tolerance`]. The rank is then the number of directions the
+/// data can determine, and the groups name the parameters of every direction they cannot.
+///
+/// # Panics
+/// When `names.len()` differs from the number of columns.
+pub fn analyze_with_tolerance(
+    jacobian: &DMatrix<f64>,
+    names: &[String],
+    relative_tolerance: f64,
+) -> Identifiability {
+    let (m, n) = jacobian.shape();
+    assert_eq!(names.len(), n, "{} names for {n} Jacobian columns", names.len());
+    let mut scaled = reduce(jacobian);
+    for mut c in scaled.column_iter_mut() {
+        let norm = c.norm();
+        if norm > 0.0 {
+            c /= norm;
+        }
+    }
+    let (sv, v) = svd(&scaled);
+    let smax = sv.first().copied().unwrap_or(0.0);
+    let tol = rank_tolerance(&sv, m).max(relative_tolerance * smax);
+    let rank = sv.iter().filter(|&&s| s > tol).count();
+    let smin = sv.last().copied().unwrap_or(0.0);
+    let (_, dropped) = minimal_set_with_tolerance(jacobian, names, relative_tolerance);
+    let o1 = if n == 0 || m == 0 {
+        0.0
+    } else {
+        (sv.iter().map(|s| s.max(f64::MIN_POSITIVE).ln()).sum::<f64>() / n as f64).exp()
+            / (m as f64).sqrt()
+    };
+    Identifiability {
+        rank,
+        parameters: n,
+        condition_number: if rank < n || smin == 0.0 { f64::INFINITY } else { smax / smin },
+        o1,
+        o2: if smax > 0.0 { smin / smax } else { 0.0 },
+        o3: smin,
+        o4: if smax > 0.0 { smin * smin / smax } else { 0.0 },
+        groups: null_space_groups(&v, rank, names),
+        unidentifiable: dropped,
+        singular_values: sv,
+    }
+}
+
 /// Groups the parameters by the null space spanned by the columns `rank..n` of V: the
 /// projector P = N·Nᵀ does not depend on which basis of the null space the SVD returned;
 /// parameters i, j are in one group when P_ij is significant.
