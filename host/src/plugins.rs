@@ -424,6 +424,35 @@ fn same_content(a: &Path, b: &Path) -> bool {
     size(a).is_some() && size(a) == size(b) && hash(a).is_some() && hash(a) == hash(b)
 }
 
+/// Cargo leaves a copy of each plugin in `target/<profile>/` and another in its `deps/`; after a
+/// partial rebuild (`cargo test -p …`) the two differ. Of such a pair keep only the newer file,
+/// so a stale build artefact is neither loaded nor reported as a second library.
+fn newest_build_copies(files: Vec<PathBuf>) -> Vec<PathBuf> {
+    let modified = |p: &Path| std::fs::metadata(p).and_then(|m| m.modified()).ok();
+    let twin = |p: &Path| -> Option<PathBuf> {
+        let (dir, name) = (p.parent()?, p.file_name()?);
+        if dir.file_name() == Some(std::ffi::OsStr::new("deps")) {
+            Some(dir.parent()?.join(name))
+        } else {
+            Some(dir.join("deps").join(name))
+        }
+    };
+    files
+        .iter()
+        .filter(|p| match twin(p) {
+            Some(t) if files.contains(&t) => {
+                let keep = modified(p) >= modified(&t) && (modified(p) != modified(&t) || p.parent().and_then(Path::file_name) == Some(std::ffi::OsStr::new("deps")));
+                if !keep {
+                    tracing::debug!(skipped = %p.display(), newer = %t.display(), "older build copy of a plugin");
+                }
+                keep
+            }
+            _ => true,
+        })
+        .cloned()
+        .collect()
+}
+
 impl PluginRegistry {
     /// Searches [`search_dirs`]`(extra_dirs)` and loads every plugin found.
     ///
@@ -431,7 +460,7 @@ impl PluginRegistry {
     /// is kept in [`Self::libraries`] with its reason.
     pub fn discover(extra_dirs: &[PathBuf]) -> Result<Self, PluginError> {
         let files = plugin_files(&search_dirs(extra_dirs))?;
-        Ok(Self::load(files))
+        Ok(Self::load(newest_build_copies(files)))
     }
 
     /// Loads the given plugin files (in order), skipping repeats of the same library.

@@ -171,6 +171,10 @@ pub struct ValidationResult {
     pub compensated: ErrorStats,
     /// Targets compensated by the iterated method, when run.
     pub iterated: Option<ErrorStats>,
+    /// Position error the calibrated model predicts for the linearised compensation (mm).
+    pub compensated_predicted: ErrorStats,
+    /// Position error the calibrated model predicts for the iterated compensation (mm).
+    pub iterated_predicted: Option<ErrorStats>,
 }
 
 impl CalibrationSummary {

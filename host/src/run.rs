@@ -376,18 +376,16 @@ pub fn run_job(
             };
             let nominal_joints = nominal_ik(&model, &targets.targets, &seed)?;
             let nominal = measure(&mut cell, "validation-nominal", &nominal_joints)?;
-            let comp_joints = compensated_joints(linear.as_mut(), &request, &targets.region)?;
+            let (comp_joints, comp_predicted) =
+                compensated_joints(linear.as_mut(), &request, &targets.region)?;
             let compensated = measure(&mut cell, "validation-compensated", &comp_joints)?;
-            let iter_stats = match iterated.as_mut() {
+            let (iter_stats, iter_predicted) = match iterated.as_mut() {
                 Some(c) => {
-                    let j = compensated_joints(c.as_mut(), &request, &targets.region)?;
-                    Some(ErrorStats::of(&measure(
-                        &mut cell,
-                        "validation-iterated",
-                        &j,
-                    )?))
+                    let (j, predicted) = compensated_joints(c.as_mut(), &request, &targets.region)?;
+                    let measured = measure(&mut cell, "validation-iterated", &j)?;
+                    (Some(ErrorStats::of(&measured)), Some(ErrorStats::of(&predicted)))
                 }
-                None => None,
+                None => (None, None),
             };
             index += targets.targets.len();
             validation.push(ValidationResult {
@@ -396,6 +394,8 @@ pub fn run_job(
                 uncompensated: ErrorStats::of(&nominal),
                 compensated: ErrorStats::of(&compensated),
                 iterated: iter_stats,
+                compensated_predicted: ErrorStats::of(&comp_predicted),
+                iterated_predicted: iter_predicted,
             });
         }
     }
@@ -456,7 +456,7 @@ fn compensated_joints(
     compensator: &mut dyn robcal_sdk::Compensator,
     request: &CompensationRequest,
     region: &str,
-) -> anyhow::Result<Vec<Vec<f64>>> {
+) -> anyhow::Result<(Vec<Vec<f64>>, Vec<f64>)> {
     let results = compensator
         .compensate(request)
         .map_err(|e| anyhow::anyhow!("compensator: {e}"))?;
@@ -467,14 +467,14 @@ fn compensated_joints(
             request.targets.len()
         );
     }
-    results
-        .into_iter()
-        .enumerate()
-        .map(|(k, r)| {
-            r.map(|c| c.joints)
-                .map_err(|e| anyhow::anyhow!("region `{region}`, validation target {}: {e}", k + 1))
-        })
-        .collect()
+    let mut joints = Vec::with_capacity(results.len());
+    let mut predicted = Vec::with_capacity(results.len());
+    for (k, r) in results.into_iter().enumerate() {
+        let c = r.map_err(|e| anyhow::anyhow!("region `{region}`, validation target {}: {e}", k + 1))?;
+        joints.push(c.joints);
+        predicted.push(c.predicted_residual);
+    }
+    Ok((joints, predicted))
 }
 
 /// The settings table with one boolean key set, as TOML text.
