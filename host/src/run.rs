@@ -383,7 +383,10 @@ pub fn run_job(
                 Some(c) => {
                     let (j, predicted) = compensated_joints(c.as_mut(), &request, &targets.region)?;
                     let measured = measure(&mut cell, "validation-iterated", &j)?;
-                    (Some(ErrorStats::of(&measured)), Some(ErrorStats::of(&predicted)))
+                    (
+                        Some(ErrorStats::of(&measured)),
+                        Some(ErrorStats::of(&predicted)),
+                    )
                 }
                 None => (None, None),
             };
@@ -470,7 +473,8 @@ fn compensated_joints(
     let mut joints = Vec::with_capacity(results.len());
     let mut predicted = Vec::with_capacity(results.len());
     for (k, r) in results.into_iter().enumerate() {
-        let c = r.map_err(|e| anyhow::anyhow!("region `{region}`, validation target {}: {e}", k + 1))?;
+        let c =
+            r.map_err(|e| anyhow::anyhow!("region `{region}`, validation target {}: {e}", k + 1))?;
         joints.push(c.joints);
         predicted.push(c.predicted_residual);
     }

@@ -16,7 +16,9 @@ fn irb2000() -> RobotModelFile {
 }
 
 fn solver(name: &str, settings: &str) -> Box<dyn Solver> {
-    robcal_tests::registry().create_solver(name, settings, "test").unwrap()
+    robcal_tests::registry()
+        .create_solver(name, settings, "test")
+        .unwrap()
 }
 
 /// Base 2 m away, turned 45°, as the acceptance asks.
@@ -40,7 +42,8 @@ fn joints(model: &RobotModelFile, points: &[Point3<f64>], tilt: f64, seed: u64) 
     for (i, p) in points.iter().enumerate() {
         let k = (i as f64 + seed as f64 * 0.37) * 2.399;
         let axis = Vector3::new(k.cos(), k.sin(), (k * 0.7).cos());
-        let r = tool_down() * UnitQuaternion::from_scaled_axis(axis.normalize() * tilt * (k * 1.3).sin());
+        let r = tool_down()
+            * UnitQuaternion::from_scaled_axis(axis.normalize() * tilt * (k * 1.3).sin());
         let sol = joints_for_points(chain, &[*p], &r, &q, &opts).unwrap();
         q = sol[0].clone();
         out.push(q.clone());
@@ -53,25 +56,39 @@ fn observations(scenario: &Scenario, q: &[Vec<f64>]) -> Vec<Observation> {
         .generate(q)
         .unwrap()
         .into_iter()
-        .map(|r| Observation { joints: r.q, position: r.measured, orientation: None })
+        .map(|r| Observation {
+            joints: r.q,
+            position: r.measured,
+            orientation: None,
+        })
         .collect()
 }
 
 fn random_points_in_cube(center: Point3<f64>, side: f64, n: usize, seed: u64) -> Vec<Point3<f64>> {
     // A small LCG keeps the test free of extra dependencies and reproducible.
-    let mut s = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+    let mut s = seed
+        .wrapping_mul(6364136223846793005)
+        .wrapping_add(1442695040888963407);
     let mut next = move || {
-        s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        s = s
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
         ((s >> 11) as f64 / (1u64 << 53) as f64) - 0.5
     };
-    (0..n).map(|_| center + Vector3::new(next(), next(), next()) * side).collect()
+    (0..n)
+        .map(|_| center + Vector3::new(next(), next(), next()) * side)
+        .collect()
 }
 
 fn mean(v: &[f64]) -> f64 {
     v.iter().sum::<f64>() / v.len() as f64
 }
 
-fn calibrate_with(model: &RobotModelFile, obs: &[Observation], solver: &mut dyn Solver) -> Calibration {
+fn calibrate_with(
+    model: &RobotModelFile,
+    obs: &[Observation],
+    solver: &mut dyn Solver,
+) -> Calibration {
     calibrate(model, obs, solver, &CalibrationOptions::default()).unwrap()
 }
 
@@ -87,7 +104,10 @@ fn calibrated_model_reaches_the_statistical_floor() {
     let q_cal = joints(&model, &grid, 0.0, 0);
     let held = random_points_in_cube(CENTER, 600.0, 100, 99);
     let q_held = joints(&model, &held, 0.0, 0);
-    let sigma = ErrorSigma { length: 0.5, angle: 0.4f64.to_radians() };
+    let sigma = ErrorSigma {
+        length: 0.5,
+        angle: 0.4f64.to_radians(),
+    };
     let mut ratios = Vec::new();
     for seed in 1..=8u64 {
         let mut scenario = Scenario::with_random_errors(chain.clone(), sigma, seed, far_base());
@@ -99,19 +119,28 @@ fn calibrated_model_reaches_the_statistical_floor() {
         let test = observations(&held_scenario, &q_held);
         let mut lm = solver("lm", "");
         let result = calibrate_with(&model, &fit, lm.as_mut());
-        assert!(result.before.mean >= 1.0, "seed {seed}: errors before calibration only {:.3} mm", result.before.mean);
+        assert!(
+            result.before.mean >= 1.0,
+            "seed {seed}: errors before calibration only {:.3} mm",
+            result.before.mean
+        );
         let calibrated = mean(&position_errors(&chain, &result.delta, &test));
         // The true model: nominal + true δ, with the base placed exactly.
         let truth: Vec<f64> = test
             .iter()
             .zip(held_scenario.generate(&q_held).unwrap())
             .map(|(o, _)| {
-                let p = scenario.base * Point3::from(chain.forward(&o.joints, &scenario.delta).translation.vector);
+                let p = scenario.base
+                    * Point3::from(chain.forward(&o.joints, &scenario.delta).translation.vector);
                 (o.position - p).norm()
             })
             .collect();
         let ratio = calibrated / mean(&truth);
-        println!("seed {seed}: before {:.3} mm, calibrated {calibrated:.4} mm, true model {:.4} mm, ratio {ratio:.3}", result.before.mean, mean(&truth));
+        println!(
+            "seed {seed}: before {:.3} mm, calibrated {calibrated:.4} mm, true model {:.4} mm, ratio {ratio:.3}",
+            result.before.mean,
+            mean(&truth)
+        );
         ratios.push(ratio);
     }
     let avg = mean(&ratios);
@@ -129,15 +158,26 @@ fn noise_free_data_recover_the_true_parameters() {
     let chain = model.chain().clone();
     let grid = cube_points(&CENTER, 600.0, CubeLayout::Grid27);
     let q = joints(&model, &grid, 15f64.to_radians(), 3);
-    let sigma = ErrorSigma { length: 0.5, angle: 0.25f64.to_radians() };
+    let sigma = ErrorSigma {
+        length: 0.5,
+        angle: 0.25f64.to_radians(),
+    };
     let mut scenario = Scenario::with_random_errors(chain.clone(), sigma, 5, far_base());
     scenario.noise_sigma = 0.0;
     let obs = observations(&scenario, &q);
     let mut lm = solver("lm", "");
     let result = calibrate_with(&model, &obs, lm.as_mut());
-    assert_eq!(result.identifiability.rank, 24, "{:?}", result.identifiability);
+    assert_eq!(
+        result.identifiability.rank, 24,
+        "{:?}",
+        result.identifiability
+    );
     assert!(
-        result.identifiability.groups.iter().any(|g| g.contains(&"B.Tz".to_string()) && g.contains(&"1.Tz".to_string())),
+        result
+            .identifiability
+            .groups
+            .iter()
+            .any(|g| g.contains(&"B.Tz".to_string()) && g.contains(&"1.Tz".to_string())),
         "groups {:?}",
         result.identifiability.groups
     );
@@ -150,18 +190,32 @@ fn noise_free_data_recover_the_true_parameters() {
     truth[..6].copy_from_slice(&[t.x, t.y, t.z, angles[0], angles[1], angles[2]]);
     for (i, p) in result.parameters.iter().enumerate() {
         if p.name == "B.Tz" || p.name == "1.Tz" {
-            assert!(!p.identifiable || p.name == "B.Tz", "{} should not be separately identifiable", p.name);
+            assert!(
+                !p.identifiable || p.name == "B.Tz",
+                "{} should not be separately identifiable",
+                p.name
+            );
             continue;
         }
         assert!(p.identifiable, "{} not identifiable", p.name);
         let err = (result.delta[i] - truth[i]).abs();
-        assert!(err < 1e-6, "{}: identified {:.9}, true {:.9}", names[i].name, result.delta[i], truth[i]);
+        assert!(
+            err < 1e-6,
+            "{}: identified {:.9}, true {:.9}",
+            names[i].name,
+            result.delta[i],
+            truth[i]
+        );
     }
     // B.Tz and 1.Tz always enter as a sum: the sum is exact.
     let (bz, z1) = (2, 6);
     let sum_err = (result.delta[bz] + result.delta[z1] - truth[bz] - truth[z1]).abs();
     assert!(sum_err < 1e-6, "B.Tz + 1.Tz off by {sum_err}");
-    assert!(result.after.mean < 1e-6, "residual {:.3e} mm", result.after.mean);
+    assert!(
+        result.after.mean < 1e-6,
+        "residual {:.3e} mm",
+        result.after.mean
+    );
 }
 
 /// One fixed TCP orientation, position only: 8 of the 25 directions are left undetermined;
@@ -174,20 +228,30 @@ fn one_fixed_orientation_leaves_eight_directions_and_stays_accurate() {
     let q = joints(&model, &grid, 0.0, 0);
     let held = random_points_in_cube(CENTER, 600.0, 50, 7);
     let q_held = joints(&model, &held, 0.0, 0);
-    let sigma = ErrorSigma { length: 0.5, angle: 0.25f64.to_radians() };
+    let sigma = ErrorSigma {
+        length: 0.5,
+        angle: 0.25f64.to_radians(),
+    };
     let mut scenario = Scenario::with_random_errors(chain.clone(), sigma, 2, far_base());
     scenario.noise_sigma = 0.0;
     let obs = observations(&scenario, &q);
     let mut lm = solver("lm", "");
     let result = calibrate_with(&model, &obs, lm.as_mut());
-    assert_eq!(result.identifiability.rank, 17, "{:?}", result.identifiability.singular_values);
+    assert_eq!(
+        result.identifiability.rank, 17,
+        "{:?}",
+        result.identifiability.singular_values
+    );
     let not_fitted = result.parameters.iter().filter(|p| !p.identifiable).count();
     assert_eq!(not_fitted, 8, "{:#?}", result.parameters);
     let test = observations(&scenario, &q_held);
     let err = mean(&position_errors(&chain, &result.delta, &test));
     // The unfitted directions act only through the small orientation changes the true errors
     // cause, so the fit lands far below the 0.05 mm noise of a real device.
-    assert!(err < 5e-3, "held-out error {err:.3e} mm at the calibration orientation");
+    assert!(
+        err < 5e-3,
+        "held-out error {err:.3e} mm at the calibration orientation"
+    );
     assert!(result.delta.iter().all(|d| d.is_finite() && d.abs() < 1e4));
 }
 
@@ -199,7 +263,10 @@ fn clarabel_matches_lm_and_respects_bounds() {
     let chain = model.chain().clone();
     let grid = cube_points(&CENTER, 600.0, CubeLayout::Grid27);
     let q = joints(&model, &grid, 15f64.to_radians(), 1);
-    let sigma = ErrorSigma { length: 0.5, angle: 0.25f64.to_radians() };
+    let sigma = ErrorSigma {
+        length: 0.5,
+        angle: 0.25f64.to_radians(),
+    };
     let mut scenario = Scenario::with_random_errors(chain.clone(), sigma, 4, far_base());
     scenario.noise_sigma = 0.05;
     let obs = observations(&scenario, &q);
@@ -208,26 +275,59 @@ fn clarabel_matches_lm_and_respects_bounds() {
     let mut cl = solver("clarabel", "");
     let b = calibrate_with(&model, &obs, cl.as_mut());
     let rel = (a.solution.cost - b.solution.cost).abs() / a.solution.cost;
-    assert!(rel < 1e-8, "costs lm {} clarabel {} (rel {rel:e})", a.solution.cost, b.solution.cost);
+    assert!(
+        rel < 1e-8,
+        "costs lm {} clarabel {} (rel {rel:e})",
+        a.solution.cost,
+        b.solution.cost
+    );
     for (pa, pb) in a.parameters.iter().zip(&b.parameters) {
         if let Some(se) = pa.std_error {
-            assert!((pa.delta - pb.delta).abs() <= se, "{}: lm {} clarabel {} (σ {se})", pa.name, pa.delta, pb.delta);
+            assert!(
+                (pa.delta - pb.delta).abs() <= se,
+                "{}: lm {} clarabel {} (σ {se})",
+                pa.name,
+                pa.delta,
+                pb.delta
+            );
         }
     }
     // A bound the unconstrained optimum violates: 2.Tx (mm) held within ±0.05 of zero.
     let i = a.parameters.iter().position(|p| p.name == "2.Tx").unwrap();
     let free = a.parameters[i].delta;
-    assert!(free.abs() > 0.1, "choose a parameter whose optimum lies outside the bound ({free})");
+    assert!(
+        free.abs() > 0.1,
+        "choose a parameter whose optimum lies outside the bound ({free})"
+    );
     let hi = 0.05 * free.signum();
-    let (lo, hi) = if hi > 0.0 { (-0.05, 0.05) } else { (-0.05, 0.05) };
+    let (lo, hi) = if hi > 0.0 {
+        (-0.05, 0.05)
+    } else {
+        (-0.05, 0.05)
+    };
     let mut bounded = solver("clarabel", &format!("[bounds]\n\"2.Tx\" = [{lo}, {hi}]\n"));
     let c = calibrate_with(&model, &obs, bounded.as_mut());
     let p = &c.parameters[i];
-    assert!((p.delta.abs() - 0.05).abs() < 1e-6, "2.Tx = {} should sit on the bound", p.delta);
+    assert!(
+        (p.delta.abs() - 0.05).abs() < 1e-6,
+        "2.Tx = {} should sit on the bound",
+        p.delta
+    );
     assert!(p.at_bound, "the report must list the active bound");
-    assert!(c.solution.cost > b.solution.cost, "a bound that binds costs something");
-    let others_moved = c.parameters.iter().zip(&b.parameters).filter(|(x, y)| x.name != "2.Tx" && (x.delta - y.delta).abs() > 1e-6).count();
+    assert!(
+        c.solution.cost > b.solution.cost,
+        "a bound that binds costs something"
+    );
+    let others_moved = c
+        .parameters
+        .iter()
+        .zip(&b.parameters)
+        .filter(|(x, y)| x.name != "2.Tx" && (x.delta - y.delta).abs() > 1e-6)
+        .count();
     assert!(others_moved > 0, "the other parameters are re-fitted");
-    println!("lm {} iterations, clarabel {} iterations, bounded {} iterations", a.solution.iterations, b.solution.iterations, c.solution.iterations);
+    println!(
+        "lm {} iterations, clarabel {} iterations, bounded {} iterations",
+        a.solution.iterations, b.solution.iterations, c.solution.iterations
+    );
     let _ = chain;
 }

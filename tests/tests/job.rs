@@ -19,11 +19,30 @@ fn robcal(args: &[&str]) -> Output {
 }
 
 fn run_default(out: &Path) -> Value {
-    let o = robcal(&["run", default_job().to_str().unwrap(), "--quiet", "--output", out.to_str().unwrap()]);
-    assert!(o.status.success(), "robcal run failed: {}", String::from_utf8_lossy(&o.stderr));
+    let o = robcal(&[
+        "run",
+        default_job().to_str().unwrap(),
+        "--quiet",
+        "--output",
+        out.to_str().unwrap(),
+    ]);
+    assert!(
+        o.status.success(),
+        "robcal run failed: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
     let stdout = String::from_utf8_lossy(&o.stdout);
-    assert!(stdout.contains("before") && stdout.contains("internal-200"), "no region table:\n{stdout}");
-    for f in ["calibrated.toml", "measurements.csv", "held-out.csv", "journal.jsonl", "regions.txt"] {
+    assert!(
+        stdout.contains("before") && stdout.contains("internal-200"),
+        "no region table:\n{stdout}"
+    );
+    for f in [
+        "calibrated.toml",
+        "measurements.csv",
+        "held-out.csv",
+        "journal.jsonl",
+        "regions.txt",
+    ] {
         assert!(out.join(f).is_file(), "{f} not written");
     }
     serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap()
@@ -49,13 +68,27 @@ fn default_job_reproduces_the_papers_headline() {
     }
     let validation = report["validation"].as_array().unwrap();
     assert_eq!(validation.len(), 5);
-    let avg = |key: &str| validation.iter().map(|v| mean(&v[key])).sum::<f64>() / validation.len() as f64;
+    let avg =
+        |key: &str| validation.iter().map(|v| mean(&v[key])).sum::<f64>() / validation.len() as f64;
     let (uncomp, comp, iter) = (avg("uncompensated"), avg("compensated"), avg("iterated"));
     println!("validation: uncompensated {uncomp:.3}, compensated {comp:.3}, iterated {iter:.3} mm");
-    assert!(uncomp >= 1.4, "uncompensated targets miss by only {uncomp:.3} mm");
+    assert!(
+        uncomp >= 1.4,
+        "uncompensated targets miss by only {uncomp:.3} mm"
+    );
     for v in validation {
-        assert!(mean(&v["compensated"]) <= 0.3, "{}: compensated {}", v["region"], v["compensated"]);
-        assert!(mean(&v["iterated"]) <= 0.3, "{}: iterated {}", v["region"], v["iterated"]);
+        assert!(
+            mean(&v["compensated"]) <= 0.3,
+            "{}: compensated {}",
+            v["region"],
+            v["compensated"]
+        );
+        assert!(
+            mean(&v["iterated"]) <= 0.3,
+            "{}: iterated {}",
+            v["region"],
+            v["iterated"]
+        );
         // Measured landings differ by the arm's noise; the model's prediction shows the method.
         assert!(
             mean(&v["iterated_predicted"]) <= mean(&v["compensated_predicted"]),
@@ -66,7 +99,13 @@ fn default_job_reproduces_the_papers_headline() {
         );
     }
     // The calibrated model is a robot file the tools accept.
-    let o = robcal(&["evaluate", "--robot", dir.path().join("calibrated.toml").to_str().unwrap(), "--data", dir.path().join("held-out.csv").to_str().unwrap()]);
+    let o = robcal(&[
+        "evaluate",
+        "--robot",
+        dir.path().join("calibrated.toml").to_str().unwrap(),
+        "--data",
+        dir.path().join("held-out.csv").to_str().unwrap(),
+    ]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
 }
 
@@ -82,24 +121,53 @@ fn same_seed_gives_identical_outputs_and_resume_repeats_nothing() {
     let (a, b) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
     let ra = run_default(a.path());
     let rb = run_default(b.path());
-    for f in ["measurements.csv", "held-out.csv", "calibrated.toml", "calibrated-internal-200.toml", "regions.txt"] {
-        let (x, y) = (std::fs::read(a.path().join(f)).unwrap(), std::fs::read(b.path().join(f)).unwrap());
+    for f in [
+        "measurements.csv",
+        "held-out.csv",
+        "calibrated.toml",
+        "calibrated-internal-200.toml",
+        "regions.txt",
+    ] {
+        let (x, y) = (
+            std::fs::read(a.path().join(f)).unwrap(),
+            std::fs::read(b.path().join(f)).unwrap(),
+        );
         assert!(x == y, "{f} differs between two runs with the same seed");
     }
     assert_eq!(without_date(ra), without_date(rb));
     let journal = std::fs::read(a.path().join("journal.jsonl")).unwrap();
-    let o = robcal(&["run", default_job().to_str().unwrap(), "--quiet", "--resume", "--output", a.path().to_str().unwrap()]);
+    let o = robcal(&[
+        "run",
+        default_job().to_str().unwrap(),
+        "--quiet",
+        "--resume",
+        "--output",
+        a.path().to_str().unwrap(),
+    ]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    assert_eq!(std::fs::read(a.path().join("journal.jsonl")).unwrap(), journal, "resume re-acquired points");
+    assert_eq!(
+        std::fs::read(a.path().join("journal.jsonl")).unwrap(),
+        journal,
+        "resume re-acquired points"
+    );
     // A second plain run into the same folder refuses to overwrite the journal.
-    let o = robcal(&["run", default_job().to_str().unwrap(), "--quiet", "--output", a.path().to_str().unwrap()]);
+    let o = robcal(&[
+        "run",
+        default_job().to_str().unwrap(),
+        "--quiet",
+        "--output",
+        a.path().to_str().unwrap(),
+    ]);
     assert!(!o.status.success());
     assert!(String::from_utf8_lossy(&o.stderr).contains("--resume"));
 }
 
 fn job_variant(dir: &Path, from: &str, to: &str) -> PathBuf {
     let text = std::fs::read_to_string(default_job()).unwrap();
-    assert!(text.contains(from), "the default job no longer contains {from:?}");
+    assert!(
+        text.contains(from),
+        "the default job no longer contains {from:?}"
+    );
     let path = dir.join("job.toml");
     std::fs::write(&path, text.replacen(from, to, 1)).unwrap();
     path
@@ -110,19 +178,38 @@ fn job_variant(dir: &Path, from: &str, to: &str) -> PathBuf {
 fn unreachable_volume_is_rejected_before_any_move() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("out");
-    let job = job_variant(dir.path(), "center = [900.0, 600.0, 900.0]", "center = [2500.0, 600.0, 900.0]");
+    let job = job_variant(
+        dir.path(),
+        "center = [900.0, 600.0, 900.0]",
+        "center = [2500.0, 600.0, 900.0]",
+    );
     let o = robcal(&["check", job.to_str().unwrap()]);
     assert!(!o.status.success());
     let err = String::from_utf8_lossy(&o.stderr);
-    assert!(err.contains("external-left") && err.contains("not reachable"), "{err}");
-    let o = robcal(&["run", job.to_str().unwrap(), "--quiet", "--output", out.to_str().unwrap()]);
+    assert!(
+        err.contains("external-left") && err.contains("not reachable"),
+        "{err}"
+    );
+    let o = robcal(&[
+        "run",
+        job.to_str().unwrap(),
+        "--quiet",
+        "--output",
+        out.to_str().unwrap(),
+    ]);
     assert!(!o.status.success());
-    assert!(!out.join("journal.jsonl").exists(), "nothing may be acquired for an unreachable plan");
+    assert!(
+        !out.join("journal.jsonl").exists(),
+        "nothing may be acquired for an unreachable plan"
+    );
     // The default job itself checks out and warns about the fixed orientation's blind spots.
     let o = robcal(&["check", default_job().to_str().unwrap()]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let text = String::from_utf8_lossy(&o.stdout);
-    assert!(text.contains("rank 17 of 25") && text.contains("8 of 25"), "{text}");
+    assert!(
+        text.contains("rank 17 of 25") && text.contains("8 of 25"),
+        "{text}"
+    );
 }
 
 /// A typo'd key is rejected with the file, the line and the key.
@@ -130,9 +217,19 @@ fn unreachable_volume_is_rejected_before_any_move() {
 fn typo_in_a_job_names_the_line() {
     let dir = tempfile::tempdir().unwrap();
     let job = job_variant(dir.path(), "held_out = 10", "held_uot = 10");
-    let line = std::fs::read_to_string(&job).unwrap().lines().position(|l| l.starts_with("held_uot")).unwrap() + 1;
+    let line = std::fs::read_to_string(&job)
+        .unwrap()
+        .lines()
+        .position(|l| l.starts_with("held_uot"))
+        .unwrap()
+        + 1;
     let o = robcal(&["check", job.to_str().unwrap()]);
     assert!(!o.status.success());
     let err = String::from_utf8_lossy(&o.stderr);
-    assert!(err.contains("job.toml") && err.contains(&format!("line {line}")) && err.contains("held_uot"), "{err}");
+    assert!(
+        err.contains("job.toml")
+            && err.contains(&format!("line {line}"))
+            && err.contains("held_uot"),
+        "{err}"
+    );
 }

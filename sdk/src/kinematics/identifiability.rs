@@ -129,7 +129,12 @@ pub fn analyze_with_tolerance(
     relative_tolerance: f64,
 ) -> Identifiability {
     let (m, n) = jacobian.shape();
-    assert_eq!(names.len(), n, "{} names for {n} Jacobian columns", names.len());
+    assert_eq!(
+        names.len(),
+        n,
+        "{} names for {n} Jacobian columns",
+        names.len()
+    );
     let mut scaled = reduce(jacobian);
     for mut c in scaled.column_iter_mut() {
         let norm = c.norm();
@@ -146,13 +151,21 @@ pub fn analyze_with_tolerance(
     let o1 = if n == 0 || m == 0 {
         0.0
     } else {
-        (sv.iter().map(|s| s.max(f64::MIN_POSITIVE).ln()).sum::<f64>() / n as f64).exp()
+        (sv.iter()
+            .map(|s| s.max(f64::MIN_POSITIVE).ln())
+            .sum::<f64>()
+            / n as f64)
+            .exp()
             / (m as f64).sqrt()
     };
     Identifiability {
         rank,
         parameters: n,
-        condition_number: if rank < n || smin == 0.0 { f64::INFINITY } else { smax / smin },
+        condition_number: if rank < n || smin == 0.0 {
+            f64::INFINITY
+        } else {
+            smax / smin
+        },
         o1,
         o2: if smax > 0.0 { smin / smax } else { 0.0 },
         o3: smin,
