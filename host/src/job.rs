@@ -33,6 +33,8 @@ pub struct Job {
     pub volumes: Vec<Volume>,
     /// The validation step: compensated targets sent to the robot and measured.
     pub validation: Option<ValidationSection>,
+    /// Identify the controller's own model from the TCP it reports, before the calibration.
+    pub controller_model: Option<ControllerModelSection>,
     /// Where the job file was read from (not part of the file).
     #[serde(skip)]
     pub path: PathBuf,
@@ -152,6 +154,15 @@ impl Volume {
             ),
         }
     }
+}
+
+/// `[controller_model]`: the paper's "Control Unit Model Identification", run on the joint
+/// values and controller-reported TCP recorded with every calibration point.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ControllerModelSection {
+    /// Parameters to identify (default: Table 2's `1.Tz`, `2.Tx`, `3.Tx`, `4.Tz`, `6.Tz`).
+    pub params: Option<Vec<String>>,
 }
 
 /// `[validation]`.

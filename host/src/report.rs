@@ -20,6 +20,20 @@ pub struct Report {
     pub calibration: CalibrationSummary,
     /// Validation targets per region, uncompensated and compensated.
     pub validation: Vec<ValidationResult>,
+    /// The controller's own model, when the job asked for it.
+    pub controller_model: Option<ControllerModelResult>,
+}
+
+/// The controller-model step's result (Table 2).
+#[derive(Debug, Clone, Serialize)]
+pub struct ControllerModelResult {
+    /// Per parameter: value, standard error, significant or numerical noise.
+    pub parameters: Vec<crate::cmd::controller_model::ControllerParameter>,
+    /// Residual σ̂ of the fit (mm).
+    pub sigma: f64,
+    /// The updated nominal model written beside the report (to use as the robot model when a
+    /// parameter is significant).
+    pub model_file: String,
 }
 
 /// The job and its inputs.

@@ -267,6 +267,16 @@ pub fn run_job(
 
     // Identification and evaluation per region, then over all calibration points.
     let mut solver = components.solver(&job.solver.plugin, &job.solver.settings_text(), &ctx)?;
+    let controller_model = match &job.controller_model {
+        Some(section) => Some(controller_model_step(
+            &model,
+            section,
+            &by_role(Role::Calibration),
+            solver.as_mut(),
+            &output,
+        )?),
+        None => None,
+    };
     let calib_options = CalibrationOptions {
         orientation_weight: job.plan.orientation_weight,
         seed_base: true,
@@ -408,6 +418,7 @@ pub fn run_job(
         regions,
         calibration: CalibrationSummary::from(&overall),
         validation,
+        controller_model,
     };
     write_text(
         &output.join("report.json"),
@@ -415,6 +426,56 @@ pub fn run_job(
     )?;
     write_text(&output.join("regions.txt"), &report.region_table())?;
     Ok(RunOutcome { report, output })
+}
+
+/// The controller's own model from the joints and TCP it reported at the calibration points
+/// (Table 2); the updated nominal model goes to `controller-model.toml`.
+fn controller_model_step(
+    model: &RobotModelFile,
+    section: &crate::job::ControllerModelSection,
+    entries: &[JournalEntry],
+    solver: &mut dyn robcal_sdk::Solver,
+    output: &Path,
+) -> anyhow::Result<crate::report::ControllerModelResult> {
+    use crate::cmd::controller_model::{TABLE2_PARAMETERS, identify_controller_model};
+    let kinds = model.chain().joint_kinds();
+    let observations = entries
+        .iter()
+        .map(|e| {
+            let tcp = e.controller_tcp.ok_or_else(|| {
+                anyhow::anyhow!(
+                    "[controller_model]: the controller reported no TCP at point {}",
+                    e.index
+                )
+            })?;
+            Ok(Observation {
+                joints: model
+                    .mapping()
+                    .to_model(&joints_from_file(&e.joints, &kinds)),
+                position: Point3::from(tcp),
+                orientation: None,
+            })
+        })
+        .collect::<anyhow::Result<Vec<_>>>()?;
+    let params: Vec<String> = match &section.params {
+        Some(p) => p.clone(),
+        None => TABLE2_PARAMETERS.iter().map(|s| s.to_string()).collect(),
+    };
+    let (result, parameters) = identify_controller_model(model, &observations, &params, solver)
+        .context("[controller_model]")?;
+    let updated = model
+        .with_identified(&params)
+        .map_err(|e| anyhow::anyhow!("{e}"))?
+        .with_delta(&result.delta)
+        .with_identified(&model.parameter_names())
+        .map_err(|e| anyhow::anyhow!("{e}"))?;
+    let file = output.join("controller-model.toml");
+    write_text(&file, &updated.to_toml())?;
+    Ok(crate::report::ControllerModelResult {
+        parameters,
+        sigma: result.sigma,
+        model_file: file.display().to_string(),
+    })
 }
 
 /// The base link's transform of a model at δ (the first link, which holds no joint).

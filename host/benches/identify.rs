@@ -1,0 +1,68 @@
+//! Identification wall time on synthetic IRB2000 data, through the real solver plugins:
+//! `lm` on 27 poses (the paper's 3×3×3 cube) and on 10 000 poses, and `clarabel` on the same
+//! 27-pose problem, in one process so the ratio is meaningful.
+//!
+//! `cargo bench -p robcal --bench identify`
+
+use std::hint::black_box;
+use std::time::Duration;
+
+use criterion::{Criterion, criterion_group, criterion_main};
+use nalgebra::{Isometry3, Translation3, UnitQuaternion};
+use robcal::identify::{CalibrationOptions, Observation, calibrate};
+use robcal::plugins::PluginRegistry;
+use robcal_virtual_cell::robot::ErrorSigma;
+use robcal_virtual_cell::synthetic::{Scenario, random_joints};
+
+fn observations(n: usize) -> (robcal_sdk::model::RobotModelFile, Vec<Observation>) {
+    let path =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../configs/robots/irb2000.toml");
+    let model = robcal::robot_file::load_robot(&path).unwrap();
+    let base = Isometry3::from_parts(
+        Translation3::new(2000.0, 0.0, -600.0),
+        UnitQuaternion::from_euler_angles(0.0, 0.0, 0.8),
+    );
+    let sigma = ErrorSigma {
+        length: 0.5,
+        angle: 0.25f64.to_radians(),
+    };
+    let mut scenario = Scenario::with_random_errors(model.chain().clone(), sigma, 3, base);
+    scenario.noise_sigma = 0.05;
+    let q = random_joints(model.chain(), n, 5);
+    let obs = scenario
+        .generate(&q)
+        .unwrap()
+        .into_iter()
+        .map(|r| Observation {
+            joints: r.q,
+            position: r.measured,
+            orientation: None,
+        })
+        .collect();
+    (model, obs)
+}
+
+fn bench(c: &mut Criterion) {
+    let registry = PluginRegistry::discover(&[]).expect("plugins next to the bench binary");
+    let options = CalibrationOptions::default();
+    let mut group = c.benchmark_group("identify");
+    group.sample_size(10);
+    group.warm_up_time(Duration::from_millis(500));
+    group.measurement_time(Duration::from_secs(5));
+    let (model, small) = observations(27);
+    for solver in ["lm", "clarabel"] {
+        let mut s = registry.create_solver(solver, "", "bench").unwrap();
+        group.bench_function(format!("{solver}/27-poses"), |b| {
+            b.iter(|| black_box(calibrate(&model, &small, s.as_mut(), &options).unwrap()))
+        });
+    }
+    let (model, large) = observations(10_000);
+    let mut s = registry.create_solver("lm", "", "bench").unwrap();
+    group.bench_function("lm/10000-poses", |b| {
+        b.iter(|| black_box(calibrate(&model, &large, s.as_mut(), &options).unwrap()))
+    });
+    group.finish();
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);
