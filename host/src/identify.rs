@@ -1,10 +1,9 @@
 //! Parameter identification (the paper's Eqs. 4–5): the least-squares problem handed to a
 //! solver plugin, the rigid registration that seeds the base link, and the results.
 
-use nalgebra::{
-    DMatrix, Isometry3, Matrix3, Point3, Rotation3, Translation3, UnitQuaternion, Vector3,
-};
+use nalgebra::{DMatrix, Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
 use robcal_sdk::kinematics::identifiability::minimal_set_with_tolerance;
+use robcal_sdk::kinematics::registration::kabsch;
 use robcal_sdk::kinematics::{Chain, ErrorParameter, StepKind, intrinsic_xyz_from_rotation};
 use robcal_sdk::{Evaluation, Problem};
 
@@ -153,38 +152,6 @@ impl Problem for IdentificationProblem<'_> {
     }
 }
 
-/// Least-squares rigid registration (Kabsch/Horn, by SVD): the transform T minimising
-/// Σ‖to_i − T·from_i‖². Needs at least three non-collinear points.
-pub fn register(from: &[Point3<f64>], to: &[Point3<f64>]) -> Option<Isometry3<f64>> {
-    if from.len() != to.len() || from.len() < 3 {
-        return None;
-    }
-    let n = from.len() as f64;
-    let cf = from.iter().fold(Vector3::zeros(), |a, p| a + p.coords) / n;
-    let ct = to.iter().fold(Vector3::zeros(), |a, p| a + p.coords) / n;
-    let mut h = Matrix3::zeros();
-    for (f, t) in from.iter().zip(to) {
-        h += (f.coords - cf) * (t.coords - ct).transpose();
-    }
-    let svd = h.svd(true, true);
-    let (u, v_t) = (svd.u?, svd.v_t?);
-    // Rank < 2 means the points are collinear: the rotation about their line is undetermined.
-    let mut sorted = svd.singular_values.as_slice().to_vec();
-    sorted.sort_by(|a, b| b.total_cmp(a));
-    if sorted[1] <= 1e-9 * sorted[0].max(1e-300) {
-        return None;
-    }
-    let d = (v_t.transpose() * u.transpose()).determinant().signum();
-    let correction = Matrix3::from_diagonal(&Vector3::new(1.0, 1.0, d));
-    let r = v_t.transpose() * correction * u.transpose();
-    let rotation = UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(r));
-    let translation = ct - rotation * cf;
-    Some(Isometry3::from_parts(
-        Translation3::from(translation),
-        rotation,
-    ))
-}
-
 /// Whether the chain's first link is a full base link `Tx Ty Tz Rx Ry Rz`, all identified.
 fn base_is_free(chain: &Chain) -> bool {
     let Some(base) = chain.links.first() else {
@@ -220,7 +187,7 @@ pub fn seed_base(chain: &Chain, observations: &[Observation], delta: &[f64]) -> 
         .map(|o| Point3::from(chain.forward(&o.joints, delta).translation.vector))
         .collect();
     let measured: Vec<Point3<f64>> = observations.iter().map(|o| o.position).collect();
-    let registration = register(&predicted, &measured)?;
+    let registration = kabsch(&predicted, &measured).ok()?;
     // New base = registration · current base; decompose into Tx Ty Tz Rx Ry Rz.
     let base = &chain.links[0];
     let value = |i: usize| base.steps[i].value + delta[i];
@@ -483,31 +450,6 @@ pub fn calibrate(
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn registration_recovers_a_rigid_transform() {
-        let truth = Isometry3::from_parts(
-            Translation3::new(2000.0, -300.0, 150.0),
-            UnitQuaternion::from_euler_angles(0.1, -0.2, 0.785),
-        );
-        let from: Vec<Point3<f64>> = (0..10)
-            .map(|i| {
-                let f = i as f64;
-                Point3::new(f * 13.0, (f * 1.7).sin() * 200.0, (f * 0.3).cos() * 100.0)
-            })
-            .collect();
-        let to: Vec<Point3<f64>> = from.iter().map(|p| truth * p).collect();
-        let found = register(&from, &to).unwrap();
-        assert!((found.translation.vector - truth.translation.vector).norm() < 1e-9);
-        assert!(found.rotation.angle_to(&truth.rotation) < 1e-12);
-    }
-
-    #[test]
-    fn registration_refuses_collinear_points() {
-        let from: Vec<Point3<f64>> = (0..5).map(|i| Point3::new(i as f64, 0.0, 0.0)).collect();
-        assert!(register(&from, &from).is_none());
-        assert!(register(&from[..2], &from[..2]).is_none());
-    }
 
     #[test]
     fn error_stats_follow_eq8() {

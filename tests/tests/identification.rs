@@ -299,13 +299,8 @@ fn clarabel_matches_lm_and_respects_bounds() {
         free.abs() > 0.1,
         "choose a parameter whose optimum lies outside the bound ({free})"
     );
-    let hi = 0.05 * free.signum();
-    let (lo, hi) = if hi > 0.0 {
-        (-0.05, 0.05)
-    } else {
-        (-0.05, 0.05)
-    };
-    let mut bounded = solver("clarabel", &format!("[bounds]\n\"2.Tx\" = [{lo}, {hi}]\n"));
+    // Bounds go to the solver in internal units (mm for 2.Tx).
+    let mut bounded = solver("clarabel", "[bounds]\n\"2.Tx\" = [-0.05, 0.05]\n");
     let c = calibrate_with(&model, &obs, bounded.as_mut());
     let p = &c.parameters[i];
     assert!(

@@ -11,8 +11,8 @@
 //!   own nominal model computes, rounded like the IRB2000's (0.125 mm).
 //! - [`VirtualArm`] (a [`robcal_sdk::MeasurementDevice`]): measures the true TCP position in
 //!   the measuring frame with the ROMER arm's 0.087 mm accuracy.
-//! - [`synthetic`], [`joint_sets`] and [`registration`]: measurement rows without a cell, joint
-//!   sets (random, cubes by IK) and the rigid best fit of point sets, for tests and benchmarks.
+//! - [`synthetic`] and [`joint_sets`]: measurement rows without a cell, joint
+//!   sets (random, cubes by IK), for tests and benchmarks.
 //!
 //! With the `serial` feature, the `serial` module makes the controller and the arm the backends of the
 //! ARAP and ROMER simulators, to drive the real serial client plugins over pseudo-terminals.
@@ -28,7 +28,6 @@ pub mod compliance;
 pub mod controller;
 mod frames;
 pub mod joint_sets;
-pub mod registration;
 pub mod robot;
 #[cfg(feature = "serial")]
 pub mod serial;

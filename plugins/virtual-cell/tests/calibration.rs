@@ -4,10 +4,10 @@
 
 use nalgebra::{DMatrix, DVector, Point3};
 use robcal_sdk::kinematics::identifiability::minimal_set;
+use robcal_sdk::kinematics::registration::{kabsch, mean_distance};
 use robcal_sdk::kinematics::{Chain, intrinsic_xyz_from_rotation};
 use robcal_sdk::{MeasurementDevice, RobotController};
 use robcal_virtual_cell::joint_sets::{CubeLayout, cube_joints, random_joints};
-use robcal_virtual_cell::registration::{kabsch, mean_distance};
 use robcal_virtual_cell::{VirtualArm, VirtualController};
 
 fn acquire(

@@ -2,9 +2,9 @@
 
 use nalgebra::{DMatrix, DVector, Isometry3, Point3, Translation3};
 use robcal_sdk::kinematics::Chain;
+use robcal_sdk::kinematics::registration::{kabsch, mean_distance};
 use robcal_sdk::{Error, MeasurementDevice, RobotController};
 use robcal_virtual_cell::joint_sets::{CubeLayout, cube_joints, random_joints};
-use robcal_virtual_cell::registration::{kabsch, mean_distance};
 use robcal_virtual_cell::{
     ControllerSettings, IRB2000_TCP_RESOLUTION, ROMER_ACCURACY, SimulatedRobot,
     TABLE2_CONTROLLER_OFFSETS, VirtualArm, VirtualController,

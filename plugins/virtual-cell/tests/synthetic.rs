@@ -2,8 +2,8 @@
 
 use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
 use robcal_sdk::Error;
+use robcal_sdk::kinematics::registration::{kabsch, mean_distance};
 use robcal_sdk::kinematics::{Chain, JointKind};
-use robcal_virtual_cell::registration::{kabsch, mean_distance};
 use robcal_virtual_cell::synthetic::{
     ControllerTcp, CubeLayout, Scenario, cube_joints, cube_points, random_joints, to_csv,
 };

@@ -75,82 +75,35 @@ fn svd(matrix: &DMatrix<f64>) -> (Vec<f64>, DMatrix<f64>) {
 /// # Panics
 /// When `names.len()` differs from the number of columns.
 pub fn analyze(jacobian: &DMatrix<f64>, names: &[String]) -> Identifiability {
-    let (m, n) = jacobian.shape();
+    let (_, dropped) = minimal_set(jacobian, names);
+    summarise(reduce(jacobian), jacobian.nrows(), names, 0.0, dropped)
+}
+
+/// The SVD summary of an n×n reduced Jacobian (`rows` rows originally); singular values below
+/// the numerical tolerance or `relative_tolerance · σmax` count as zero.
+fn summarise(
+    reduced: DMatrix<f64>,
+    rows: usize,
+    names: &[String],
+    relative_tolerance: f64,
+    dropped: Vec<String>,
+) -> Identifiability {
+    let (m, n) = (rows, reduced.ncols());
     assert_eq!(
         names.len(),
         n,
         "{} names for {n} Jacobian columns",
         names.len()
     );
-    let reduced = reduce(jacobian);
     let (sv, v) = svd(&reduced);
-    let tol = rank_tolerance(&sv, m);
+    let smax = sv.first().copied().unwrap_or(0.0);
+    let smin = sv.last().copied().unwrap_or(0.0);
+    let tol = rank_tolerance(&sv, m).max(relative_tolerance * smax);
     let rank = sv.iter().filter(|&&s| s > tol).count();
-    let (smax, smin) = (
-        sv.first().copied().unwrap_or(0.0),
-        sv.last().copied().unwrap_or(0.0),
-    );
-    let groups = null_space_groups(&v, rank, names);
-    let (_, dropped) = minimal_set(jacobian, names);
     let o1 = if n == 0 || m == 0 {
         0.0
     } else {
         // Geometric mean through logs: the product of 25 singular values overflows easily.
-        (sv.iter().map(|s| s.ln()).sum::<f64>() / n as f64).exp() / (m as f64).sqrt()
-    };
-    Identifiability {
-        rank,
-        parameters: n,
-        condition_number: if rank < n || smin == 0.0 {
-            f64::INFINITY
-        } else {
-            smax / smin
-        },
-        o1,
-        o2: if smax > 0.0 { smin / smax } else { 0.0 },
-        o3: smin,
-        o4: if smax > 0.0 { smin * smin / smax } else { 0.0 },
-        groups,
-        unidentifiable: dropped,
-        singular_values: sv,
-    }
-}
-
-/// [`analyze`] at the precision of real data: the columns are scaled to unit norm (so mm and
-/// rad parameters count alike) and singular values below `relative_tolerance · σmax` count as
-/// zero, as in [`minimal_set_with_tolerance`]. The rank is then the number of directions the
-/// data can determine, and the groups name the parameters of every direction they cannot.
-///
-/// # Panics
-/// When `names.len()` differs from the number of columns.
-pub fn analyze_with_tolerance(
-    jacobian: &DMatrix<f64>,
-    names: &[String],
-    relative_tolerance: f64,
-) -> Identifiability {
-    let (m, n) = jacobian.shape();
-    assert_eq!(
-        names.len(),
-        n,
-        "{} names for {n} Jacobian columns",
-        names.len()
-    );
-    let mut scaled = reduce(jacobian);
-    for mut c in scaled.column_iter_mut() {
-        let norm = c.norm();
-        if norm > 0.0 {
-            c /= norm;
-        }
-    }
-    let (sv, v) = svd(&scaled);
-    let smax = sv.first().copied().unwrap_or(0.0);
-    let tol = rank_tolerance(&sv, m).max(relative_tolerance * smax);
-    let rank = sv.iter().filter(|&&s| s > tol).count();
-    let smin = sv.last().copied().unwrap_or(0.0);
-    let (_, dropped) = minimal_set_with_tolerance(jacobian, names, relative_tolerance);
-    let o1 = if n == 0 || m == 0 {
-        0.0
-    } else {
         (sv.iter()
             .map(|s| s.max(f64::MIN_POSITIVE).ln())
             .sum::<f64>()
@@ -174,6 +127,29 @@ pub fn analyze_with_tolerance(
         unidentifiable: dropped,
         singular_values: sv,
     }
+}
+
+/// [`analyze`] at the precision of real data: the columns are scaled to unit norm (so mm and
+/// rad parameters count alike) and singular values below `relative_tolerance · σmax` count as
+/// zero, as in [`minimal_set_with_tolerance`]. The rank is then the number of directions the
+/// data can determine, and the groups name the parameters of every direction they cannot.
+///
+/// # Panics
+/// When `names.len()` differs from the number of columns.
+pub fn analyze_with_tolerance(
+    jacobian: &DMatrix<f64>,
+    names: &[String],
+    relative_tolerance: f64,
+) -> Identifiability {
+    let mut scaled = reduce(jacobian);
+    for mut c in scaled.column_iter_mut() {
+        let norm = c.norm();
+        if norm > 0.0 {
+            c /= norm;
+        }
+    }
+    let (_, dropped) = minimal_set_with_tolerance(jacobian, names, relative_tolerance);
+    summarise(scaled, jacobian.nrows(), names, relative_tolerance, dropped)
 }
 
 /// Groups the parameters by the null space spanned by the columns `rank..n` of V: the

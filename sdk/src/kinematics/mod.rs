@@ -10,6 +10,7 @@ mod chain;
 mod convention;
 pub mod identifiability;
 pub mod ik;
+pub mod registration;
 mod rotation;
 mod step;
 

@@ -1,8 +1,8 @@
 //! Rigid registration of point sets (Kabsch): the best-fit base placement of a model's
 //! predicted positions onto measured ones.
 
+use crate::{Error, Result};
 use nalgebra::{Isometry3, Matrix3, Point3, Rotation3, Translation3, UnitQuaternion, Vector3};
-use robcal_sdk::{Error, Result};
 
 /// The rigid transform T minimising Σᵢ ‖T·fromᵢ − toᵢ‖² (Kabsch, by nalgebra's SVD).
 ///
