@@ -31,8 +31,8 @@ pub struct ControllerModelResult {
     pub parameters: Vec<crate::cmd::controller_model::ControllerParameter>,
     /// Residual σ̂ of the fit (mm).
     pub sigma: f64,
-    /// The updated nominal model written beside the report (to use as the robot model when a
-    /// parameter is significant).
+    /// The updated nominal model's file name, beside the report (to use as the robot model
+    /// when a parameter is significant).
     pub model_file: String,
 }
 

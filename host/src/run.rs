@@ -474,7 +474,7 @@ fn controller_model_step(
     Ok(crate::report::ControllerModelResult {
         parameters,
         sigma: result.sigma,
-        model_file: file.display().to_string(),
+        model_file: "controller-model.toml".to_string(),
     })
 }
 

@@ -35,8 +35,25 @@ fn plugins_lists_the_search_path_and_every_library_found() {
         "{text}"
     );
     assert!(text.contains("(the executable's deps/)"), "{text}");
-    // The first-party plugin crates are built with the host, so their cdylibs are found.
-    assert!(text.contains("librobcal_lm"), "{text}");
+    // The first-party plugin crates are built with the host, so their cdylibs are found and
+    // every component they export is listed with its kind.
+    for (kind, name) in [
+        ("robot-model", "irb2000"),
+        ("robot-model", "robot-toml"),
+        ("controller", "irb2000-arap"),
+        ("controller", "virtual-controller"),
+        ("device", "romer"),
+        ("device", "virtual-arm"),
+        ("solver", "lm"),
+        ("solver", "clarabel"),
+        ("compensator", "pose-redefinition"),
+    ] {
+        let listed = text.lines().any(|l| {
+            let mut words = l.split_whitespace();
+            words.next() == Some(kind) && words.next() == Some(name)
+        });
+        assert!(listed, "{kind} `{name}` not listed:\n{text}");
+    }
 }
 
 #[test]
