@@ -4,6 +4,7 @@
 pub mod cli;
 pub mod cmd;
 pub mod components;
+pub mod html;
 pub mod identify;
 pub mod job;
 pub mod journal;

@@ -119,6 +119,46 @@ pub struct RegionResult {
     pub stop: String,
     /// Numerical rank of the region's identification Jacobian.
     pub rank: usize,
+    /// Per evaluation point, |M − P| before calibration (mm), in `points` order.
+    pub before_errors_mm: Vec<f64>,
+    /// Per evaluation point, |M − P| after calibration (mm), in `points` order.
+    pub after_errors_mm: Vec<f64>,
+    /// Per evaluation point: measured position and error vectors, before and after.
+    pub points: Vec<PointError>,
+}
+
+/// One evaluation point: where it was measured and its error vectors ΔP = M − P (Eq. 4)
+/// before and after calibration, all in the measuring frame (mm).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct PointError {
+    /// Measured TCP position M (mm, measuring frame).
+    pub measured_mm: [f64; 3],
+    /// M − P for the reference model (nominal, base registered) (mm).
+    pub before_mm: [f64; 3],
+    /// M − P for the calibrated model (mm).
+    pub after_mm: [f64; 3],
+}
+
+impl PointError {
+    /// The error vectors of `observations` for `chain` at δ `before` and δ `after`.
+    pub fn of(
+        chain: &robcal_sdk::kinematics::Chain,
+        before: &[f64],
+        after: &[f64],
+        observations: &[crate::identify::Observation],
+    ) -> Vec<PointError> {
+        let error = |delta: &[f64], o: &crate::identify::Observation| -> [f64; 3] {
+            (o.position.coords - chain.forward(&o.joints, delta).translation.vector).into()
+        };
+        observations
+            .iter()
+            .map(|o| PointError {
+                measured_mm: o.position.coords.into(),
+                before_mm: error(before, o),
+                after_mm: error(after, o),
+            })
+            .collect()
+    }
 }
 
 /// The overall calibration.

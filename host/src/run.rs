@@ -17,7 +17,9 @@ use crate::job::Job;
 use crate::journal::{Journal, JournalEntry, JournalHeader, now};
 use crate::measurements::{MeasuredPoint, MeasurementSet};
 use crate::plan::{Plan, Role, make_plan};
-use crate::report::{CalibrationSummary, JobInfo, RegionResult, Report, ValidationResult};
+use crate::report::{
+    CalibrationSummary, JobInfo, PointError, RegionResult, Report, ValidationResult,
+};
 use crate::units::{joints_from_file, joints_to_file};
 
 /// How to run a job.
@@ -299,16 +301,21 @@ pub fn run_job(
         let result = calibrate(&model, &cal, solver.as_mut(), &calib_options)
             .with_context(|| format!("identification of region `{}`", volume.name))?;
         let eval_on = if held.is_empty() { &cal } else { &held };
+        let before_errors_mm = position_errors(chain, &reference, eval_on);
+        let after_errors_mm = position_errors(chain, &result.delta, eval_on);
         regions.push(RegionResult {
             name: volume.name.clone(),
             side_mm: volume.side,
             calibration_points: cal.len(),
             evaluation_points: eval_on.len(),
-            before: ErrorStats::of(&position_errors(chain, &reference, eval_on)),
-            after: ErrorStats::of(&position_errors(chain, &result.delta, eval_on)),
+            before: ErrorStats::of(&before_errors_mm),
+            after: ErrorStats::of(&after_errors_mm),
             iterations: result.solution.iterations,
             stop: result.solution.stop.as_str().to_string(),
             rank: result.identifiability.rank,
+            points: PointError::of(chain, &reference, &result.delta, eval_on),
+            before_errors_mm,
+            after_errors_mm,
         });
         region_models.push(model.with_delta(&result.delta));
     }
@@ -411,6 +418,11 @@ pub fn run_job(
         &serde_json::to_string_pretty(&report)?,
     )?;
     write_text(&output.join("regions.txt"), &report.region_table())?;
+    // The same numbers as report.json, as a page to look at (html.rs).
+    write_text(
+        &output.join("report.html"),
+        &crate::html::Page::from_report(&report).render(),
+    )?;
     Ok(RunOutcome { report, output })
 }
 
