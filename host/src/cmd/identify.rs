@@ -39,6 +39,9 @@ pub struct IdentifyArgs {
     /// Weight of orientation residuals when the file has rx, ry, rz (mm per rad).
     #[arg(long, default_value_t = 500.0)]
     pub orientation_weight: f64,
+    /// Where to write the report as a self-contained HTML page.
+    #[arg(long, value_name = "FILE")]
+    pub html: Option<PathBuf>,
 }
 
 /// The JSON report of `robcal identify`.
@@ -165,9 +168,95 @@ pub fn run(args: &IdentifyArgs, components: &dyn ComponentSource) -> anyhow::Res
             data_sha256: sha256_hex(&std::fs::read(&args.data)?),
             solver: &args.solver,
             points: obs.len(),
-            calibration: summary,
+            calibration: summary.clone(),
         };
         crate::run::write_text(path, &serde_json::to_string_pretty(&report)?)?;
     }
+    if let Some(path) = &args.html {
+        let page = identify_page(args, &fit_model, &set, &obs, &result, summary)?;
+        crate::run::write_text(path, &page.render())?;
+    }
     Ok(ExitCode::SUCCESS)
+}
+
+/// The HTML page of `robcal identify`: per region of the file, the fit before (nominal, base
+/// registered) and after, on the points the parameters were fitted to.
+fn identify_page(
+    args: &IdentifyArgs,
+    model: &robcal_sdk::model::RobotModelFile,
+    set: &MeasurementSet,
+    obs: &[Observation],
+    result: &crate::identify::Calibration,
+    summary: CalibrationSummary,
+) -> anyhow::Result<crate::html::Page> {
+    use crate::html::{InputFile, Page, RegionErrors};
+    let chain = model.chain();
+    let mut groups: Vec<(String, Vec<Observation>)> = set
+        .regions()
+        .into_iter()
+        .map(|region| {
+            let sub = set
+                .points
+                .iter()
+                .zip(obs)
+                .filter(|(p, _)| p.region.as_deref() == Some(region.as_str()))
+                .map(|(_, o)| o.clone())
+                .collect();
+            (region, sub)
+        })
+        .collect();
+    if groups.is_empty() {
+        groups.push(("all".to_string(), obs.to_vec()));
+    }
+    let regions = groups
+        .iter()
+        .map(|(name, sub)| {
+            let detail = format!("{} points of the measurement file", sub.len());
+            RegionErrors::from_observations(
+                name,
+                &detail,
+                chain,
+                &result.reference_delta,
+                &result.delta,
+                sub,
+            )
+        })
+        .collect();
+    let mut facts = vec![
+        ("command".to_string(), "robcal identify".to_string()),
+        ("robot".to_string(), model.name().to_string()),
+        ("solver".to_string(), args.solver.clone()),
+    ];
+    if !args.solver_settings.is_empty() {
+        facts.push(("solver settings".to_string(), args.solver_settings.clone()));
+    }
+    if let Some(what) = &args.refit {
+        facts.push(("refit".to_string(), what.clone()));
+    }
+    facts.push((
+        "date".to_string(),
+        humantime::format_rfc3339_seconds(std::time::SystemTime::now()).to_string(),
+    ));
+    facts.push((
+        "robcal".to_string(),
+        env!("CARGO_PKG_VERSION").to_string(),
+    ));
+    Ok(Page {
+        title: format!("{} from {}", model.name(), args.data.display()),
+        facts,
+        inputs: vec![
+            InputFile::read("robot model", &args.robot)?,
+            InputFile::read("measurements", &args.data)?,
+        ],
+        series: [
+            "before (nominal, base registered)".to_string(),
+            "after calibration".to_string(),
+        ],
+        points_note: "Errors on the points the parameters were fitted to (not held out), \
+                      per region of the measurement file."
+            .to_string(),
+        regions,
+        calibration: Some(summary),
+        validation: Vec::new(),
+    })
 }
