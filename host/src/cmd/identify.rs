@@ -237,10 +237,7 @@ fn identify_page(
         "date".to_string(),
         humantime::format_rfc3339_seconds(std::time::SystemTime::now()).to_string(),
     ));
-    facts.push((
-        "robcal".to_string(),
-        env!("CARGO_PKG_VERSION").to_string(),
-    ));
+    facts.push(("robcal".to_string(), env!("CARGO_PKG_VERSION").to_string()));
     Ok(Page {
         title: format!("{} from {}", model.name(), args.data.display()),
         facts,

@@ -215,12 +215,7 @@ impl Page {
     fn job_section(&self, h: &mut String) {
         h.push_str("<section id=\"job\">\n<h2>Job</h2>\n<table>\n");
         for (k, v) in &self.facts {
-            let _ = writeln!(
-                h,
-                "<tr><th>{}</th><td>{}</td></tr>",
-                escape(k),
-                escape(v)
-            );
+            let _ = writeln!(h, "<tr><th>{}</th><td>{}</td></tr>", escape(k), escape(v));
         }
         h.push_str("</table>\n");
         if !self.inputs.is_empty() {
@@ -246,7 +241,9 @@ impl Page {
     }
 
     fn region_section(&self, h: &mut String) {
-        h.push_str("<section id=\"regions\">\n<h2>Mean position error per region (Eq. 8, Fig. 10)</h2>\n");
+        h.push_str(
+            "<section id=\"regions\">\n<h2>Mean position error per region (Eq. 8, Fig. 10)</h2>\n",
+        );
         let _ = writeln!(h, "<p class=\"note\">{}</p>", escape(&self.points_note));
         let groups: Vec<BarGroup> = self
             .regions

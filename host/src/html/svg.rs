@@ -82,6 +82,8 @@ fn tick_label(v: f64, step: f64) -> String {
     } else {
         (-step.log10().floor()) as usize
     };
+    // Snap to zero so rounding noise never prints "-0".
+    let v = if v.abs() < step * 1e-6 { 0.0 } else { v };
     format!("{v:.decimals$}")
 }
 
@@ -98,8 +100,8 @@ pub struct BarGroup {
 /// `<g class="bar-group" data-group=…>`, each bar a `<g class="bar" data-series=…
 /// data-mean=… data-std-dev=… data-n=…>`.
 pub fn bar_chart(title: &str, series: &[&str], groups: &[BarGroup]) -> String {
-    let (width, height) = (680.0, 400.0);
-    let (left, right, top, bottom) = (60.0, 16.0, 40.0, 70.0);
+    let (width, height) = (600.0, 360.0);
+    let (left, right, top, bottom) = (60.0, 12.0, 40.0, 36.0);
     let plot_w = width - left - right;
     let plot_h = height - top - bottom;
     let max = groups
@@ -108,7 +110,8 @@ pub fn bar_chart(title: &str, series: &[&str], groups: &[BarGroup]) -> String {
         .map(|s| s.mean + s.std_dev)
         .fold(0.0, f64::max);
     let step = nice_step(max.max(1e-3), 5.0);
-    let y_max = (max / step).ceil().max(1.0) * step;
+    // Headroom above the tallest whisker for its value label.
+    let y_max = (max * 1.15 / step).ceil().max(1.0) * step;
     let y = |v: f64| top + plot_h * (1.0 - v / y_max);
     let mut s = String::new();
     let _ = write!(
@@ -164,9 +167,18 @@ pub fn bar_chart(title: &str, series: &[&str], groups: &[BarGroup]) -> String {
             let (ya, yb) = (y(st.mean + st.std_dev), y((st.mean - st.std_dev).max(0.0)));
             let cx = x + bar_w / 2.0;
             let label_y = ya.min(y0) - 5.0;
+            // A label wider than its bar is turned upright so neighbours do not overlap.
+            let label_pos = if bar_w < 36.0 {
+                format!(
+                    r#"text-anchor="start" transform="rotate(-90 {:.1} {:.1})" dx="0" dy="4""#,
+                    cx, label_y
+                )
+            } else {
+                r#"text-anchor="middle""#.to_string()
+            };
             let _ = write!(
                 s,
-                r##"<g class="bar" data-series="{series}" data-mean="{mean}" data-std-dev="{sd}" data-n="{n}"><title>{series}: {mean:.3} ± {sd:.3} mm (n = {n})</title><rect x="{x:.1}" y="{y0:.1}" width="{w:.1}" height="{h:.1}" fill="{c}"/><line x1="{cx:.1}" x2="{cx:.1}" y1="{ya:.1}" y2="{yb:.1}" stroke="#222" stroke-width="1.5"/><line x1="{l:.1}" x2="{r:.1}" y1="{ya:.1}" y2="{ya:.1}" stroke="#222" stroke-width="1.5"/><line x1="{l:.1}" x2="{r:.1}" y1="{yb:.1}" y2="{yb:.1}" stroke="#222" stroke-width="1.5"/><text x="{cx:.1}" y="{label_y:.1}" text-anchor="middle" class="value">{mean:.3}</text></g>"##,
+                r##"<g class="bar" data-series="{series}" data-mean="{mean}" data-std-dev="{sd}" data-n="{n}"><title>{series}: {mean:.3} ± {sd:.3} mm (n = {n})</title><rect x="{x:.1}" y="{y0:.1}" width="{w:.1}" height="{h:.1}" fill="{c}"/><line x1="{cx:.1}" x2="{cx:.1}" y1="{ya:.1}" y2="{yb:.1}" stroke="#222" stroke-width="1.5"/><line x1="{l:.1}" x2="{r:.1}" y1="{ya:.1}" y2="{ya:.1}" stroke="#222" stroke-width="1.5"/><line x1="{l:.1}" x2="{r:.1}" y1="{yb:.1}" y2="{yb:.1}" stroke="#222" stroke-width="1.5"/><text x="{cx:.1}" y="{label_y:.1}" {label_pos} class="value">{mean:.3}</text></g>"##,
                 series = escape(series.get(k).copied().unwrap_or("")),
                 mean = st.mean,
                 sd = st.std_dev,
@@ -176,6 +188,7 @@ pub fn bar_chart(title: &str, series: &[&str], groups: &[BarGroup]) -> String {
                 c = SERIES_COLOURS[k % SERIES_COLOURS.len()],
                 l = cx - bar_w / 5.0,
                 r = cx + bar_w / 5.0,
+                label_pos = label_pos,
             );
         }
         let _ = write!(
