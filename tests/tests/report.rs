@@ -338,7 +338,7 @@ fn bar_groups_carry_the_json_numbers() {
             );
         }
     }
-    // The Eq. 8 table beside the chart shows the same means, rounded to µm.
+    // The Eq. 8 table beside the chart shows the same Ē ± σ, rounded to µm.
     for r in regions {
         let name = r["name"].as_str().unwrap();
         let mut all = Vec::new();
@@ -351,7 +351,11 @@ fn bar_groups_carry_the_json_numbers() {
             .unwrap_or_else(|| panic!("no table row for {name}"));
         let text = row.all_text();
         for key in ["before", "after"] {
-            let mean = format!("{:.3} mm", r[key]["mean"].as_f64().unwrap());
+            let mean = format!(
+                "{:.3} ± {:.3} mm",
+                r[key]["mean"].as_f64().unwrap(),
+                r[key]["std_dev"].as_f64().unwrap()
+            );
             assert!(text.contains(&mean), "row {name} lacks {mean}: {text}");
         }
     }

@@ -111,7 +111,7 @@ body { font-family: system-ui, 'Segoe UI', Helvetica, Arial, sans-serif; margin:
   max-width: 1220px; color: #222; font-size: 15px; line-height: 1.4; }
 h1 { font-size: 24px; margin-bottom: 4px; }
 h2 { font-size: 19px; margin-top: 32px; border-bottom: 1px solid #ccc; padding-bottom: 4px; }
-table { border-collapse: collapse; margin: 8px 0; }
+table { border-collapse: collapse; margin: 8px 0; font-size: 14px; }
 th, td { border: 1px solid #ccc; padding: 3px 8px; text-align: left; }
 td.num, th.num { text-align: right; font-variant-numeric: tabular-nums; white-space: nowrap; }
 tr.flag td { background: #fff4e0; }
@@ -131,6 +131,15 @@ svg text.value { font-size: 11px; }
 /// `v` in mm with three decimals.
 fn mm(v: f64) -> String {
     format!("{v:.3} mm")
+}
+
+/// An observability index: scientific notation, or why it is zero.
+fn index(v: f64) -> String {
+    if v == 0.0 {
+        "0 (rank-deficient)".to_string()
+    } else {
+        format!("{v:.4e}")
+    }
 }
 
 /// `mean ± σ` in mm.
@@ -261,18 +270,16 @@ impl Page {
         ));
         let _ = write!(
             h,
-            "\n<table class=\"eq8\">\n<tr><th>region</th><th>points</th><th class=\"num\">{a} Ē</th><th class=\"num\">σ</th><th class=\"num\">{b} Ē</th><th class=\"num\">σ</th><th class=\"num\">max after</th></tr>\n",
+            "\n<table class=\"eq8\">\n<tr><th>region</th><th class=\"num\">points</th><th class=\"num\">{a}<br/>Ē ± σ</th><th class=\"num\">{b}<br/>Ē ± σ</th><th class=\"num\">max after</th></tr>\n",
             a = escape(&self.series[0]),
             b = escape(&self.series[1])
         );
         for r in &self.regions {
             let _ = writeln!(
                 h,
-                "<tr data-region=\"{n}\"><td title=\"{d}\">{n}</td><td class=\"num\">{p}</td><td class=\"num\">{}</td><td class=\"num\">{}</td><td class=\"num\">{}</td><td class=\"num\">{}</td><td class=\"num\">{}</td></tr>",
-                mm(r.before.mean),
-                mm(r.before.std_dev),
-                mm(r.after.mean),
-                mm(r.after.std_dev),
+                "<tr data-region=\"{n}\"><td title=\"{d}\">{n}</td><td class=\"num\">{p}</td><td class=\"num\">{}</td><td class=\"num\">{}</td><td class=\"num\">{}</td></tr>",
+                mean_sd(&r.before),
+                mean_sd(&r.after),
                 mm(r.after.max),
                 n = escape(&r.name),
                 d = escape(&r.detail),
@@ -493,16 +500,16 @@ impl Page {
             "<h2>Identifiability</h2>\n<table class=\"identifiability\">\n\
              <tr><th>rank</th><td class=\"num\">{r} of {n} parameters</td></tr>\n\
              <tr><th>condition number σmax/σmin</th><td class=\"num\">{cond}</td></tr>\n\
-             <tr><th>O1 = (∏σ)^(1/n)/√m</th><td class=\"num\">{o1:.4e}</td></tr>\n\
-             <tr><th>O2 = σmin/σmax</th><td class=\"num\">{o2:.4e}</td></tr>\n\
-             <tr><th>O3 = σmin</th><td class=\"num\">{o3:.4e}</td></tr>\n\
-             <tr><th>O4 = σmin²/σmax</th><td class=\"num\">{o4:.4e}</td></tr>\n</table>",
+             <tr><th>O1 = (∏σ)^(1/n)/√m</th><td class=\"num\">{o1}</td></tr>\n\
+             <tr><th>O2 = σmin/σmax</th><td class=\"num\">{o2}</td></tr>\n\
+             <tr><th>O3 = σmin</th><td class=\"num\">{o3}</td></tr>\n\
+             <tr><th>O4 = σmin²/σmax</th><td class=\"num\">{o4}</td></tr>\n</table>",
             r = id.rank,
             n = id.parameters,
-            o1 = id.o1,
-            o2 = id.o2,
-            o3 = id.o3,
-            o4 = id.o4,
+            o1 = index(id.o1),
+            o2 = index(id.o2),
+            o3 = index(id.o3),
+            o4 = index(id.o4),
         );
         if id.groups.is_empty() {
             h.push_str("<p>Every parameter can be told apart from the others.</p>\n");

@@ -100,8 +100,8 @@ pub struct BarGroup {
 /// `<g class="bar-group" data-group=…>`, each bar a `<g class="bar" data-series=…
 /// data-mean=… data-std-dev=… data-n=…>`.
 pub fn bar_chart(title: &str, series: &[&str], groups: &[BarGroup]) -> String {
-    let (width, height) = (600.0, 360.0);
-    let (left, right, top, bottom) = (60.0, 12.0, 40.0, 36.0);
+    let (width, height) = (540.0, 360.0);
+    let (left, right, top, bottom) = (56.0, 10.0, 40.0, 36.0);
     let plot_w = width - left - right;
     let plot_h = height - top - bottom;
     let max = groups
