@@ -246,12 +246,18 @@ fn identify_page(
             InputFile::read("measurements", &args.data)?,
         ],
         series: [
-            "before (nominal, base registered)".to_string(),
+            "before calibration".to_string(),
             "after calibration".to_string(),
         ],
-        points_note: "Errors on the points the parameters were fitted to (not held out), \
-                      per region of the measurement file."
-            .to_string(),
+        points_note: format!(
+            "Errors on the points the parameters were fitted to (not held out), per region of \
+             the measurement file. \u{201c}Before\u{201d} is the given model{}.",
+            if args.refit.as_deref().is_none_or(|w| w == "base") {
+                " with only its base placement fitted to all points"
+            } else {
+                " as it is"
+            }
+        ),
         regions,
         calibration: Some(summary),
         validation: Vec::new(),
