@@ -270,7 +270,7 @@ impl Page {
         ));
         let _ = write!(
             h,
-            "\n<table class=\"eq8\">\n<tr><th>region</th><th class=\"num\">points</th><th class=\"num\">{a}<br/>Ē ± σ</th><th class=\"num\">{b}<br/>Ē ± σ</th><th class=\"num\">max after</th></tr>\n",
+            "\n<table class=\"eq8\">\n<tr><th>region</th><th class=\"num\">points</th><th class=\"num\">{a}<br/>Ē ± σ</th><th class=\"num\">{b}<br/>Ē ± σ</th><th class=\"num\">{b}<br/>max</th></tr>\n",
             a = escape(&self.series[0]),
             b = escape(&self.series[1])
         );

@@ -10,6 +10,9 @@ use crate::identify::ErrorStats;
 /// Colours of the series (before, after, third), colour-blind safe (ColorBrewer Dark2).
 pub const SERIES_COLOURS: [&str; 3] = ["#d95f02", "#1b9e77", "#7570b3"];
 
+/// Estimated width of one character of a group label (px, 13 px sans-serif).
+const LABEL_CHAR_WIDTH: f64 = 7.2;
+
 /// Colours of regions in the vector views.
 const REGION_COLOURS: [&str; 8] = [
     "#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b", "#e377c2", "#17becf",
@@ -100,9 +103,22 @@ pub struct BarGroup {
 /// `<g class="bar-group" data-group=…>`, each bar a `<g class="bar" data-series=…
 /// data-mean=… data-std-dev=… data-n=…>`.
 pub fn bar_chart(title: &str, series: &[&str], groups: &[BarGroup]) -> String {
-    let (width, height) = (540.0, 360.0);
-    let (left, right, top, bottom) = (56.0, 10.0, 40.0, 36.0);
+    let (width, mut height) = (540.0, 360.0);
+    let (left, right, top, mut bottom) = (56.0, 10.0, 40.0, 36.0);
     let plot_w = width - left - right;
+    // Group names wider than their slot are slanted; the chart grows to hold them.
+    let group_w = plot_w / groups.len().max(1) as f64;
+    let longest = groups
+        .iter()
+        .map(|g| g.name.chars().count())
+        .max()
+        .unwrap_or(0) as f64;
+    let slant = longest * LABEL_CHAR_WIDTH > group_w - 4.0;
+    if slant {
+        let extra = longest * LABEL_CHAR_WIDTH * 0.5;
+        height += extra;
+        bottom += extra;
+    }
     let plot_h = height - top - bottom;
     let max = groups
         .iter()
@@ -150,7 +166,6 @@ pub fn bar_chart(title: &str, series: &[&str], groups: &[BarGroup]) -> String {
         );
         lx += 30.0 + 7.5 * name.chars().count() as f64;
     }
-    let group_w = plot_w / groups.len().max(1) as f64;
     let bar_w = (group_w * 0.8 / series.len().max(1) as f64).min(60.0);
     for (gi, g) in groups.iter().enumerate() {
         let gx = left + group_w * gi as f64;
@@ -191,11 +206,15 @@ pub fn bar_chart(title: &str, series: &[&str], groups: &[BarGroup]) -> String {
                 label_pos = label_pos,
             );
         }
+        let (x, ty) = (gx + group_w / 2.0, top + plot_h + 18.0);
+        let place = if slant {
+            format!(r#"text-anchor="end" transform="rotate(-30 {x:.1} {ty:.1})""#)
+        } else {
+            r#"text-anchor="middle""#.to_string()
+        };
         let _ = write!(
             s,
-            r#"<text x="{x:.1}" y="{ty}" text-anchor="middle" class="group">{name}</text></g>"#,
-            x = gx + group_w / 2.0,
-            ty = top + plot_h + 20.0,
+            r#"<text x="{x:.1}" y="{ty:.1}" {place} class="group">{name}</text></g>"#,
             name = escape(&g.name)
         );
     }
