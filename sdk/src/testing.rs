@@ -5,7 +5,7 @@
 //! points, `#[sabi_trait]` objects and adapters the host uses. A component that works here works
 //! through a dynamic library, apart from what only dlopen can break (symbols, ABI checks).
 //!
-//! ```ignore
+//! ```text
 //! robcal_sdk::export_plugin! {
 //!     device "sim-tracker": "Simulated tracker" => SimTracker::from_settings,
 //! }

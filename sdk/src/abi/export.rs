@@ -123,7 +123,7 @@ pub extern "C" fn root_module_loader<P: ExportedPlugin>() -> RootModuleResult {
 
 /// Exports a plugin library: its name and its component constructors.
 ///
-/// ```ignore
+/// ```text
 /// robcal_sdk::export_plugin! {
 ///     name: "vendor-tracker",   // optional; default: the crate name
 ///     device "sim-tracker": "Simulated laser tracker with a fixed offset"
