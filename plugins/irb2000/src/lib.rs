@@ -1,13 +1,12 @@
-//! ABB IRB2000 robot model (Table 1) and its ARAP/ADLP10 controller link
+//! ABB IRB2000 plugin: the robot model of Table 1 and its ARAP/ADLP10 controller link
 //!
-//! - [`model`]: the Table 1 kinematic model, served as a robot-model component.
-//! - [`adlp10`]: the ADLP10 link layer as a profile (a RECONSTRUCTION after 3964R).
-//! - [`arap`]: the ARAP application layer as a profile, its codec, the computer-side
-//!   [`arap::ArapController`] and the controller-side [`arap::ArapServer`].
+//! - [`model`]: the Table 1 kinematic model, served as the robot model `irb2000`.
+//! - The controller `irb2000-arap` is [`robcal_irb2000_link::arap::ArapController`]; the link
+//!   code lives in `robcal-irb2000-link` (protocol notes: `plugins/irb2000/PROTOCOL.md`).
 
-pub mod adlp10;
-pub mod arap;
 pub mod model;
+
+pub use robcal_irb2000_link::{adlp10, arap};
 
 robcal_sdk::export_plugin! {
     name: "irb2000",

@@ -14,7 +14,7 @@
 //! - [`synthetic`], [`joint_sets`] and [`registration`]: measurement rows without a cell, joint
 //!   sets (random, cubes by IK) and the rigid best fit of point sets, for tests and benchmarks.
 //!
-//! With the `serial` feature, the `serial` module makes the controller and the arm the backends of the
+//! The [`serial`] module makes the controller and the arm the backends of the
 //! ARAP and ROMER simulators, to drive the real serial client plugins over pseudo-terminals.
 //!
 //! The controller creates a named simulated [`Cell`]; devices attach to it by that name (see
@@ -30,7 +30,6 @@ mod frames;
 pub mod joint_sets;
 pub mod registration;
 pub mod robot;
-#[cfg(feature = "serial")]
 pub mod serial;
 pub mod settings;
 pub mod synthetic;

@@ -1,13 +1,11 @@
 //! The virtual cell behind the serial simulators: [`VirtualController`] as the backend of an
-//! IRB2000 [`ArapServer`](robcal_irb2000::arap::ArapServer) and [`VirtualArm`] as the backend
-//! of a [`RomerServer`](robcal_romer::RomerServer), so the real ARAP/ROMER client plugins can
+//! IRB2000 [`ArapServer`](robcal_irb2000_link::arap::ArapServer) and [`VirtualArm`] as the backend
+//! of a [`RomerServer`](robcal_romer_link::RomerServer), so the real ARAP/ROMER client plugins can
 //! be driven over pseudo-terminals against the simulated cell.
-//!
-//! Only with the `serial` feature (see this crate's Cargo.toml for why it is off by default).
 
 use nalgebra::Isometry3;
-use robcal_irb2000::arap::{ControllerBackend, ErrorCode, StatusReport, error_codes};
-use robcal_romer::RomerBackend;
+use robcal_irb2000_link::arap::{ControllerBackend, ErrorCode, StatusReport, error_codes};
+use robcal_romer_link::RomerBackend;
 use robcal_sdk::{Measurement, MeasurementDevice, Result, RobotController};
 
 use crate::arm::VirtualArm;
@@ -97,16 +95,16 @@ impl std::fmt::Debug for PtySimulators {
 impl PtySimulators {
     /// Creates the cell from `controller` (virtual controller settings TOML), attaches an arm
     /// from `arm` (virtual arm settings TOML; its `cell` defaults to the controller's), and
-    /// starts the servers with `arap_server` ([`robcal_irb2000::arap::ArapServerSettings`]
-    /// TOML) and `romer_server` ([`robcal_romer::RomerServerSettings`] TOML).
+    /// starts the servers with `arap_server` ([`robcal_irb2000_link::arap::ArapServerSettings`]
+    /// TOML) and `romer_server` ([`robcal_romer_link::RomerServerSettings`] TOML).
     pub fn start(
         controller: &str,
         arm: &str,
         arap_server: &str,
         romer_server: &str,
     ) -> Result<PtySimulators> {
-        use robcal_irb2000::arap::{ArapServer, ArapServerSettings};
-        use robcal_romer::{RomerServer, RomerServerSettings};
+        use robcal_irb2000_link::arap::{ArapServer, ArapServerSettings};
+        use robcal_romer_link::{RomerServer, RomerServerSettings};
         use robcal_sdk::Error;
         use robcal_serial_link::SerialStream;
 

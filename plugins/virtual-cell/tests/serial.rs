@@ -1,8 +1,8 @@
 //! The real ARAP and ROMER client plugins against the virtual cell, over pseudo-terminals.
 //! Needs the `serial` feature: `cargo test -p robcal-virtual-cell --features serial`.
 
-use robcal_irb2000::arap::ArapController;
-use robcal_romer::RomerArm;
+use robcal_irb2000_link::arap::ArapController;
+use robcal_romer_link::RomerArm;
 use robcal_sdk::{MeasurementDevice, RobotController};
 use robcal_virtual_cell::serial::PtySimulators;
 use robcal_virtual_cell::{ArmSettings, CellHandle, VirtualArm};

@@ -6,7 +6,7 @@ use std::sync::{Arc, Mutex};
 use std::thread;
 
 use nalgebra::{Isometry3, Translation3, UnitQuaternion};
-use robcal_irb2000::arap::{
+use robcal_irb2000_link::arap::{
     ArapServer, ArapServerSettings, ControllerBackend, ErrorCode, ServeSummary, StatusReport,
     error_codes,
 };

@@ -17,7 +17,7 @@
 //! use std::sync::Arc;
 //!
 //! use nalgebra::Isometry3;
-//! use robcal_irb2000::arap::*;
+//! use robcal_irb2000_link::arap::*;
 //! use robcal_sdk::RobotController;
 //! use robcal_serial_link::SerialStream;
 //!

@@ -6,7 +6,7 @@ use std::thread;
 use std::time::{Duration, Instant};
 
 use nalgebra::{Point3, UnitQuaternion};
-use robcal_romer::{
+use robcal_romer_link::{
     RomerArm, RomerArmSettings, RomerBackend, RomerServeSummary, RomerServer, RomerServerSettings,
 };
 use robcal_sdk::{Error, Measurement, MeasurementDevice};

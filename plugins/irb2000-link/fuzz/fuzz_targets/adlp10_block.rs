@@ -3,7 +3,7 @@
 #![no_main]
 
 use libfuzzer_sys::fuzz_target;
-use robcal_irb2000::adlp10::{
+use robcal_irb2000_link::adlp10::{
     Adlp10Profile, BlockCheck, BlockReader, ReadStep, decode_block, encode_block,
 };
 

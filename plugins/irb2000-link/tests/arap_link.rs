@@ -6,7 +6,7 @@ use std::time::{Duration, Instant};
 
 use common::{FAST_LINK, LINK, Sim, client_settings, fake_tcp};
 use nalgebra::{Isometry3, Translation3, UnitQuaternion};
-use robcal_irb2000::arap::{ArapController, ArapControllerSettings};
+use robcal_irb2000_link::arap::{ArapController, ArapControllerSettings};
 use robcal_sdk::{Error, RobotController};
 use robcal_serial_link::{FaultSettings, FaultyStream, PortSettings, SerialStream};
 

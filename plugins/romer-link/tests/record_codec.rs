@@ -2,7 +2,7 @@
 
 use nalgebra::Point3;
 use proptest::prelude::*;
-use robcal_romer::{
+use robcal_romer_link::{
     AngleUnit, Checksum, Field, LengthUnit, RecordCodec, RecordFormat, RomerRecord,
 };
 

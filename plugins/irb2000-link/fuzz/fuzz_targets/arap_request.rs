@@ -2,7 +2,7 @@
 #![no_main]
 
 use libfuzzer_sys::fuzz_target;
-use robcal_irb2000::arap::{ArapCodec, ArapProfile, ByteOrder};
+use robcal_irb2000_link::arap::{ArapCodec, ArapProfile, ByteOrder};
 
 fuzz_target!(|data: &[u8]| {
     for byte_order in [ByteOrder::Big, ByteOrder::Little] {

@@ -3,7 +3,7 @@
 #![no_main]
 
 use libfuzzer_sys::fuzz_target;
-use robcal_romer::{Checksum, RecordCodec, RecordFormat};
+use robcal_romer_link::{Checksum, RecordCodec, RecordFormat};
 
 fuzz_target!(|data: &[u8]| {
     for checksum in [Checksum::None, Checksum::Xor, Checksum::Crc16] {

@@ -2,7 +2,7 @@
 
 use nalgebra::{Isometry3, Translation3, UnitQuaternion};
 use proptest::prelude::*;
-use robcal_irb2000::arap::{
+use robcal_irb2000_link::arap::{
     ArapCodec, ArapProfile, ByteOrder, MessageKind, NumberFormat, Reply, ReplyBody, Request,
     StatusReport,
 };

@@ -3,7 +3,7 @@
 use std::thread;
 use std::time::Duration;
 
-use robcal_irb2000::adlp10::{Adlp10Link, Adlp10Profile, BlockCheck, LinkError, Role};
+use robcal_irb2000_link::adlp10::{Adlp10Link, Adlp10Profile, BlockCheck, LinkError, Role};
 use robcal_serial_link::{ByteStream, FaultSettings, FaultyStream, PortSettings, SerialStream};
 
 fn fast_profile() -> Adlp10Profile {

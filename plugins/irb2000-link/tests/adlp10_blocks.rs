@@ -3,7 +3,7 @@
 use proptest::prelude::*;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use robcal_irb2000::adlp10::{
+use robcal_irb2000_link::adlp10::{
     Adlp10Profile, BlockCheck, BlockReader, ReadStep, decode_block, encode_block,
 };
 
