@@ -33,6 +33,8 @@ pub struct Job {
     pub volumes: Vec<Volume>,
     /// The validation step: compensated targets sent to the robot and measured.
     pub validation: Option<ValidationSection>,
+    /// Serial simulators started before the controller and device (`crate::simulator`).
+    pub simulator: Option<crate::simulator::SimulatorSection>,
     /// Where the job file was read from (not part of the file).
     #[serde(skip)]
     pub path: PathBuf,

@@ -13,4 +13,6 @@ pub mod plugins;
 pub mod report;
 pub mod robot_file;
 pub mod run;
+pub mod serial_trace;
+pub mod simulator;
 pub mod units;

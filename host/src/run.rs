@@ -18,6 +18,8 @@ use crate::journal::{Journal, JournalEntry, JournalHeader, now};
 use crate::measurements::{MeasuredPoint, MeasurementSet};
 use crate::plan::{Plan, Role, make_plan};
 use crate::report::{CalibrationSummary, JobInfo, RegionResult, Report, ValidationResult};
+use crate::serial_trace::{trace_files, with_trace};
+use crate::simulator::Simulators;
 use crate::units::{joints_from_file, joints_to_file};
 
 /// How to run a job.
@@ -29,6 +31,8 @@ pub struct RunOptions {
     pub progress: bool,
     /// Output folder instead of the job's.
     pub output: Option<PathBuf>,
+    /// Record the serial sessions' raw bytes here (`crate::serial_trace`).
+    pub trace_serial: Option<PathBuf>,
 }
 
 /// What a run produced.
@@ -221,12 +225,26 @@ pub fn run_job(
     } else {
         Journal::create(&journal_path, &header)?
     };
+    // Serial simulators first: their pseudo-terminal paths go into the link settings.
+    let simulators = Simulators::start(job.simulator.as_ref(), components, &ctx)?;
+    let controller_settings = simulators.substitute(&job.controller.settings, "[controller]")?;
+    let device_settings = simulators.substitute(&job.device.settings, "[device]")?;
+    let (controller_trace, device_trace) = match &options.trace_serial {
+        Some(file) => trace_files(file, &controller_settings, &device_settings)?,
+        None => (None, None),
+    };
+    let controller_settings = with_trace(controller_settings, controller_trace.as_deref());
+    let device_settings = with_trace(device_settings, device_trace.as_deref());
     let controller = components.controller(
         &job.controller.plugin,
-        &job.controller.settings_text(),
+        &toml::to_string(&controller_settings)?,
         &ctx,
     )?;
-    let device = components.device(&job.device.plugin, &job.device.settings_text(), &ctx)?;
+    let device = components.device(
+        &job.device.plugin,
+        &toml::to_string(&device_settings)?,
+        &ctx,
+    )?;
     let mut cell = Cell {
         controller,
         device,

@@ -21,6 +21,10 @@ pub struct RunArgs {
     /// No progress bar.
     #[arg(long)]
     pub quiet: bool,
+    /// Record the raw bytes of the serial sessions: the controller's to FILE, the device's
+    /// to FILE with `.device` before the extension.
+    #[arg(long, value_name = "FILE")]
+    pub trace_serial: Option<PathBuf>,
 }
 
 /// Runs `robcal run`.
@@ -33,6 +37,7 @@ pub fn run(
         resume: args.resume,
         progress: !args.quiet && std::io::IsTerminal::is_terminal(&std::io::stderr()),
         output: args.output.clone(),
+        trace_serial: args.trace_serial.clone(),
     };
     let outcome = run_job(job, components, &options)?;
     println!("{}", job.job.name);

@@ -8,14 +8,17 @@
 //!   on a real `serialport::TTYPort` (a device, or one end of `TTYPort::pair()` in tests).
 //! - [`trace`]: [`TraceStream`], a wrapper that records every byte of a session to a file.
 //! - [`fault`]: seeded fault injection for simulators (corrupted bytes, dropped frames, late
-//!   answers, silence, disconnection).
+//!   answers, silence, disconnection) on what an end sends; [`receive_fault`]: corrupted bytes
+//!   and dropped frames on what it receives (the far end's direction).
 
 pub mod fault;
+pub mod receive_fault;
 pub mod settings;
 pub mod stream;
 pub mod trace;
 
 pub use fault::{FaultSettings, FaultyStream, RequestFate, RequestFaults};
+pub use receive_fault::ReceiveFaultStream;
 pub use settings::{FlowControl, Parity, PortSettings};
 pub use stream::{ByteStream, SerialStream};
 pub use trace::TraceStream;
