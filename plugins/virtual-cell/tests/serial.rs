@@ -1,5 +1,5 @@
 //! The real ARAP and ROMER client plugins against the virtual cell, over pseudo-terminals.
-//! Needs the `serial` feature: `cargo test -p robcal-virtual-cell --features serial`.
+//! (The serial simulators are always built; `cargo test -p robcal-virtual-cell --test serial`.)
 
 use robcal_irb2000_link::arap::ArapController;
 use robcal_romer_link::RomerArm;
