@@ -11,10 +11,15 @@ fn plugins_lists_the_serial_link_components() {
         .output()
         .unwrap();
     let text = String::from_utf8_lossy(&out.stdout);
-    assert!(out.status.success(), "{text}{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{text}{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     for component in ["irb2000-arap", "romer", "virtual-controller", "virtual-arm"] {
         assert!(
-            text.lines().any(|l| l.split_whitespace().nth(1) == Some(component)),
+            text.lines()
+                .any(|l| l.split_whitespace().nth(1) == Some(component)),
             "`robcal plugins` does not list `{component}`:\n{text}"
         );
     }
