@@ -35,6 +35,8 @@ pub struct Job {
     pub validation: Option<ValidationSection>,
     /// Identify the controller's own model from the TCP it reports, before the calibration.
     pub controller_model: Option<ControllerModelSection>,
+    /// Serial simulators started before the controller and device (`crate::simulator`).
+    pub simulator: Option<crate::simulator::SimulatorSection>,
     /// Where the job file was read from (not part of the file).
     #[serde(skip)]
     pub path: PathBuf,

@@ -14,7 +14,7 @@
 //! - [`synthetic`] and [`joint_sets`]: measurement rows without a cell, joint
 //!   sets (random, cubes by IK), for tests and benchmarks.
 //!
-//! With the `serial` feature, the `serial` module makes the controller and the arm the backends of the
+//! The [`serial`] module makes the controller and the arm the backends of the
 //! ARAP and ROMER simulators, to drive the real serial client plugins over pseudo-terminals.
 //!
 //! The controller creates a named simulated [`Cell`]; devices attach to it by that name (see
@@ -29,7 +29,6 @@ pub mod controller;
 mod frames;
 pub mod joint_sets;
 pub mod robot;
-#[cfg(feature = "serial")]
 pub mod serial;
 pub mod settings;
 pub mod synthetic;
