@@ -134,7 +134,10 @@ fn same_seed_gives_identical_outputs_and_resume_repeats_nothing() {
         );
         assert!(x == y, "{f} differs between two runs with the same seed");
     }
-    assert!(without_date(ra) == without_date(rb), "report.json differs between two runs with the same seed");
+    assert!(
+        without_date(ra) == without_date(rb),
+        "report.json differs between two runs with the same seed"
+    );
     let journal = std::fs::read(a.path().join("journal.jsonl")).unwrap();
     let o = robcal(&[
         "run",

@@ -8,7 +8,7 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
 use std::time::{Duration, Instant};
 
-use robcal_tests::{repo_root, robcal_bin};
+use robcal_tests::{robcal_bin, workspace_root};
 
 fn read_job(name: &str) -> toml::Table {
     let path = workspace_root().join("configs/jobs").join(name);
