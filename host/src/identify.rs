@@ -157,20 +157,12 @@ fn base_is_free(chain: &Chain) -> bool {
     let Some(base) = chain.links.first() else {
         return false;
     };
-    let kinds = [
-        StepKind::Tx,
-        StepKind::Ty,
-        StepKind::Tz,
-        StepKind::Rx,
-        StepKind::Ry,
-        StepKind::Rz,
-    ];
     base.joint.is_none()
         && base.steps.len() == 6
         && base
             .steps
             .iter()
-            .zip(kinds)
+            .zip(StepKind::ALL)
             .all(|(s, k)| s.kind == k && s.identify)
 }
 

@@ -104,3 +104,20 @@ pub fn registry() -> robcal::plugins::PluginRegistry {
     robcal::plugins::PluginRegistry::discover(&[plugin_dir()])
         .expect("the workspace's plugin folder exists")
 }
+
+/// Position-only observations of `scenario`'s synthetic measurements at joints `q`.
+pub fn observations(
+    scenario: &robcal_virtual_cell::synthetic::Scenario,
+    q: &[Vec<f64>],
+) -> Vec<robcal::identify::Observation> {
+    scenario
+        .generate(q)
+        .expect("synthetic rows for valid joints")
+        .into_iter()
+        .map(|r| robcal::identify::Observation {
+            joints: r.q,
+            position: r.measured,
+            orientation: None,
+        })
+        .collect()
+}

@@ -7,6 +7,7 @@ use robcal::identify::{Calibration, CalibrationOptions, Observation, calibrate, 
 use robcal_sdk::Solver;
 use robcal_sdk::kinematics::rotation_from_fixed_xyz;
 use robcal_sdk::model::RobotModelFile;
+use robcal_tests::observations;
 use robcal_virtual_cell::robot::ErrorSigma;
 use robcal_virtual_cell::synthetic::{CubeLayout, Scenario, cube_points, joints_for_points};
 
@@ -49,19 +50,6 @@ fn joints(model: &RobotModelFile, points: &[Point3<f64>], tilt: f64, seed: u64) 
         out.push(q.clone());
     }
     out
-}
-
-fn observations(scenario: &Scenario, q: &[Vec<f64>]) -> Vec<Observation> {
-    scenario
-        .generate(q)
-        .unwrap()
-        .into_iter()
-        .map(|r| Observation {
-            joints: r.q,
-            position: r.measured,
-            orientation: None,
-        })
-        .collect()
 }
 
 fn random_points_in_cube(center: Point3<f64>, side: f64, n: usize, seed: u64) -> Vec<Point3<f64>> {

@@ -7,6 +7,7 @@ use robcal::cmd::identify::refit_parameters;
 use robcal::identify::{CalibrationOptions, Observation, calibrate, position_errors};
 use robcal_sdk::RobotController;
 use robcal_sdk::model::RobotModelFile;
+use robcal_tests::observations;
 use robcal_virtual_cell::robot::ErrorSigma;
 use robcal_virtual_cell::synthetic::{Scenario, random_joints};
 
@@ -90,19 +91,6 @@ fn controller_model_recovers_table2_and_calls_noise_noise() {
     }
 }
 
-fn obs(scenario: &Scenario, q: &[Vec<f64>]) -> Vec<Observation> {
-    scenario
-        .generate(q)
-        .unwrap()
-        .into_iter()
-        .map(|r| Observation {
-            joints: r.q,
-            position: r.measured,
-            orientation: None,
-        })
-        .collect()
-}
-
 fn mean(v: &[f64]) -> f64 {
     v.iter().sum::<f64>() / v.len() as f64
 }
@@ -128,7 +116,7 @@ fn base_only_and_tool_only_recalibration() {
     let mut solver = lm();
     let full = calibrate(
         &model,
-        &obs(&truth, cal_q),
+        &observations(&truth, cal_q),
         solver.as_mut(),
         &CalibrationOptions::default(),
     )
@@ -138,7 +126,7 @@ fn base_only_and_tool_only_recalibration() {
     let accuracy = mean(&position_errors(
         calibrated.chain(),
         &zeros,
-        &obs(&truth, held_q),
+        &observations(&truth, held_q),
     ));
     println!("calibrated accuracy {accuracy:.4} mm");
 
@@ -155,7 +143,7 @@ fn base_only_and_tool_only_recalibration() {
     let base_only = calibrated.with_identified(&names).unwrap();
     let refit = calibrate(
         &base_only,
-        &obs(&after_move, &new_q[..10]),
+        &observations(&after_move, &new_q[..10]),
         solver.as_mut(),
         &CalibrationOptions::default(),
     )
@@ -165,7 +153,7 @@ fn base_only_and_tool_only_recalibration() {
     let restored_accuracy = mean(&position_errors(
         restored.chain(),
         &zeros6,
-        &obs(&after_move, held_q),
+        &observations(&after_move, held_q),
     ));
     println!("after the move, base refitted from 10 poses: {restored_accuracy:.4} mm");
     assert!(
@@ -191,7 +179,7 @@ fn base_only_and_tool_only_recalibration() {
     };
     let refit = calibrate(
         &tool_only,
-        &obs(&new_tool, &new_q[10..16]),
+        &observations(&new_tool, &new_q[10..16]),
         solver.as_mut(),
         &options,
     )

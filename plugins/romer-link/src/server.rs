@@ -5,9 +5,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 use robcal_sdk::{Error, Measurement, Result};
-use robcal_serial_link::{
-    ByteStream, FaultSettings, FaultyStream, RequestFate, RequestFaults, TraceStream,
-};
+use robcal_serial_link::{ByteStream, FaultSettings, RequestFate, RequestFaults, simulator_stream};
 use serde::Deserialize;
 
 use crate::format::{RecordFormat, Trigger};
@@ -116,16 +114,12 @@ impl<B: RomerBackend> RomerServer<B> {
         settings: &RomerServerSettings,
         backend: B,
     ) -> Result<Self> {
-        let mut stream: Box<dyn ByteStream> = Box::new(stream);
-        if let Some(path) = &settings.trace_file {
-            stream = Box::new(
-                TraceStream::to_file(stream, path)
-                    .map_err(|e| Error::Config(format!("trace_file: {e}")))?,
-            );
-        }
-        if !settings.faults.is_none() {
-            stream = Box::new(FaultyStream::new(stream, &settings.faults));
-        }
+        let stream = simulator_stream(
+            Box::new(stream),
+            settings.trace_file.as_deref(),
+            &settings.faults,
+        )
+        .map_err(|e| Error::Config(format!("trace_file: {e}")))?;
         Ok(RomerServer {
             stream: Some(stream),
             codec: RecordCodec::new(settings.format.clone()),

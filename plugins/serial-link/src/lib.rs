@@ -25,3 +25,20 @@ pub use trace::TraceStream;
 
 /// The POSIX serial port type, re-exported so users need not depend on `serialport`.
 pub use serialport::TTYPort;
+
+/// A simulator's side of a link: `stream`, recorded to `trace_file` when given, with the
+/// send-side `faults` injected when any are set.
+pub fn simulator_stream(
+    stream: Box<dyn ByteStream>,
+    trace_file: Option<&std::path::Path>,
+    faults: &FaultSettings,
+) -> std::io::Result<Box<dyn ByteStream>> {
+    let mut stream = stream;
+    if let Some(path) = trace_file {
+        stream = Box::new(TraceStream::to_file(stream, path)?);
+    }
+    if !faults.is_none() {
+        stream = Box::new(FaultyStream::new(stream, faults));
+    }
+    Ok(stream)
+}

@@ -9,9 +9,7 @@ use std::time::Duration;
 
 use nalgebra::Isometry3;
 use robcal_sdk::{Error, Result};
-use robcal_serial_link::{
-    ByteStream, FaultSettings, FaultyStream, RequestFate, RequestFaults, TraceStream,
-};
+use robcal_serial_link::{ByteStream, FaultSettings, RequestFate, RequestFaults, simulator_stream};
 use serde::Deserialize;
 
 use super::message::{ArapCodec, ArapError, Reply, ReplyBody, Request, StatusReport};
@@ -114,16 +112,12 @@ impl<B: ControllerBackend> ArapServer<B> {
         settings: &ArapServerSettings,
         backend: B,
     ) -> Result<Self> {
-        let mut stream: Box<dyn ByteStream> = Box::new(stream);
-        if let Some(path) = &settings.trace_file {
-            stream = Box::new(
-                TraceStream::to_file(stream, path)
-                    .map_err(|e| Error::Config(format!("trace_file: {e}")))?,
-            );
-        }
-        if !settings.faults.is_none() {
-            stream = Box::new(FaultyStream::new(stream, &settings.faults));
-        }
+        let stream = simulator_stream(
+            Box::new(stream),
+            settings.trace_file.as_deref(),
+            &settings.faults,
+        )
+        .map_err(|e| Error::Config(format!("trace_file: {e}")))?;
         Ok(ArapServer {
             link: Some(Adlp10Link::new(
                 stream,
