@@ -314,3 +314,51 @@ fn clarabel_matches_lm_and_respects_bounds() {
     );
     let _ = chain;
 }
+
+/// Bounds written in the robot TOML (`bounds = { l = [lo, hi] }`, mm) reach the bounded solver
+/// through the identification problem.
+#[test]
+fn bounds_in_the_robot_file_bind_in_the_clarabel_solver() {
+    let text =
+        std::fs::read_to_string(robcal_tests::workspace_root().join("configs/robots/irb2000.toml"))
+            .unwrap();
+    let bounded_text = text.replacen(
+        "l = 710.0\nalpha = 0.0\nbeta = 0.0\nidentify = [\"theta\", \"l\", \"alpha\", \"beta\"]",
+        "l = 710.0\nalpha = 0.0\nbeta = 0.0\nidentify = [\"theta\", \"l\", \"alpha\", \"beta\"]\nbounds = { l = [-0.05, 0.05] }",
+        1,
+    );
+    assert_ne!(
+        bounded_text, text,
+        "link 2 of irb2000.toml no longer reads as expected"
+    );
+    let bounded = RobotModelFile::from_toml(&bounded_text, "bounded irb2000").unwrap();
+    let model = irb2000();
+    let grid = cube_points(&CENTER, 600.0, CubeLayout::Grid27);
+    let q = joints(&model, &grid, 15f64.to_radians(), 1);
+    let sigma = ErrorSigma {
+        length: 0.5,
+        angle: 0.25f64.to_radians(),
+    };
+    let mut scenario = Scenario::with_random_errors(model.chain().clone(), sigma, 4, far_base());
+    scenario.noise_sigma = 0.05;
+    let obs = observations(&scenario, &q);
+    let mut cl = solver("clarabel", "");
+    let free = calibrate_with(&model, &obs, cl.as_mut());
+    let i = free
+        .parameters
+        .iter()
+        .position(|p| p.name == "2.Tx")
+        .unwrap();
+    assert!(
+        free.parameters[i].delta.abs() > 0.1,
+        "the free optimum must violate the bound"
+    );
+    let c = calibrate_with(&bounded, &obs, cl.as_mut());
+    let p = &c.parameters[i];
+    assert!(
+        (p.delta.abs() - 0.05).abs() < 1e-6 && p.at_bound,
+        "2.Tx = {} at_bound {}",
+        p.delta,
+        p.at_bound
+    );
+}
