@@ -64,36 +64,36 @@ pub struct ComponentInfo {
     pub kind: String,
     /// The component's name.
     pub name: String,
+    /// The plugin library it comes from (name, version, SDK version), when known.
+    pub library: Option<crate::components::Provenance>,
 }
 
 impl JobInfo {
-    /// Describes `job` run with `model`.
-    pub fn new(job: &Job, model: &RobotModelFile) -> anyhow::Result<Self> {
+    /// Describes `job` run with `model`, its components' libraries taken from `components`.
+    pub fn new(
+        job: &Job,
+        model: &RobotModelFile,
+        components: &dyn crate::components::ComponentSource,
+    ) -> anyhow::Result<Self> {
+        use robcal_sdk::ComponentKind as K;
         let bytes = std::fs::read(&job.path).unwrap_or_default();
-        let mut components = vec![
-            ComponentInfo {
-                kind: "robot-model".into(),
-                name: job.robot.plugin.clone(),
-            },
-            ComponentInfo {
-                kind: "controller".into(),
-                name: job.controller.plugin.clone(),
-            },
-            ComponentInfo {
-                kind: "device".into(),
-                name: job.device.plugin.clone(),
-            },
-            ComponentInfo {
-                kind: "solver".into(),
-                name: job.solver.plugin.clone(),
-            },
+        let mut parts = vec![
+            (K::RobotModel, &job.robot.plugin),
+            (K::RobotController, &job.controller.plugin),
+            (K::MeasurementDevice, &job.device.plugin),
+            (K::Solver, &job.solver.plugin),
         ];
         if let Some(c) = &job.compensator {
-            components.push(ComponentInfo {
-                kind: "compensator".into(),
-                name: c.plugin.clone(),
-            });
+            parts.push((K::Compensator, &c.plugin));
         }
+        let components = parts
+            .into_iter()
+            .map(|(kind, name)| ComponentInfo {
+                kind: kind.as_str().to_string(),
+                name: name.clone(),
+                library: components.provenance(kind, name),
+            })
+            .collect();
         Ok(JobInfo {
             name: job.job.name.clone(),
             file: job.path.display().to_string(),

@@ -439,7 +439,7 @@ pub fn run_job(
     }
 
     let report = Report {
-        job: JobInfo::new(job, &model)?,
+        job: JobInfo::new(job, &model, components)?,
         regions,
         calibration: CalibrationSummary::from(&overall),
         validation,

@@ -58,6 +58,10 @@ fn mean(v: &Value) -> f64 {
 fn default_job_reproduces_the_papers_headline() {
     let dir = tempfile::tempdir().unwrap();
     let report = run_default(dir.path());
+    for c in report["job"]["components"].as_array().unwrap() {
+        let version = c["library"]["version"].as_str();
+        assert!(version.is_some_and(|v| !v.is_empty()), "no library version for {c}");
+    }
     let regions = report["regions"].as_array().unwrap();
     assert_eq!(regions.len(), 5);
     for r in regions {

@@ -156,7 +156,14 @@ impl Page {
             ("robot".to_string(), job.robot.clone()),
         ];
         for c in &job.components {
-            facts.push((c.kind.clone(), c.name.clone()));
+            let value = match &c.library {
+                Some(l) => format!(
+                    "{} (library {} {}, built against robcal-sdk {})",
+                    c.name, l.library, l.version, l.sdk_version
+                ),
+                None => c.name.clone(),
+            };
+            facts.push((c.kind.clone(), value));
         }
         facts.push(("seed".to_string(), job.seed.to_string()));
         facts.push(("date".to_string(), job.date.clone()));
