@@ -60,7 +60,10 @@ fn default_job_reproduces_the_papers_headline() {
     let report = run_default(dir.path());
     for c in report["job"]["components"].as_array().unwrap() {
         let version = c["library"]["version"].as_str();
-        assert!(version.is_some_and(|v| !v.is_empty()), "no library version for {c}");
+        assert!(
+            version.is_some_and(|v| !v.is_empty()),
+            "no library version for {c}"
+        );
     }
     let regions = report["regions"].as_array().unwrap();
     assert_eq!(regions.len(), 5);
