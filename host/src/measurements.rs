@@ -130,10 +130,10 @@ impl MeasurementSet {
     pub fn regions(&self) -> Vec<String> {
         let mut out: Vec<String> = Vec::new();
         for p in &self.points {
-            if let Some(r) = &p.region {
-                if !out.contains(r) {
-                    out.push(r.clone());
-                }
+            if let Some(r) = &p.region
+                && !out.contains(r)
+            {
+                out.push(r.clone());
             }
         }
         out
