@@ -154,18 +154,7 @@ pub fn bar_chart(title: &str, series: &[&str], groups: &[BarGroup]) -> String {
         r#"<text x="16" y="{cy}" transform="rotate(-90 16 {cy})" text-anchor="middle" class="axis">mean error Ē ± σ (mm)</text>"#,
         cy = top + plot_h / 2.0
     );
-    // Legend.
-    let mut lx = left;
-    for (k, name) in series.iter().enumerate() {
-        let _ = write!(
-            s,
-            r#"<rect x="{lx}" y="12" width="14" height="14" fill="{c}"/><text x="{tx}" y="24" class="legend">{n}</text>"#,
-            c = SERIES_COLOURS[k % SERIES_COLOURS.len()],
-            tx = lx + 20.0,
-            n = escape(name)
-        );
-        lx += 30.0 + 7.5 * name.chars().count() as f64;
-    }
+    legend(&mut s, left, series, "");
     let bar_w = (group_w * 0.8 / series.len().max(1) as f64).min(60.0);
     for (gi, g) in groups.iter().enumerate() {
         let gx = left + group_w * gi as f64;
@@ -228,6 +217,23 @@ pub fn bar_chart(title: &str, series: &[&str], groups: &[BarGroup]) -> String {
 }
 
 /// Quartile `q` (0–1) of sorted values, by linear interpolation.
+/// A row of series swatches and names from `left`; `swatch` is extra attributes of each
+/// swatch, where `{c}` stands for the series colour.
+fn legend(s: &mut String, left: f64, series: &[&str], swatch: &str) {
+    let mut lx = left;
+    for (k, name) in series.iter().enumerate() {
+        let c = SERIES_COLOURS[k % SERIES_COLOURS.len()];
+        let _ = write!(
+            s,
+            r#"<rect x="{lx}" y="12" width="14" height="14" fill="{c}"{extra}/><text x="{tx}" y="24" class="legend">{n}</text>"#,
+            extra = swatch.replace("{c}", c),
+            tx = lx + 20.0,
+            n = escape(name)
+        );
+        lx += 30.0 + 7.5 * name.chars().count() as f64;
+    }
+}
+
 fn quantile(sorted: &[f64], q: f64) -> f64 {
     if sorted.is_empty() {
         return f64::NAN;
@@ -309,17 +315,7 @@ pub fn box_plot(title: &str, series: &[&str], groups: &[BoxGroup]) -> String {
         r#"<text x="16" y="{cy}" transform="rotate(-90 16 {cy})" text-anchor="middle" class="axis">|M − P| per point (mm, log scale)</text>"#,
         cy = top + plot_h / 2.0
     );
-    let mut lx = left;
-    for (k, name) in series.iter().enumerate() {
-        let _ = write!(
-            s,
-            r#"<rect x="{lx}" y="12" width="14" height="14" fill="{c}" fill-opacity="0.35" stroke="{c}"/><text x="{tx}" y="24" class="legend">{n}</text>"#,
-            c = SERIES_COLOURS[k % SERIES_COLOURS.len()],
-            tx = lx + 20.0,
-            n = escape(name)
-        );
-        lx += 30.0 + 7.5 * name.chars().count() as f64;
-    }
+    legend(&mut s, left, series, r#" fill-opacity="0.35" stroke="{c}""#);
     let group_w = plot_w / groups.len().max(1) as f64;
     let box_w = (group_w * 0.7 / series.len().max(1) as f64).min(70.0);
     for (gi, g) in groups.iter().enumerate() {

@@ -307,6 +307,28 @@ pub struct FfiSolution {
     pub history: RVec<FfiIteration>,
 }
 
+impl From<&Iteration> for FfiIteration {
+    fn from(it: &Iteration) -> Self {
+        FfiIteration {
+            index: it.index as u64,
+            cost: it.cost,
+            damping: it.damping,
+            accepted: it.accepted,
+        }
+    }
+}
+
+impl From<&FfiIteration> for Iteration {
+    fn from(it: &FfiIteration) -> Self {
+        Iteration {
+            index: it.index as usize,
+            cost: it.cost,
+            damping: it.damping,
+            accepted: it.accepted,
+        }
+    }
+}
+
 impl From<&Solution> for FfiSolution {
     fn from(s: &Solution) -> Self {
         FfiSolution {
@@ -315,16 +337,7 @@ impl From<&Solution> for FfiSolution {
             iterations: s.iterations as u64,
             stop: s.stop.into(),
             active_bounds: s.active_bounds.iter().map(|&i| i as u64).collect(),
-            history: s
-                .history
-                .iter()
-                .map(|it| FfiIteration {
-                    index: it.index as u64,
-                    cost: it.cost,
-                    damping: it.damping,
-                    accepted: it.accepted,
-                })
-                .collect(),
+            history: s.history.iter().map(FfiIteration::from).collect(),
         }
     }
 }
@@ -337,16 +350,7 @@ impl From<&FfiSolution> for Solution {
             iterations: s.iterations as usize,
             stop: s.stop.into(),
             active_bounds: s.active_bounds.iter().map(|&i| i as usize).collect(),
-            history: s
-                .history
-                .iter()
-                .map(|it| Iteration {
-                    index: it.index as usize,
-                    cost: it.cost,
-                    damping: it.damping,
-                    accepted: it.accepted,
-                })
-                .collect(),
+            history: s.history.iter().map(Iteration::from).collect(),
         }
     }
 }
