@@ -9,7 +9,7 @@ use std::time::Duration;
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use nalgebra::{Isometry3, Translation3, UnitQuaternion};
-use robcal::identify::{CalibrationOptions, Observation, calibrate};
+use robcal::identification::{CalibrationOptions, Observation, calibrate};
 use robcal::plugins::PluginRegistry;
 use robcal_virtual_cell::robot::ErrorSigma;
 use robcal_virtual_cell::synthetic::{Scenario, random_joints};
@@ -17,7 +17,7 @@ use robcal_virtual_cell::synthetic::{Scenario, random_joints};
 fn observations(n: usize) -> (robcal_sdk::model::RobotModelFile, Vec<Observation>) {
     let path =
         std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../configs/robots/irb2000.toml");
-    let model = robcal::robot_file::load_robot(&path).unwrap();
+    let model = robcal::io::load_robot(&path).unwrap();
     let base = Isometry3::from_parts(
         Translation3::new(2000.0, 0.0, -600.0),
         UnitQuaternion::from_euler_angles(0.0, 0.0, 0.8),

@@ -1,19 +1,22 @@
 //! The robcal host: plugin discovery and loading, job files, the calibration pipeline.
 //! The `robcal` binary is a thin layer over this library ([`cli::main`]).
+//!
+//! Layers, each knowing only those below it: `cmd` (arguments and printing) → `pipeline`
+//! (a job's stages) → `identification`, `plan`, `report`, `html` → `io` (files), `components`,
+//! `plugins`, `simulator`.
 
 pub mod cli;
 pub mod cmd;
 pub mod components;
 pub mod html;
-pub mod identify;
+pub mod identification;
+pub mod io;
 pub mod job;
-pub mod journal;
-pub mod measurements;
+pub mod pipeline;
 pub mod plan;
 pub mod plugins;
 pub mod report;
-pub mod robot_file;
-pub mod run;
 pub mod serial_trace;
 pub mod simulator;
-pub mod units;
+#[cfg(test)]
+pub(crate) mod test_support;

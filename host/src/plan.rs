@@ -11,7 +11,8 @@ use robcal_sdk::model::RobotModelFile;
 
 use crate::job::{CubePattern, Job, Volume};
 
-/// What a planned point is for.
+/// What an acquired point is for: the planned roles, and the three ways a validation target
+/// is sent to the robot.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum Role {
@@ -19,14 +20,23 @@ pub enum Role {
     Calibration,
     /// Used only to evaluate the region's model (Eq. 8).
     HeldOut,
+    /// A validation target sent as it is (nominal inverse kinematics).
+    ValidationNominal,
+    /// A validation target compensated by the linearised pose redefinition (Eq. 7).
+    ValidationCompensated,
+    /// A validation target compensated by the iterated pose redefinition.
+    ValidationIterated,
 }
 
 impl Role {
-    /// Name used in files.
+    /// Name used in files (`calibration`, `held-out`, `validation-nominal`, …).
     pub fn as_str(self) -> &'static str {
         match self {
             Role::Calibration => "calibration",
             Role::HeldOut => "held-out",
+            Role::ValidationNominal => "validation-nominal",
+            Role::ValidationCompensated => "validation-compensated",
+            Role::ValidationIterated => "validation-iterated",
         }
     }
 }
@@ -131,7 +141,7 @@ pub fn make_plan(job: &Job, model: &RobotModelFile) -> anyhow::Result<Plan> {
             job.path.display(),
             s.len()
         ),
-        Some(s) => crate::units::joints_from_file(s, &kinds),
+        Some(s) => crate::io::units::joints_from_file(s, &kinds),
         None => vec![0.0; n],
     };
     let start_seed = seed.clone();

@@ -4,7 +4,9 @@
 use serde::Serialize;
 use sha2::{Digest, Sha256};
 
-use crate::identify::{Calibration, ErrorStats, ParameterResult};
+use crate::identification::{
+    Calibration, ControllerParameter, ErrorStats, Observation, ParameterResult,
+};
 use crate::job::Job;
 use robcal_sdk::kinematics::identifiability::Identifiability;
 use robcal_sdk::model::RobotModelFile;
@@ -28,7 +30,7 @@ pub struct Report {
 #[derive(Debug, Clone, Serialize)]
 pub struct ControllerModelResult {
     /// Per parameter: value, standard error, significant or numerical noise.
-    pub parameters: Vec<crate::cmd::controller_model::ControllerParameter>,
+    pub parameters: Vec<ControllerParameter>,
     /// Residual σ̂ of the fit (mm).
     pub sigma: f64,
     /// The updated nominal model's file name, beside the report (to use as the robot model
@@ -159,9 +161,9 @@ impl PointError {
         chain: &robcal_sdk::kinematics::Chain,
         before: &[f64],
         after: &[f64],
-        observations: &[crate::identify::Observation],
+        observations: &[Observation],
     ) -> Vec<PointError> {
-        let error = |delta: &[f64], o: &crate::identify::Observation| -> [f64; 3] {
+        let error = |delta: &[f64], o: &Observation| -> [f64; 3] {
             (o.position.coords - chain.forward(&o.joints, delta).translation.vector).into()
         };
         observations

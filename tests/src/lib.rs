@@ -109,12 +109,12 @@ pub fn registry() -> robcal::plugins::PluginRegistry {
 pub fn observations(
     scenario: &robcal_virtual_cell::synthetic::Scenario,
     q: &[Vec<f64>],
-) -> Vec<robcal::identify::Observation> {
+) -> Vec<robcal::identification::Observation> {
     scenario
         .generate(q)
         .expect("synthetic rows for valid joints")
         .into_iter()
-        .map(|r| robcal::identify::Observation {
+        .map(|r| robcal::identification::Observation {
             joints: r.q,
             position: r.measured,
             orientation: None,

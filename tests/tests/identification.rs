@@ -3,7 +3,9 @@
 //! noise, rank deficiency, bounds.
 
 use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
-use robcal::identify::{Calibration, CalibrationOptions, Observation, calibrate, position_errors};
+use robcal::identification::{
+    Calibration, CalibrationOptions, Observation, calibrate, position_errors,
+};
 use robcal_sdk::Solver;
 use robcal_sdk::kinematics::rotation_from_fixed_xyz;
 use robcal_sdk::model::RobotModelFile;
@@ -13,7 +15,7 @@ use robcal_virtual_cell::synthetic::{CubeLayout, Scenario, cube_points, joints_f
 
 fn irb2000() -> RobotModelFile {
     let path = robcal_tests::workspace_root().join("configs/robots/irb2000.toml");
-    robcal::robot_file::load_robot(&path).unwrap()
+    robcal::io::load_robot(&path).unwrap()
 }
 
 fn solver(name: &str, settings: &str) -> Box<dyn Solver> {

@@ -2,9 +2,9 @@
 //! robot is moved, refit only the base; after a tool change, only the tool. Real `lm` plugin.
 
 use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion};
-use robcal::cmd::controller_model::{TABLE2_PARAMETERS, identify_controller_model};
-use robcal::cmd::identify::refit_parameters;
-use robcal::identify::{CalibrationOptions, Observation, calibrate, position_errors};
+use robcal::identification::identify_controller_model;
+use robcal::identification::refit_parameters;
+use robcal::identification::{CalibrationOptions, Observation, calibrate, position_errors};
 use robcal_sdk::RobotController;
 use robcal_sdk::model::RobotModelFile;
 use robcal_tests::observations;
@@ -12,10 +12,8 @@ use robcal_virtual_cell::robot::ErrorSigma;
 use robcal_virtual_cell::synthetic::{Scenario, random_joints};
 
 fn irb2000() -> RobotModelFile {
-    robcal::robot_file::load_robot(
-        &robcal_tests::workspace_root().join("configs/robots/irb2000.toml"),
-    )
-    .unwrap()
+    robcal::io::load_robot(&robcal_tests::workspace_root().join("configs/robots/irb2000.toml"))
+        .unwrap()
 }
 
 fn lm() -> Box<dyn robcal_sdk::Solver> {
@@ -57,16 +55,20 @@ fn controller_poses(offsets: &str, cell: &str) -> Vec<Observation> {
 #[test]
 fn controller_model_recovers_table2_and_calls_noise_noise() {
     let model = irb2000();
-    let params: Vec<String> = TABLE2_PARAMETERS.iter().map(|s| s.to_string()).collect();
+    // Table 2's parameters, as the shipped model names them.
+    let params: Vec<String> = model.controller_model().expect("Table 2 list").to_vec();
+    assert_eq!(params, ["1.Tz", "2.Tx", "3.Tx", "4.Tz", "6.Tz"]);
     let offsets =
         "\"1.Tz\" = 0.08, \"2.Tx\" = 0.20, \"3.Tx\" = -0.05, \"4.Tz\" = 0.05, \"6.Tz\" = 0.08";
     let obs = controller_poses(offsets, "table2");
     let mut solver = lm();
-    let (_, verdicts) = identify_controller_model(&model, &obs, &params, solver.as_mut()).unwrap();
+    let verdicts = identify_controller_model(&model, &obs, &params, solver.as_mut())
+        .unwrap()
+        .parameters;
     let expected = [0.08, 0.20, -0.05, 0.05, 0.08];
     for (v, want) in verdicts.iter().zip(expected) {
         println!(
-            "{}: {:.4} ± {:.4} mm (want {want})",
+            "{}: {:.4} ± {:?} mm (want {want})",
             v.name, v.value, v.std_error
         );
         assert!(
@@ -77,15 +79,17 @@ fn controller_model_recovers_table2_and_calls_noise_noise() {
         );
     }
     let obs = controller_poses("", "shipped");
-    let (_, verdicts) = identify_controller_model(&model, &obs, &params, solver.as_mut()).unwrap();
+    let verdicts = identify_controller_model(&model, &obs, &params, solver.as_mut())
+        .unwrap()
+        .parameters;
     for v in &verdicts {
         println!(
-            "no offsets — {}: {:.4} ± {:.4} mm",
+            "no offsets — {}: {:.4} ± {:?} mm",
             v.name, v.value, v.std_error
         );
         assert!(
             !v.significant,
-            "{} reported significant ({:.4} ± {:.4}) though the controller uses the shipped model",
+            "{} reported significant ({:.4} ± {:?}) though the controller uses the shipped model",
             v.name, v.value, v.std_error
         );
     }

@@ -7,8 +7,8 @@ use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 
 use robcal::job::Job;
+use robcal::pipeline::{RunOptions, run_job};
 use robcal::plugins::PluginRegistry;
-use robcal::run::{RunOptions, run_job};
 use serde_json::Value;
 
 fn workspace() -> PathBuf {

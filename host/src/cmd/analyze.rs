@@ -4,12 +4,8 @@ use std::fmt::Write;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use nalgebra::DMatrix;
-use robcal_sdk::kinematics::identifiability::{Identifiability, analyze, minimal_set};
-use serde::Serialize;
-
-use super::predict::read_joints;
-use crate::robot_file::load_robot;
+use crate::identification::analysis::{PoseSetAnalysis, analyze_poses};
+use crate::io::{load_robot, read_joints, write_stdout};
 
 /// Arguments of `robcal analyze`.
 #[derive(Debug, Clone, clap::Args)]
@@ -30,58 +26,19 @@ pub struct AnalyzeArgs {
 }
 
 /// The report of `robcal analyze --json`.
-#[derive(Debug, Clone, Serialize)]
-pub struct AnalyzeReport {
-    /// Model name.
-    pub model: String,
-    /// Number of poses (CSV rows).
-    pub poses: usize,
-    /// Whether only position rows were used.
-    pub position_only: bool,
-    /// Error parameter names, in δ order (the columns of the Jacobian).
-    pub parameters: Vec<String>,
-    /// The analysis (condition number `null` in JSON when infinite).
-    pub identifiability: Identifiability,
-    /// When the rank is deficient: the same analysis of the minimal identifiable set (the
-    /// parameters in `identifiability.unidentifiable` dropped), whose indices are then
-    /// meaningful (they are all 0 for the full set).
-    pub minimal: Option<Identifiability>,
-}
+pub type AnalyzeReport = PoseSetAnalysis;
 
-/// Builds the report: stacks the parameter Jacobians (3 or 6 rows per pose; position rows in
-/// mm, orientation rows in rad) at the nominal model and analyses them.
+/// Builds the report: the model's identifiability over the poses of the joint file.
 pub fn report(args: &AnalyzeArgs) -> anyhow::Result<AnalyzeReport> {
     let model = load_robot(&args.robot)?;
-    let chain = model.chain();
-    let poses = read_joints(&args.joints, &chain.joint_kinds())?;
+    let poses = read_joints(&args.joints, &model.chain().joint_kinds())?;
     if poses.is_empty() {
         anyhow::bail!(
             "{}: no poses (the file has a header but no rows)",
             args.joints.display()
         );
     }
-    let names = model.parameter_names();
-    let rows = if args.position_only { 3 } else { 6 };
-    let mut j = DMatrix::zeros(rows * poses.len(), names.len());
-    for (i, q) in poses.iter().enumerate() {
-        let (_, jp) = chain.parameter_jacobian(&model.mapping().to_model(q), &[]);
-        j.view_mut((rows * i, 0), (rows, names.len()))
-            .copy_from(&jp.rows(0, rows));
-    }
-    let identifiability = analyze(&j, &names);
-    let minimal = (identifiability.rank < names.len()).then(|| {
-        let (kept, _) = minimal_set(&j, &names);
-        let kept_names: Vec<String> = kept.iter().map(|&i| names[i].clone()).collect();
-        analyze(&j.select_columns(&kept), &kept_names)
-    });
-    Ok(AnalyzeReport {
-        model: model.name().to_owned(),
-        poses: poses.len(),
-        position_only: args.position_only,
-        identifiability,
-        minimal,
-        parameters: names,
-    })
+    Ok(analyze_poses(&model, &poses, args.position_only))
 }
 
 /// The report as text for a person.
@@ -143,30 +100,10 @@ pub fn run(args: &AnalyzeArgs) -> anyhow::Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
-/// Writes to standard output; a closed pipe (`| head`) is not an error.
-pub(crate) fn write_stdout(text: &str) -> anyhow::Result<()> {
-    use std::io::Write as _;
-    match std::io::stdout().write_all(text.as_bytes()) {
-        Err(e) if e.kind() != std::io::ErrorKind::BrokenPipe => {
-            Err(anyhow::Error::new(e).context("cannot write to standard output"))
-        }
-        _ => Ok(()),
-    }
-}
-
-#[cfg(test)]
-impl AnalyzeReport {
-    fn identifiability_of_minimal(&self) -> &Identifiability {
-        self.minimal
-            .as_ref()
-            .expect("rank-deficient, so a minimal set")
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::cmd::predict::tests::{Scratch, irb2000_path};
+    use crate::test_support::{Scratch, irb2000_path};
 
     /// A spread of IRB2000 poses (deg) on a grid of the first five joints.
     fn pose_csv() -> String {
@@ -215,7 +152,10 @@ mod tests {
         let json = serde_json::to_value(&r).unwrap();
         assert_eq!(json["identifiability"]["rank"], 24);
         assert!(json["identifiability"]["condition_number"].is_null());
-        let minimal = r.identifiability_of_minimal();
+        let minimal = r
+            .minimal
+            .as_ref()
+            .expect("rank-deficient, so a minimal set");
         assert_eq!((minimal.rank, minimal.parameters), (24, 24));
         assert!(minimal.condition_number.is_finite() && minimal.o3 > 0.0);
         assert!(text.contains("minimal set (24 parameters)"), "{text}");

@@ -3,13 +3,13 @@
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use nalgebra::DMatrix;
 use robcal_sdk::kinematics::identifiability::analyze;
 
 use crate::components::ComponentSource;
+use crate::identification::analysis::stacked_jacobian;
 use crate::job::Job;
+use crate::pipeline::load_model;
 use crate::plan::{Role, make_plan};
-use crate::run::load_model;
 
 /// Arguments of `robcal check`.
 #[derive(Debug, clap::Args)]
@@ -64,18 +64,13 @@ pub fn run(job: &Job, components: &dyn ComponentSource) -> anyhow::Result<ExitCo
         .iter()
         .map(|p| p.name.clone())
         .collect();
-    let cal: Vec<_> = plan
+    let cal: Vec<Vec<f64>> = plan
         .points
         .iter()
         .filter(|p| p.role == Role::Calibration)
+        .map(|p| p.joints.clone())
         .collect();
-    let mut j = DMatrix::zeros(3 * cal.len(), names.len());
-    for (i, p) in cal.iter().enumerate() {
-        let (_, jac) = chain.parameter_jacobian(&p.joints, &[]);
-        j.view_mut((3 * i, 0), (3, names.len()))
-            .copy_from(&jac.rows(0, 3));
-    }
-    let id = analyze(&j, &names);
+    let id = analyze(&stacked_jacobian(chain, &cal, 3), &names);
     println!(
         "identifiability (position only, all calibration points): rank {} of {}, condition number {:.3e}",
         id.rank, id.parameters, id.condition_number

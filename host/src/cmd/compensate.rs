@@ -2,22 +2,19 @@
 //! Eq. 7), written row for row to a CSV the controller side can use.
 
 use std::fmt::Write as _;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::process::ExitCode;
 
 use anyhow::{Context, bail};
-use nalgebra::{Isometry3, Translation3};
-
-use robcal_sdk::kinematics::{JointKind, fixed_xyz_from_rotation, rotation_from_fixed_xyz};
-use robcal_sdk::model::RobotModelFile;
+use robcal_sdk::kinematics::{JointKind, fixed_xyz_from_rotation};
 use robcal_sdk::{CompensationRequest, Compensator};
+
+use crate::io::targets::POSE_COLUMNS;
+use crate::io::units::joints_from_file;
+use crate::io::{read_robot, read_targets};
 
 /// Exit code when every row was read but some targets could not be compensated.
 pub const EXIT_SOME_TARGETS_FAILED: u8 = 2;
-
-/// The pose columns of the targets file, in order: mm, and degrees fixed-axis XYZ
-/// (R = Rz(rz)·Ry(ry)·Rx(rx)).
-const POSE_COLUMNS: [&str; 6] = ["x", "y", "z", "rx", "ry", "rz"];
 
 /// Arguments of `robcal compensate`.
 #[derive(Debug, Clone, clap::Args)]
@@ -71,19 +68,13 @@ impl CompensateArgs {
     }
 }
 
-/// One desired pose read from the targets file.
-struct TargetRow {
-    line: u64,
-    pose: Isometry3<f64>,
-}
-
 /// Runs `robcal compensate` with the given compensator (created from
 /// [`CompensateArgs::settings_toml`]). Returns success when every target was compensated and
 /// [`EXIT_SOME_TARGETS_FAILED`] when some were not (each reported on stderr as `file:line:
 /// reason` and marked in the output); unreadable input is an error.
 pub fn run(args: &CompensateArgs, compensator: &mut dyn Compensator) -> anyhow::Result<ExitCode> {
-    let (nominal_text, nominal) = read_model(&args.nominal)?;
-    let (calibrated_text, _) = read_model(&args.calibrated)?;
+    let (nominal_text, nominal) = read_robot(&args.nominal)?;
+    let (calibrated_text, _) = read_robot(&args.calibrated)?;
     let joint_kinds = nominal.chain().joint_kinds();
     let targets = read_targets(&args.targets)?;
 
@@ -97,12 +88,9 @@ pub fn run(args: &CompensateArgs, compensator: &mut dyn Compensator) -> anyhow::
                     values.len()
                 );
             }
-            let controller: Vec<f64> = values
-                .iter()
-                .zip(&joint_kinds)
-                .map(|(&v, &kind)| from_file_units(v, kind))
-                .collect();
-            nominal.mapping().to_model(&controller)
+            nominal
+                .mapping()
+                .to_model(&joints_from_file(values, &joint_kinds))
         }
     };
     let request = CompensationRequest {
@@ -187,129 +175,6 @@ pub fn run(args: &CompensateArgs, compensator: &mut dyn Compensator) -> anyhow::
     }
 }
 
-/// Reads and checks a robot model file; errors name the file, line and column.
-fn read_model(path: &Path) -> anyhow::Result<(String, RobotModelFile)> {
-    let text = std::fs::read_to_string(path)
-        .with_context(|| format!("cannot read robot model {}", path.display()))?;
-    let model = RobotModelFile::from_toml(&text, &path.display().to_string())
-        .map_err(|e| anyhow::anyhow!("{e}"))?;
-    Ok((text, model))
-}
-
-/// Reads the targets CSV; every bad field is reported as `file:line:column: …`.
-fn read_targets(path: &Path) -> anyhow::Result<Vec<TargetRow>> {
-    let file = path.display().to_string();
-    let text =
-        std::fs::read_to_string(path).with_context(|| format!("cannot read targets {file}"))?;
-    let lines: Vec<&str> = text.lines().collect();
-    let mut reader = csv::ReaderBuilder::new()
-        .trim(csv::Trim::All)
-        .from_reader(text.as_bytes());
-    let headers = reader
-        .headers()
-        .with_context(|| format!("{file}:1: cannot read the header"))?
-        .clone();
-    let mut columns = [0usize; 6];
-    for (slot, name) in columns.iter_mut().zip(POSE_COLUMNS) {
-        *slot = headers.iter().position(|h| h == name).ok_or_else(|| {
-            anyhow::anyhow!(
-                "{file}:1: missing column `{name}` (expected a header with x,y,z,rx,ry,rz)"
-            )
-        })?;
-    }
-
-    let mut rows = Vec::new();
-    let mut errors = Vec::new();
-    for record in reader.records() {
-        let record = match record {
-            Ok(record) => record,
-            Err(err) => {
-                let line = err.position().map_or(0, |p| p.line());
-                errors.push(format!("{file}:{line}: {}", csv_error_reason(&err)));
-                continue;
-            }
-        };
-        let line = record.position().map_or(0, |p| p.line());
-        let raw = usize::try_from(line)
-            .ok()
-            .and_then(|l| lines.get(l.wrapping_sub(1)))
-            .copied()
-            .unwrap_or("");
-        let mut values = [0.0; 6];
-        let mut ok = true;
-        for (k, (&index, name)) in columns.iter().zip(POSE_COLUMNS).enumerate() {
-            let field = record.get(index).unwrap_or("");
-            match field.parse::<f64>() {
-                Ok(v) if v.is_finite() => values[k] = v,
-                _ => {
-                    ok = false;
-                    let unit = if k < 3 { "mm" } else { "degrees" };
-                    errors.push(format!(
-                        "{file}:{line}:{}: `{name}`: expected a number in {unit}, found `{field}`",
-                        field_column(raw, index)
-                    ));
-                }
-            }
-        }
-        if ok {
-            let [x, y, z, rx, ry, rz] = values;
-            let pose = Isometry3::from_parts(
-                Translation3::new(x, y, z),
-                rotation_from_fixed_xyz(rx.to_radians(), ry.to_radians(), rz.to_radians()),
-            );
-            rows.push(TargetRow { line, pose });
-        }
-    }
-    if !errors.is_empty() {
-        bail!("{}", errors.join("\n"));
-    }
-    Ok(rows)
-}
-
-fn csv_error_reason(err: &csv::Error) -> String {
-    match err.kind() {
-        csv::ErrorKind::UnequalLengths {
-            expected_len, len, ..
-        } => format!("expected {expected_len} fields like the header, found {len}"),
-        _ => err.to_string(),
-    }
-}
-
-/// The 1-based character column where field `index` of a raw CSV line starts (after leading
-/// blanks, which the reader trims).
-fn field_column(line: &str, index: usize) -> usize {
-    let mut field = 0;
-    let mut in_quotes = false;
-    let mut start = 0;
-    for (i, c) in line.chars().enumerate() {
-        if field == index {
-            start = i;
-            break;
-        }
-        match c {
-            '"' => in_quotes = !in_quotes,
-            ',' if !in_quotes => {
-                field += 1;
-                start = i + 1;
-            }
-            _ => {}
-        }
-    }
-    let blanks = line
-        .chars()
-        .skip(start)
-        .take_while(|c| c.is_whitespace())
-        .count();
-    start + blanks + 1
-}
-
-fn from_file_units(value: f64, kind: JointKind) -> f64 {
-    match kind {
-        JointKind::Revolute => value.to_radians(),
-        JointKind::Prismatic => value,
-    }
-}
-
 fn mm(value: f64) -> String {
     format!("{value:.6}")
 }
@@ -321,32 +186,13 @@ fn deg(value: f64) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::test_support::Scratch;
+    use nalgebra::Isometry3;
     use robcal_pose_redefinition::PoseRedefinition;
+    use robcal_sdk::kinematics::rotation_from_fixed_xyz;
+    use robcal_sdk::model::RobotModelFile;
 
     const IRB2000: &str = include_str!("../../../configs/robots/irb2000.toml");
-
-    /// A scratch directory for one test, removed when dropped.
-    struct Scratch(PathBuf);
-
-    impl Scratch {
-        fn new(name: &str) -> Scratch {
-            let dir = std::env::temp_dir()
-                .join(format!("robcal-compensate-{}-{name}", std::process::id()));
-            std::fs::create_dir_all(&dir).unwrap();
-            Scratch(dir)
-        }
-        fn write(&self, name: &str, text: &str) -> PathBuf {
-            let path = self.0.join(name);
-            std::fs::write(&path, text).unwrap();
-            path
-        }
-    }
-
-    impl Drop for Scratch {
-        fn drop(&mut self) {
-            let _ = std::fs::remove_dir_all(&self.0);
-        }
-    }
 
     /// The IRB2000 with a parallelogram mapping: its controller reports q3 against the ground.
     fn irb2000_parallelogram() -> String {
@@ -419,7 +265,7 @@ mod tests {
     /// Compensates three reachable targets and one unreachable one, then checks every written
     /// row against the models, reading the joints as `robcal predict` does.
     fn small_csv_round_trip(name: &str, nominal_text: &str) {
-        let s = Scratch::new(name);
+        let s = Scratch::new(&format!("compensate-{name}"));
         let calibrated = calibrated_model(nominal_text);
         let chain = calibrated.chain();
         let joints: Vec<[f64; 6]> = vec![
@@ -480,14 +326,14 @@ mod tests {
 
     #[test]
     fn bad_rows_are_reported_by_file_line_and_column() {
-        let s = Scratch::new("bad");
+        let s = Scratch::new("compensate-bad");
         let text = "x,y,z,rx,ry,rz\n900,0,1500,0,90,0\n900, abc,1500,0,90,0\n900,0,1500,0,90\n";
         let args = args(&s, text, false);
         let mut compensator = PoseRedefinition::from_settings(&args.settings_toml()).unwrap();
         let err = run(&args, &mut compensator).unwrap_err().to_string();
         let file = args.targets.display().to_string();
         assert!(
-            err.contains(&format!("{file}:3:6: `y`: expected a number in mm")),
+            err.contains(&format!("{file}:3:2: `y` is `abc`, expected a number (mm)")),
             "{err}"
         );
         assert!(
@@ -499,7 +345,7 @@ mod tests {
 
     #[test]
     fn missing_column_is_named() {
-        let s = Scratch::new("column");
+        let s = Scratch::new("compensate-column");
         let args = args(&s, "x,y,z,rx,ry\n1,2,3,4,5\n", false);
         let mut compensator = PoseRedefinition::from_settings("").unwrap();
         let err = run(&args, &mut compensator).unwrap_err().to_string();
@@ -508,7 +354,7 @@ mod tests {
 
     #[test]
     fn settings_follow_the_flags() {
-        let s = Scratch::new("settings");
+        let s = Scratch::new("compensate-settings");
         let mut a = args(&s, "x,y,z,rx,ry,rz\n", true);
         a.max_correction = Some(3.0);
         let settings = PoseRedefinition::from_settings(&a.settings_toml()).unwrap();

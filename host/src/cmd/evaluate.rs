@@ -3,10 +3,9 @@
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use crate::cmd::identify::observations;
-use crate::identify::{ErrorStats, Observation, position_errors, seed_base};
-use crate::measurements::MeasurementSet;
-use crate::robot_file::load_robot;
+use crate::identification::evaluation::{base_registered, evaluate};
+use crate::identification::{Observation, by_region, observations};
+use crate::io::{MeasurementSet, load_robot, write_text};
 
 /// Arguments of `robcal evaluate`.
 #[derive(Debug, clap::Args)]
@@ -25,52 +24,21 @@ pub struct EvaluateArgs {
     pub html: Option<PathBuf>,
 }
 
-/// Eq. 8 of one group of points, for the model as given and with its base re-registered.
-#[derive(Debug, serde::Serialize)]
-pub struct Evaluation {
-    /// `all` or the region name.
-    pub region: String,
-    /// The model as given (a calibrated model is already in the measuring frame).
-    pub as_given: ErrorStats,
-    /// The model with only its base fitted to these points (rigid registration).
-    pub base_registered: ErrorStats,
-}
-
-fn evaluate(
-    model: &robcal_sdk::model::RobotModelFile,
-    region: &str,
-    obs: &[Observation],
-) -> Evaluation {
-    let chain = model.chain();
-    let zeros = vec![0.0; chain.error_parameters().len()];
-    let registered = seed_base(chain, obs, &zeros).unwrap_or_else(|| zeros.clone());
-    Evaluation {
-        region: region.to_string(),
-        as_given: ErrorStats::of(&position_errors(chain, &zeros, obs)),
-        base_registered: ErrorStats::of(&position_errors(chain, &registered, obs)),
-    }
-}
-
 /// Runs `robcal evaluate`.
 pub fn run(args: &EvaluateArgs) -> anyhow::Result<ExitCode> {
     let model = load_robot(&args.robot)?;
     let set = MeasurementSet::read(&args.data, model.chain().joint_count())?;
     let obs = observations(&model, &set);
-    let mut rows = vec![evaluate(&model, "all", &obs)];
     let mut groups = vec![("all".to_string(), obs.clone())];
-    for region in set.regions() {
-        let sub: Vec<Observation> = set
-            .points
-            .iter()
-            .zip(&obs)
-            .filter(|(p, _)| p.region.as_deref() == Some(region.as_str()))
-            .map(|(_, o)| o.clone())
-            .collect();
-        rows.push(evaluate(&model, &region, &sub));
-        groups.push((region, sub));
+    if !set.regions().is_empty() {
+        groups.extend(by_region(&set, &obs));
     }
+    let rows: Vec<_> = groups
+        .iter()
+        .map(|(region, sub)| evaluate(&model, region, sub))
+        .collect();
     if let Some(path) = &args.html {
-        crate::run::write_text(path, &evaluate_page(args, &model, &groups)?.render())?;
+        write_text(path, &evaluate_page(args, &model, &groups)?.render())?;
     }
     if args.json {
         println!("{}", serde_json::to_string_pretty(&rows)?);
@@ -108,7 +76,7 @@ fn evaluate_page(
     let regions = groups
         .iter()
         .map(|(name, obs)| {
-            let registered = seed_base(chain, obs, &zeros).unwrap_or_else(|| zeros.clone());
+            let registered = base_registered(model, obs);
             let detail = format!("{} points of the measurement file", obs.len());
             RegionErrors::from_observations(name, &detail, chain, &zeros, &registered, obs)
         })

@@ -3,12 +3,14 @@
 use std::path::PathBuf;
 use std::process::ExitCode;
 
+use anyhow::Context;
+
 use crate::components::ComponentSource;
-use crate::identify::{CalibrationOptions, Observation, calibrate};
-use crate::measurements::MeasurementSet;
+use crate::identification::{
+    Calibration, CalibrationOptions, by_region, calibrate, observations, refit_parameters,
+};
+use crate::io::{MeasurementSet, load_robot, write_text};
 use crate::report::{CalibrationSummary, sha256_hex};
-use crate::robot_file::load_robot;
-use crate::units::joints_from_file;
 
 /// Arguments of `robcal identify`.
 #[derive(Debug, clap::Args)]
@@ -56,84 +58,21 @@ struct IdentifyReport<'a> {
     calibration: CalibrationSummary,
 }
 
-/// Reads a measurement file into observations for `model` (controller joints mapped to model
-/// joints), keeping the region of each.
-pub fn observations(
-    model: &robcal_sdk::model::RobotModelFile,
-    set: &MeasurementSet,
-) -> Vec<Observation> {
-    let kinds = model.chain().joint_kinds();
-    set.points
-        .iter()
-        .map(|p| Observation {
-            joints: model
-                .mapping()
-                .to_model(&joints_from_file(&p.joints, &kinds)),
-            position: p.position,
-            orientation: p.orientation.map(|o| {
-                robcal_sdk::kinematics::rotation_from_fixed_xyz(
-                    o.x.to_radians(),
-                    o.y.to_radians(),
-                    o.z.to_radians(),
-                )
-            }),
-        })
-        .collect()
-}
-
-/// The parameters `--refit` names: `base` = every step of the first link, `tool` = the
-/// identified steps of the last link, otherwise a comma-separated list.
-pub fn refit_parameters(
-    model: &robcal_sdk::model::RobotModelFile,
-    what: &str,
-) -> anyhow::Result<Vec<String>> {
-    let chain = model.chain();
-    let names: Vec<String> = match what {
-        "base" => chain
-            .links
-            .first()
-            .map(|l| l.steps.iter().map(|s| s.name.clone()).collect())
-            .unwrap_or_default(),
-        "tool" => chain
-            .links
-            .last()
-            .map(|l| {
-                l.steps
-                    .iter()
-                    .filter(|s| s.identify)
-                    .map(|s| s.name.clone())
-                    .collect()
-            })
-            .unwrap_or_default(),
-        list => list
-            .split(',')
-            .map(|s| s.trim().to_string())
-            .filter(|s| !s.is_empty())
-            .collect(),
-    };
-    if names.is_empty() {
-        anyhow::bail!("--refit {what}: no parameters to refit");
-    }
-    Ok(names)
-}
-
 /// Runs `robcal identify`.
 pub fn run(args: &IdentifyArgs, components: &dyn ComponentSource) -> anyhow::Result<ExitCode> {
     let model = load_robot(&args.robot)?;
     let set = MeasurementSet::read(&args.data, model.chain().joint_count())?;
     let obs = observations(&model, &set);
     let mut solver = components.solver(&args.solver, &args.solver_settings, "--solver-settings")?;
-    let (fit_model, seed_base) = match &args.refit {
+    let (fitted, seed_base) = match &args.refit {
         Some(what) => {
             let names = refit_parameters(&model, what)?;
             println!("refitting only: {}", names.join(", "));
-            let restricted = model
-                .with_identified(&names)
-                .map_err(|e| anyhow::anyhow!("--refit: {e}"))?;
-            (restricted, what == "base")
+            (names, what == "base")
         }
-        None => (model.clone(), true),
+        None => (model.parameter_names(), true),
     };
+    let fit_model = model.with_identified(&fitted).context("--refit")?;
     let options = CalibrationOptions {
         orientation_weight: args.orientation_weight,
         seed_base,
@@ -153,12 +92,11 @@ pub fn run(args: &IdentifyArgs, components: &dyn ComponentSource) -> anyhow::Res
         println!("not separately identifiable: {}", group.join(", "));
     }
     if let Some(out) = &args.output {
-        let calibrated = fit_model.with_delta(&result.delta);
         // Keep the original identify flags so the file can be recalibrated as a whole later.
-        let calibrated = calibrated
-            .with_identified(&model.parameter_names())
-            .map_err(|e| anyhow::anyhow!("{e}"))?;
-        crate::run::write_text(out, &calibrated.to_toml())?;
+        write_text(
+            out,
+            &model.with_fitted_delta(&fitted, &result.delta)?.to_toml(),
+        )?;
     }
     if let Some(path) = &args.report {
         let report = IdentifyReport {
@@ -170,11 +108,11 @@ pub fn run(args: &IdentifyArgs, components: &dyn ComponentSource) -> anyhow::Res
             points: obs.len(),
             calibration: summary.clone(),
         };
-        crate::run::write_text(path, &serde_json::to_string_pretty(&report)?)?;
+        write_text(path, &serde_json::to_string_pretty(&report)?)?;
     }
     if let Some(path) = &args.html {
         let page = identify_page(args, &fit_model, &set, &obs, &result, summary)?;
-        crate::run::write_text(path, &page.render())?;
+        write_text(path, &page.render())?;
     }
     Ok(ExitCode::SUCCESS)
 }
@@ -185,30 +123,13 @@ fn identify_page(
     args: &IdentifyArgs,
     model: &robcal_sdk::model::RobotModelFile,
     set: &MeasurementSet,
-    obs: &[Observation],
-    result: &crate::identify::Calibration,
+    obs: &[crate::identification::Observation],
+    result: &Calibration,
     summary: CalibrationSummary,
 ) -> anyhow::Result<crate::html::Page> {
     use crate::html::{InputFile, Page, RegionErrors};
     let chain = model.chain();
-    let mut groups: Vec<(String, Vec<Observation>)> = set
-        .regions()
-        .into_iter()
-        .map(|region| {
-            let sub = set
-                .points
-                .iter()
-                .zip(obs)
-                .filter(|(p, _)| p.region.as_deref() == Some(region.as_str()))
-                .map(|(_, o)| o.clone())
-                .collect();
-            (region, sub)
-        })
-        .collect();
-    if groups.is_empty() {
-        groups.push(("all".to_string(), obs.to_vec()));
-    }
-    let regions = groups
+    let regions = by_region(set, obs)
         .iter()
         .map(|(name, sub)| {
             let detail = format!("{} points of the measurement file", sub.len());

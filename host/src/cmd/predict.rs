@@ -1,12 +1,11 @@
 //! `robcal predict`: the TCP pose a robot model gives for each row of joint values.
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::process::ExitCode;
 
-use anyhow::{Context, bail};
-use robcal_sdk::kinematics::{JointKind, fixed_xyz_from_rotation};
+use robcal_sdk::kinematics::fixed_xyz_from_rotation;
 
-use crate::robot_file::load_robot;
+use crate::io::{load_robot, read_joints, write_stdout, write_text};
 
 /// Arguments of `robcal predict`.
 #[derive(Debug, Clone, clap::Args)]
@@ -22,66 +21,6 @@ pub struct PredictArgs {
     /// not given.
     #[arg(long, value_name = "FILE")]
     pub output: Option<PathBuf>,
-}
-
-/// Reads the joint columns `q1..qN` of a CSV file (deg, mm for prismatic joints) and returns
-/// one joint vector per data row in internal units (rad, mm). A missing column or a value
-/// that is not a number is an error naming `file:line:column`.
-pub fn read_joints(path: &Path, kinds: &[JointKind]) -> anyhow::Result<Vec<Vec<f64>>> {
-    let file = path.display();
-    let mut reader = csv::ReaderBuilder::new()
-        .trim(csv::Trim::All)
-        .from_path(path)
-        .with_context(|| format!("cannot read joint file {file}"))?;
-    let headers = reader
-        .headers()
-        .with_context(|| format!("{file}:1: cannot read the CSV header"))?
-        .clone();
-    let mut columns = Vec::with_capacity(kinds.len());
-    for i in 1..=kinds.len() {
-        let name = format!("q{i}");
-        match headers.iter().position(|h| h == name) {
-            Some(c) => columns.push(c),
-            None => bail!(
-                "{file}:1: missing column `{name}` (the model has {} joints: expected columns q1..q{} in deg, mm for prismatic joints)",
-                kinds.len(),
-                kinds.len()
-            ),
-        }
-    }
-    let mut rows = Vec::new();
-    for record in reader.records() {
-        let record = record.map_err(|e| match e.position() {
-            Some(p) => anyhow::anyhow!("{file}:{}: {e}", p.line()),
-            None => anyhow::anyhow!("{file}: {e}"),
-        })?;
-        let line = record.position().map_or(0, |p| p.line());
-        let mut q = Vec::with_capacity(kinds.len());
-        for (j, (&c, kind)) in columns.iter().zip(kinds).enumerate() {
-            let text = record.get(c).unwrap_or("");
-            let unit = match kind {
-                JointKind::Revolute => "deg",
-                JointKind::Prismatic => "mm",
-            };
-            let v: f64 = text
-                .parse()
-                .ok()
-                .filter(|v: &f64| v.is_finite())
-                .with_context(|| {
-                    format!(
-                        "{file}:{line}:{}: q{} is `{text}`, expected a number ({unit})",
-                        c + 1,
-                        j + 1
-                    )
-                })?;
-            q.push(match kind {
-                JointKind::Revolute => v.to_radians(),
-                JointKind::Prismatic => v,
-            });
-        }
-        rows.push(q);
-    }
-    Ok(rows)
 }
 
 /// Runs `robcal predict`: one output row `x,y,z,rx,ry,rz` per input row, with the model's
@@ -104,38 +43,17 @@ pub fn run(args: &PredictArgs) -> anyhow::Result<ExitCode> {
         out.push('\n');
     }
     match &args.output {
-        Some(path) => {
-            std::fs::write(path, out).with_context(|| format!("cannot write {}", path.display()))?
-        }
-        None => super::analyze::write_stdout(&out)?,
+        Some(path) => write_text(path, &out)?,
+        None => write_stdout(&out)?,
     }
     Ok(ExitCode::SUCCESS)
 }
 
 #[cfg(test)]
-pub(crate) mod tests {
+mod tests {
     use super::*;
-
-    /// A scratch directory for one test, removed when dropped.
-    pub(crate) struct Scratch(pub PathBuf);
-
-    impl Scratch {
-        pub fn new(tag: &str) -> Scratch {
-            let dir = std::env::temp_dir().join(format!("robcal-{tag}-{}", std::process::id()));
-            std::fs::create_dir_all(&dir).unwrap();
-            Scratch(dir)
-        }
-    }
-
-    impl Drop for Scratch {
-        fn drop(&mut self) {
-            let _ = std::fs::remove_dir_all(&self.0);
-        }
-    }
-
-    pub(crate) fn irb2000_path() -> PathBuf {
-        Path::new(env!("CARGO_MANIFEST_DIR")).join("../configs/robots/irb2000.toml")
-    }
+    use crate::test_support::{Scratch, irb2000_path};
+    use robcal_sdk::kinematics::JointKind;
 
     #[test]
     fn predicts_the_irb2000_check_poses() {
@@ -180,7 +98,7 @@ pub(crate) mod tests {
             read_joints(&joints, &[JointKind::Revolute; 6]).unwrap_err()
         );
         assert!(
-            err.contains("joints.csv:3:3: q3 is `x3`, expected a number (deg)"),
+            err.contains("joints.csv:3:3: `q3` is `x3`, expected a number (deg)"),
             "{err}"
         );
 

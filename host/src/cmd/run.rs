@@ -4,8 +4,9 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use crate::components::ComponentSource;
+use crate::io::journal::JournalEntry;
 use crate::job::Job;
-use crate::run::{RunOptions, run_job};
+use crate::pipeline::{Observer, RunOptions, Silent, Stage, run_job_observed};
 
 /// Arguments of `robcal run`.
 #[derive(Debug, clap::Args)]
@@ -35,13 +36,51 @@ pub fn run(
 ) -> anyhow::Result<ExitCode> {
     let options = RunOptions {
         resume: args.resume,
-        progress: !args.quiet && std::io::IsTerminal::is_terminal(&std::io::stderr()),
         output: args.output.clone(),
         trace_serial: args.trace_serial.clone(),
     };
-    let outcome = run_job(job, components, &options)?;
+    let show = !args.quiet && std::io::IsTerminal::is_terminal(&std::io::stderr());
+    let outcome = if show {
+        run_job_observed(job, components, &options, &mut ProgressBar::default())?
+    } else {
+        run_job_observed(job, components, &options, &mut Silent)?
+    };
     println!("{}", job.job.name);
     print!("{}", outcome.report.region_table());
     println!("outputs in {}", outcome.output.display());
     Ok(ExitCode::SUCCESS)
+}
+
+/// The terminal's progress bar: one bar per stage that moves the robot.
+#[derive(Default)]
+struct ProgressBar {
+    bar: Option<indicatif::ProgressBar>,
+}
+
+impl Observer for ProgressBar {
+    fn stage_started(&mut self, stage: Stage, points: usize) {
+        if points == 0 {
+            return;
+        }
+        let bar = indicatif::ProgressBar::new(points as u64);
+        if let Ok(style) =
+            indicatif::ProgressStyle::with_template("{msg} [{bar:40}] {pos}/{len} points")
+        {
+            bar.set_style(style.progress_chars("=> "));
+        }
+        bar.set_message(stage.as_str());
+        self.bar = Some(bar);
+    }
+
+    fn point_acquired(&mut self, _entry: &JournalEntry, _resumed: bool) {
+        if let Some(bar) = &self.bar {
+            bar.inc(1);
+        }
+    }
+
+    fn stage_finished(&mut self, _stage: Stage) {
+        if let Some(bar) = self.bar.take() {
+            bar.finish_and_clear();
+        }
+    }
 }

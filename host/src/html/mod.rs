@@ -12,7 +12,7 @@ use std::fmt::Write;
 
 use robcal_sdk::kinematics::Chain;
 
-use crate::identify::{ErrorStats, Observation, position_errors};
+use crate::identification::{ErrorStats, Observation, position_errors};
 use crate::report::{CalibrationSummary, PointError, Report, ValidationResult};
 use svg::{Arrow, BarGroup, BoxGroup, Extent, escape};
 

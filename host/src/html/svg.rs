@@ -5,7 +5,7 @@
 
 use std::fmt::Write;
 
-use crate::identify::ErrorStats;
+use crate::identification::ErrorStats;
 
 /// Colours of the series (before, after, third), colour-blind safe (ColorBrewer Dark2).
 pub const SERIES_COLOURS: [&str; 3] = ["#d95f02", "#1b9e77", "#7570b3"];

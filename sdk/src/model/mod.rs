@@ -139,6 +139,9 @@ pub struct RobotModelFile {
     description: Option<String>,
     links: Vec<LinkSpec>,
     mapping: JointMapping,
+    /// Parameters the controller-model identification fits by default (`controller_model`).
+    #[serde(default)]
+    controller_model: Vec<String>,
     #[serde(skip)]
     chain: Chain,
 }
@@ -217,8 +220,29 @@ impl RobotModelFile {
             description,
             links,
             mapping,
+            controller_model: Vec::new(),
             chain,
         }
+    }
+
+    /// The same model with other links (values or identify flags changed).
+    fn with_links(&self, links: Vec<LinkSpec>) -> RobotModelFile {
+        RobotModelFile {
+            controller_model: self.controller_model.clone(),
+            ..RobotModelFile::from_parts(
+                self.name.clone(),
+                self.description.clone(),
+                links,
+                self.mapping.clone(),
+            )
+        }
+    }
+
+    /// The parameters (`<link>.<step>`) a controller-model identification fits unless told
+    /// otherwise: the link dimensions the controller's own model may differ in (the robot
+    /// TOML's `controller_model` list; Table 2 for the IRB2000). `None` when the file has none.
+    pub fn controller_model(&self) -> Option<&[String]> {
+        (!self.controller_model.is_empty()).then_some(self.controller_model.as_slice())
     }
 
     /// The model's name.
@@ -295,12 +319,20 @@ impl RobotModelFile {
                 s.value += to_file(s.kind, *d);
             }
         }
-        RobotModelFile::from_parts(
-            self.name.clone(),
-            self.description.clone(),
-            links,
-            self.mapping.clone(),
-        )
+        self.with_links(links)
+    }
+
+    /// The model with the δ of a fit over only the parameters `fitted` (δ in their chain
+    /// order, internal units) folded in. The model's own identify flags are kept, so the result
+    /// can be calibrated again as a whole.
+    pub fn with_fitted_delta(
+        &self,
+        fitted: &[String],
+        delta: &[f64],
+    ) -> Result<RobotModelFile, ModelError> {
+        self.with_identified(fitted)?
+            .with_delta(delta)
+            .with_identified(&self.parameter_names())
     }
 
     /// A model whose identify flags are replaced: exactly the named parameters (any step of the
@@ -333,12 +365,7 @@ impl RobotModelFile {
                 s.identify = names.contains(&full);
             }
         }
-        Ok(RobotModelFile::from_parts(
-            self.name.clone(),
-            self.description.clone(),
-            links,
-            self.mapping.clone(),
-        ))
+        Ok(self.with_links(links))
     }
 
     /// The model as robot TOML, in the same schema; round-trips through

@@ -56,12 +56,32 @@ pub(super) fn parse(text: &str, name: &str) -> Result<RobotModelFile, ModelError
         Some(m) => parse_mapping(&src, m, &joint_kinds)?,
         None => JointMapping::identity(joint_kinds.len()),
     };
-    Ok(RobotModelFile::from_parts(
-        raw.name.into_inner(),
-        raw.description,
-        links,
-        mapping,
-    ))
+    let all: Vec<String> = links
+        .iter()
+        .flat_map(|l| {
+            l.steps
+                .iter()
+                .map(move |s| format!("{}.{}", l.name, s.name))
+        })
+        .collect();
+    let mut controller_model = Vec::new();
+    for name in raw.controller_model.iter().flatten() {
+        if !all.contains(name.get_ref()) {
+            return Err(src.error(
+                name.span(),
+                format!(
+                    "controller_model: no parameter named `{}` (expected `<link>.<step>`, one of {})",
+                    name.get_ref(),
+                    all.join(", ")
+                ),
+            ));
+        }
+        controller_model.push(name.get_ref().clone());
+    }
+    let mut model =
+        RobotModelFile::from_parts(raw.name.into_inner(), raw.description, links, mapping);
+    model.controller_model = controller_model;
+    Ok(model)
 }
 
 fn parse_convention(src: &Source<'_>, s: &Spanned<String>) -> Result<Convention, ModelError> {

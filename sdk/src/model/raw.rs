@@ -15,6 +15,8 @@ pub(crate) struct RawModel {
     pub links: Spanned<Vec<Spanned<RawLink>>>,
     #[serde(default)]
     pub mapping: Option<Spanned<RawMapping>>,
+    #[serde(default)]
+    pub controller_model: Option<Vec<Spanned<String>>>,
 }
 
 /// One `[[links]]` table; which keys are allowed depends on `convention`.

@@ -36,6 +36,10 @@ pub(super) fn to_toml(model: &RobotModelFile) -> String {
     if let Some(d) = &model.description {
         let _ = writeln!(w, "description = {}", quote(d));
     }
+    if !model.controller_model.is_empty() {
+        let names: Vec<String> = model.controller_model.iter().map(|n| quote(n)).collect();
+        let _ = writeln!(w, "controller_model = [{}]", names.join(", "));
+    }
     for link in &model.links {
         let _ = writeln!(w, "\n[[links]]");
         let _ = writeln!(w, "name = {}", quote(&link.name));

@@ -15,6 +15,14 @@ pub fn joints_from_file(values: &[f64], kinds: &[JointKind]) -> Vec<f64> {
         .collect()
 }
 
+/// The file unit of a joint: `deg` for a revolute joint, `mm` for a prismatic one.
+pub fn joint_unit(kind: JointKind) -> &'static str {
+    match kind {
+        JointKind::Revolute => "deg",
+        JointKind::Prismatic => "mm",
+    }
+}
+
 /// Internal joint values (rad / mm) to file units (deg / mm).
 pub fn joints_to_file(values: &[f64], kinds: &[JointKind]) -> Vec<f64> {
     values

@@ -11,6 +11,8 @@ use std::path::Path;
 use anyhow::{Context, bail};
 use nalgebra::{Point3, Vector3};
 
+use super::csv::{CsvTable, FieldError, Row};
+
 /// One measured point.
 #[derive(Debug, Clone, PartialEq)]
 pub struct MeasuredPoint {
@@ -45,9 +47,10 @@ struct Columns {
 impl MeasurementSet {
     /// Reads a measurement file; `joint_count` is the robot's number of joints.
     pub fn read(path: &Path, joint_count: usize) -> anyhow::Result<Self> {
-        let file = std::fs::File::open(path)
-            .with_context(|| format!("cannot open measurement file {}", path.display()))?;
-        Self::from_reader(file, &path.display().to_string(), joint_count)
+        Self::from_table(
+            &CsvTable::read_well_formed(path, "measurement file")?,
+            joint_count,
+        )
     }
 
     /// Reads CSV from any reader; `source` names it in errors.
@@ -56,23 +59,20 @@ impl MeasurementSet {
         source: &str,
         joint_count: usize,
     ) -> anyhow::Result<Self> {
-        let mut csv = csv::ReaderBuilder::new()
-            .trim(csv::Trim::All)
-            .comment(Some(b'#'))
-            .from_reader(reader);
-        let header = csv
-            .headers()
-            .with_context(|| format!("{source}:1: cannot read the CSV header"))?
-            .clone();
-        let columns = Columns::find(&header, source, joint_count)?;
-        let mut points = Vec::new();
-        for record in csv.records() {
-            let record = record.map_err(|e| csv_error(source, &e))?;
-            let line = record.position().map_or(0, |p| p.line());
-            points.push(columns.parse(&record, source, line)?);
-        }
+        Self::from_table(
+            &CsvTable::from_reader(reader, source)?.well_formed()?,
+            joint_count,
+        )
+    }
+
+    fn from_table(table: &CsvTable, joint_count: usize) -> anyhow::Result<Self> {
+        let columns = Columns::find(table, joint_count)?;
+        let points = table
+            .rows()
+            .map(|row| columns.parse(&row))
+            .collect::<anyhow::Result<Vec<_>>>()?;
         if points.is_empty() {
-            bail!("{source}: no data rows after the header");
+            bail!("{}: no data rows after the header", table.source());
         }
         Ok(MeasurementSet { points })
     }
@@ -145,28 +145,20 @@ pub fn format_number(v: f64) -> String {
     format!("{v}")
 }
 
-fn csv_error(source: &str, e: &csv::Error) -> anyhow::Error {
-    match e.position() {
-        Some(p) => anyhow::anyhow!("{source}:{}: {e}", p.line()),
-        None => anyhow::anyhow!("{source}: {e}"),
-    }
-}
-
 impl Columns {
-    fn find(header: &csv::StringRecord, source: &str, joint_count: usize) -> anyhow::Result<Self> {
-        let index = |name: &str| header.iter().position(|h| h == name);
+    fn find(table: &CsvTable, joint_count: usize) -> anyhow::Result<Self> {
+        let source = table.source();
         let mut joints = Vec::with_capacity(joint_count);
         for i in 1..=joint_count {
-            match index(&format!("q{i}")) {
-                Some(c) => joints.push(c),
-                None => bail!(
-                    "{source}:1: missing column `q{i}`: the robot has {joint_count} joints, so the header needs q1..q{joint_count}"
+            joints.push(table.require(
+                &format!("q{i}"),
+                &format!(
+                    "the robot has {joint_count} joints, so the header needs q1..q{joint_count}"
                 ),
-            }
+            )?);
         }
         let triple = |names: [&str; 3]| -> anyhow::Result<Option<[usize; 3]>> {
-            let found = names.map(index);
-            match found {
+            match names.map(|n| table.column(n)) {
                 [Some(a), Some(b), Some(c)] => Ok(Some([a, b, c])),
                 [None, None, None] => Ok(None),
                 _ => bail!(
@@ -180,8 +172,8 @@ impl Columns {
         };
         let tcp = triple(["tcp_x", "tcp_y", "tcp_z"])?;
         let rpy = triple(["rx", "ry", "rz"])?;
-        let region = index("region");
-        for (col, name) in header.iter().enumerate() {
+        let region = table.column("region");
+        for (col, name) in table.header().iter().enumerate() {
             let known = joints.contains(&col)
                 || xyz.contains(&col)
                 || region == Some(col)
@@ -193,10 +185,12 @@ impl Columns {
                 } else {
                     String::new()
                 };
-                bail!(
-                    "{source}:1:{}: unknown column `{name}`{hint}; expected q1..q{joint_count}, x, y, z and optionally region, tcp_x, tcp_y, tcp_z, rx, ry, rz",
-                    col + 1
-                );
+                return Err(table.header_error(
+                    col,
+                    &format!(
+                        "unknown column `{name}`{hint}; expected q1..q{joint_count}, x, y, z and optionally region, tcp_x, tcp_y, tcp_z, rx, ry, rz"
+                    ),
+                ));
             }
         }
         Ok(Columns {
@@ -208,55 +202,32 @@ impl Columns {
         })
     }
 
-    fn parse(
-        &self,
-        record: &csv::StringRecord,
-        source: &str,
-        line: u64,
-    ) -> anyhow::Result<MeasuredPoint> {
-        let number = |col: usize, name: &str| -> anyhow::Result<f64> {
-            let Some(text) = record.get(col) else {
-                bail!("{source}:{line}:{}: missing value for `{name}`", col + 1);
-            };
-            let value: f64 = text.parse().map_err(|_| {
-                anyhow::anyhow!(
-                    "{source}:{line}:{}: `{name}` is `{text}`, expected a number",
-                    col + 1
-                )
-            })?;
-            if !value.is_finite() {
-                bail!(
-                    "{source}:{line}:{}: `{name}` is `{text}`, expected a finite number",
-                    col + 1
-                );
-            }
-            Ok(value)
-        };
+    fn parse(&self, row: &Row<'_>) -> anyhow::Result<MeasuredPoint> {
+        // Joint units are not known here (deg or mm by joint kind): name both.
         let joints = self
             .joints
             .iter()
-            .enumerate()
-            .map(|(i, &c)| number(c, &format!("q{}", i + 1)))
-            .collect::<anyhow::Result<Vec<f64>>>()?;
-        let point = |cols: [usize; 3], names: [&str; 3]| -> anyhow::Result<[f64; 3]> {
+            .map(|&c| row.number(c, "deg, or mm for a prismatic joint"))
+            .collect::<Result<Vec<f64>, _>>()?;
+        let point = |cols: [usize; 3], unit: &str| -> Result<[f64; 3], FieldError> {
             Ok([
-                number(cols[0], names[0])?,
-                number(cols[1], names[1])?,
-                number(cols[2], names[2])?,
+                row.number(cols[0], unit)?,
+                row.number(cols[1], unit)?,
+                row.number(cols[2], unit)?,
             ])
         };
-        let xyz = point(self.xyz, ["x", "y", "z"])?;
+        let xyz = point(self.xyz, "mm")?;
         let controller_tcp = match self.tcp {
-            Some(c) => Some(Point3::from(point(c, ["tcp_x", "tcp_y", "tcp_z"])?)),
+            Some(c) => Some(Point3::from(point(c, "mm")?)),
             None => None,
         };
         let orientation = match self.rpy {
-            Some(c) => Some(Vector3::from(point(c, ["rx", "ry", "rz"])?)),
+            Some(c) => Some(Vector3::from(point(c, "deg")?)),
             None => None,
         };
         let region = self
             .region
-            .and_then(|c| record.get(c))
+            .map(|c| row.text(c))
             .filter(|r| !r.is_empty())
             .map(String::from);
         Ok(MeasuredPoint {

@@ -12,6 +12,8 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, bail};
 use serde::{Deserialize, Serialize};
 
+use crate::plan::Role;
+
 /// The journal's first line.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct JournalHeader {
@@ -32,7 +34,7 @@ pub struct JournalEntry {
     pub region: String,
     /// What the point is for: `calibration`, `held-out`, `validation-nominal`,
     /// `validation-compensated`, `validation-iterated`.
-    pub role: String,
+    pub role: Role,
     /// Joint values the controller reported (deg, mm for prismatic joints).
     pub joints: Vec<f64>,
     /// TCP position the controller reported (mm), when it reports one.
@@ -143,7 +145,7 @@ impl Journal {
     }
 
     /// The recorded entry for (role, index), if any.
-    pub fn find(&self, role: &str, index: usize) -> Option<&JournalEntry> {
+    pub fn find(&self, role: Role, index: usize) -> Option<&JournalEntry> {
         self.entries
             .iter()
             .find(|e| e.index == index && e.role == role)
@@ -183,7 +185,7 @@ mod tests {
         JournalEntry {
             index,
             region: "a".into(),
-            role: "calibration".into(),
+            role: Role::Calibration,
             joints: vec![1.0, 2.0],
             controller_tcp: None,
             measured: [1.0, 2.0, 3.0],
@@ -210,7 +212,7 @@ mod tests {
             .unwrap();
         let mut j = Journal::resume(&path, &header()).unwrap();
         assert_eq!(j.entries().len(), 2);
-        assert!(j.find("calibration", 1).is_some() && j.find("calibration", 2).is_none());
+        assert!(j.find(Role::Calibration, 1).is_some() && j.find(Role::Calibration, 2).is_none());
         j.append(entry(2)).unwrap();
         let after = std::fs::read(&path).unwrap();
         assert_eq!(&after[..before.len()], &before[..]);

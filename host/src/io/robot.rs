@@ -8,10 +8,15 @@ use robcal_sdk::model::RobotModelFile;
 /// Reads and parses the robot TOML at `path`. Errors name the path, and for an invalid model
 /// also the line and column (`"{path}:{line}:{col}: …"`).
 pub fn load_robot(path: &Path) -> anyhow::Result<RobotModelFile> {
+    Ok(read_robot(path)?.1)
+}
+
+/// [`load_robot`], also returning the file's text (as compensators take it).
+pub fn read_robot(path: &Path) -> anyhow::Result<(String, RobotModelFile)> {
     let text = std::fs::read_to_string(path)
         .with_context(|| format!("cannot read robot model {}", path.display()))?;
     let model = RobotModelFile::from_toml(&text, &path.display().to_string())?;
-    Ok(model)
+    Ok((text, model))
 }
 
 #[cfg(test)]

@@ -1,0 +1,33 @@
+//! Eq. 8 of a model on measured points, as given and with its base re-registered.
+
+use robcal_sdk::model::RobotModelFile;
+
+use super::{ErrorStats, Observation, position_errors, seed_base};
+
+/// Eq. 8 of one group of points, for the model as given and with its base re-registered.
+#[derive(Debug, serde::Serialize)]
+pub struct Evaluation {
+    /// `all` or the region name.
+    pub region: String,
+    /// The model as given (a calibrated model is already in the measuring frame).
+    pub as_given: ErrorStats,
+    /// The model with only its base fitted to these points (rigid registration).
+    pub base_registered: ErrorStats,
+}
+
+/// δ of the model with only its base fitted to `obs` (zeros when the base is not free).
+pub fn base_registered(model: &RobotModelFile, obs: &[Observation]) -> Vec<f64> {
+    let chain = model.chain();
+    let zeros = vec![0.0; chain.error_parameters().len()];
+    seed_base(chain, obs, &zeros).unwrap_or(zeros)
+}
+
+/// Evaluates `model` on the points of `region`.
+pub fn evaluate(model: &RobotModelFile, region: &str, obs: &[Observation]) -> Evaluation {
+    let chain = model.chain();
+    Evaluation {
+        region: region.to_string(),
+        as_given: ErrorStats::of(&position_errors(chain, &[], obs)),
+        base_registered: ErrorStats::of(&position_errors(chain, &base_registered(model, obs), obs)),
+    }
+}

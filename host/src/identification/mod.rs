@@ -1,0 +1,23 @@
+//! Parameter identification (the paper's Eqs. 4–6): observations, the least-squares problem
+//! handed to a solver plugin, the base registration that starts every fit, statistics, and the
+//! controller-model identification of Table 2.
+
+pub mod analysis;
+pub mod calibration;
+pub mod controller_model;
+pub mod evaluation;
+pub mod observation;
+pub mod problem;
+pub mod refit;
+pub mod registration;
+pub mod statistics;
+
+pub use calibration::{
+    Calibration, CalibrationOptions, IDENTIFIABLE_RATIO, ParameterResult, calibrate,
+};
+pub use controller_model::{ControllerModel, ControllerParameter, identify_controller_model};
+pub use observation::{Observation, by_region, observations};
+pub use problem::IdentificationProblem;
+pub use refit::refit_parameters;
+pub use registration::{base_of, seed_base};
+pub use statistics::{ErrorStats, position_errors};

@@ -1,0 +1,79 @@
+//! What an identification fits: model joints and the measured TCP, built from the files'
+//! controller joints (deg / mm) through the model's controller → model mapping.
+
+use nalgebra::{Point3, UnitQuaternion};
+use robcal_sdk::kinematics::rotation_from_fixed_xyz;
+use robcal_sdk::model::RobotModelFile;
+
+use crate::io::MeasurementSet;
+use crate::io::units::joints_from_file;
+
+/// One point of an identification: model joints and what was measured.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Observation {
+    /// Model joint values (rad, or mm for prismatic joints).
+    pub joints: Vec<f64>,
+    /// Measured TCP position in the measuring frame (mm).
+    pub position: Point3<f64>,
+    /// Measured TCP orientation, where the device gives one.
+    pub orientation: Option<UnitQuaternion<f64>>,
+}
+
+impl Observation {
+    /// An observation from file values: controller joints (deg / mm), the measured position
+    /// (mm) and orientation (deg, fixed-axis XYZ), mapped to model joints (rad / mm).
+    pub fn from_file(
+        model: &RobotModelFile,
+        joints: &[f64],
+        position: Point3<f64>,
+        orientation_deg: Option<[f64; 3]>,
+    ) -> Observation {
+        let kinds = model.chain().joint_kinds();
+        Observation {
+            joints: model.mapping().to_model(&joints_from_file(joints, &kinds)),
+            position,
+            orientation: orientation_deg.map(|[a, b, c]| {
+                rotation_from_fixed_xyz(a.to_radians(), b.to_radians(), c.to_radians())
+            }),
+        }
+    }
+}
+
+/// The observations of a measurement file for `model`, in file order.
+pub fn observations(model: &RobotModelFile, set: &MeasurementSet) -> Vec<Observation> {
+    set.points
+        .iter()
+        .map(|p| {
+            Observation::from_file(
+                model,
+                &p.joints,
+                p.position,
+                p.orientation.map(|o| [o.x, o.y, o.z]),
+            )
+        })
+        .collect()
+}
+
+/// The observations of a measurement file grouped by its `region` column, in order of first
+/// appearance; one group `all` when the file has no regions.
+pub fn by_region(set: &MeasurementSet, obs: &[Observation]) -> Vec<(String, Vec<Observation>)> {
+    let groups: Vec<(String, Vec<Observation>)> = set
+        .regions()
+        .into_iter()
+        .map(|region| {
+            let sub = set
+                .points
+                .iter()
+                .zip(obs)
+                .filter(|(p, _)| p.region.as_deref() == Some(region.as_str()))
+                .map(|(_, o)| o.clone())
+                .collect();
+            (region, sub)
+        })
+        .collect();
+    if groups.is_empty() {
+        vec![("all".to_string(), obs.to_vec())]
+    } else {
+        groups
+    }
+}

@@ -1,0 +1,72 @@
+//! Rigid registration of the base link: the closed-form start of every fit, and the
+//! "before calibration" reference (nominal model, base placed by registration).
+
+use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
+use robcal_sdk::kinematics::registration::kabsch;
+use robcal_sdk::kinematics::{Chain, StepKind, intrinsic_xyz_from_rotation};
+use robcal_sdk::model::RobotModelFile;
+
+use super::Observation;
+
+/// Whether the chain's first link is a full base link `Tx Ty Tz Rx Ry Rz`, all identified.
+fn base_is_free(chain: &Chain) -> bool {
+    let Some(base) = chain.links.first() else {
+        return false;
+    };
+    base.joint.is_none()
+        && base.steps.len() == 6
+        && base
+            .steps
+            .iter()
+            .zip(StepKind::ALL)
+            .all(|(s, k)| s.kind == k && s.identify)
+}
+
+/// Seeds the base link's δ from a rigid registration of the model's predicted TCP positions
+/// (at `delta`) onto the measured ones, so a robot standing anywhere in the measuring frame
+/// starts close. Returns `None` (δ unchanged) when the base is not a free 6-step link or the
+/// points do not determine a rotation.
+pub fn seed_base(chain: &Chain, observations: &[Observation], delta: &[f64]) -> Option<Vec<f64>> {
+    if !base_is_free(chain) {
+        return None;
+    }
+    let predicted: Vec<Point3<f64>> = observations
+        .iter()
+        .map(|o| Point3::from(chain.forward(&o.joints, delta).translation.vector))
+        .collect();
+    let measured: Vec<Point3<f64>> = observations.iter().map(|o| o.position).collect();
+    let registration = kabsch(&predicted, &measured).ok()?;
+    // New base = registration · current base; decompose into Tx Ty Tz Rx Ry Rz.
+    let base = &chain.links[0];
+    let value = |i: usize| base.steps[i].value + delta[i];
+    let current = Isometry3::from_parts(
+        Translation3::new(value(0), value(1), value(2)),
+        UnitQuaternion::from_axis_angle(&Vector3::x_axis(), value(3))
+            * UnitQuaternion::from_axis_angle(&Vector3::y_axis(), value(4))
+            * UnitQuaternion::from_axis_angle(&Vector3::z_axis(), value(5)),
+    );
+    let new = registration * current;
+    let angles = intrinsic_xyz_from_rotation(&new.rotation);
+    let t = new.translation.vector;
+    let mut seeded = delta.to_vec();
+    let target = [t.x, t.y, t.z, angles[0], angles[1], angles[2]];
+    for i in 0..6 {
+        seeded[i] = target[i] - base.steps[i].value;
+    }
+    Some(seeded)
+}
+
+/// The base link's transform of a model at δ (the first link, which holds no joint); the
+/// nominal base for an empty δ.
+pub fn base_of(model: &RobotModelFile, delta: &[f64]) -> Isometry3<f64> {
+    let chain = model.chain();
+    let base = Chain {
+        links: chain.links.iter().take(1).cloned().collect(),
+    };
+    let d: Vec<f64> = if delta.is_empty() {
+        vec![]
+    } else {
+        delta[..base.error_parameters().len()].to_vec()
+    };
+    base.forward(&[], &d)
+}

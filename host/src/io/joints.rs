@@ -1,0 +1,38 @@
+//! Joint files: a CSV with a header and columns `q1..qN` (controller joints, deg; mm for a
+//! prismatic joint), one pose per row; other columns are ignored.
+
+use std::path::Path;
+
+use robcal_sdk::kinematics::JointKind;
+
+use super::csv::CsvTable;
+use super::units::joint_unit;
+
+/// Reads the joint columns `q1..qN` of a CSV file and returns one joint vector per data row in
+/// internal units (rad, mm). A missing column or a value that is not a number is an error
+/// naming `file:line:column`.
+pub fn read_joints(path: &Path, kinds: &[JointKind]) -> anyhow::Result<Vec<Vec<f64>>> {
+    let table = CsvTable::read_well_formed(path, "joint file")?;
+    let n = kinds.len();
+    let columns = (1..=n)
+        .map(|i| {
+            table.require(
+                &format!("q{i}"),
+                &format!(
+                    "the model has {n} joints: expected columns q1..q{n} in deg, mm for prismatic joints"
+                ),
+            )
+        })
+        .collect::<anyhow::Result<Vec<usize>>>()?;
+    table
+        .rows()
+        .map(|row| {
+            let file: Vec<f64> = columns
+                .iter()
+                .zip(kinds)
+                .map(|(&c, &kind)| row.number(c, joint_unit(kind)))
+                .collect::<Result<_, _>>()?;
+            Ok(super::units::joints_from_file(&file, kinds))
+        })
+        .collect()
+}

@@ -1,0 +1,176 @@
+//! Stage 2, acquire: move to every planned point, read the controller and the device, and
+//! journal each point before the robot moves again.
+
+use anyhow::{Context, bail};
+use robcal_sdk::kinematics::{Chain, fixed_xyz_from_rotation};
+use robcal_sdk::model::RobotModelFile;
+use robcal_sdk::{MeasurementDevice, RobotController};
+
+use super::observer::Observer;
+use crate::identification::Observation;
+use crate::io::journal::{Journal, JournalEntry, now};
+use crate::io::units::joints_to_file;
+use crate::plan::{Plan, Role};
+
+/// Largest joint difference accepted between a target and what the controller then reports
+/// (rad / mm): beyond it the robot did not get there and the point must not be recorded.
+const ARRIVAL_TOLERANCE: f64 = 0.02;
+
+/// The robot cell during a run: controller, device, model and journal.
+pub struct Cell<'a> {
+    /// The controller link.
+    pub controller: Box<dyn RobotController>,
+    /// The measuring device.
+    pub device: Box<dyn MeasurementDevice>,
+    /// The nominal model (joint limits, mapping).
+    pub model: &'a RobotModelFile,
+    /// The journal every point goes to.
+    pub journal: Journal,
+}
+
+/// The journaled points of the plan, in plan order.
+#[derive(Debug, Clone)]
+pub struct Acquisition {
+    /// One entry per planned point (same order as `Plan::points`).
+    pub entries: Vec<JournalEntry>,
+}
+
+impl Cell<'_> {
+    /// Moves to model joints `target`, reads the controller and the device, and journals the
+    /// point before returning (so it is on disk before the robot moves again). A point already
+    /// in the journal (a resumed run) is returned without moving.
+    pub fn acquire(
+        &mut self,
+        index: usize,
+        region: &str,
+        role: Role,
+        target: &[f64],
+        observer: &mut dyn Observer,
+    ) -> anyhow::Result<JournalEntry> {
+        if let Some(entry) = self.journal.find(role, index) {
+            observer.point_acquired(entry, true);
+            return Ok(entry.clone());
+        }
+        let role_name = role.as_str();
+        let chain = self.model.chain();
+        check_limits(chain, target)?;
+        let command = self.model.mapping().to_controller(target);
+        self.controller.move_joints(&command).with_context(|| {
+            format!("controller: move to {role_name} point {index} ({region}) failed")
+        })?;
+        let reported = self
+            .controller
+            .joints()
+            .context("controller: reading joints failed")?;
+        if reported.len() != command.len() || reported.iter().any(|v| !v.is_finite()) {
+            bail!(
+                "controller reported {} joint values {reported:?}; expected {} finite values",
+                reported.len(),
+                command.len()
+            );
+        }
+        let worst = reported
+            .iter()
+            .zip(&command)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
+        if worst > ARRIVAL_TOLERANCE {
+            bail!(
+                "controller reports joints {reported:?} after the move to {command:?}: the robot did not reach {role_name} point {index} ({region})"
+            );
+        }
+        let tcp = self
+            .controller
+            .tcp()
+            .ok()
+            .map(|t| t.translation.vector.into());
+        let m = self.device.measure().with_context(|| {
+            format!("device: measuring {role_name} point {index} ({region}) failed")
+        })?;
+        if !m.position.coords.iter().all(|v| v.is_finite()) {
+            bail!(
+                "device returned a non-finite position {:?} at {role_name} point {index}",
+                m.position
+            );
+        }
+        let entry = JournalEntry {
+            index,
+            region: region.to_string(),
+            role,
+            joints: joints_to_file(&reported, &chain.joint_kinds()),
+            controller_tcp: tcp,
+            measured: m.position.coords.into(),
+            orientation: m
+                .orientation
+                .map(|q| fixed_xyz_from_rotation(&q).map(f64::to_degrees)),
+            time: now(),
+        };
+        self.journal.append(entry.clone())?;
+        observer.point_acquired(&entry, false);
+        Ok(entry)
+    }
+}
+
+/// Acquires every planned point.
+pub fn acquire(
+    cell: &mut Cell<'_>,
+    plan: &Plan,
+    observer: &mut dyn Observer,
+) -> anyhow::Result<Acquisition> {
+    let entries = plan
+        .points
+        .iter()
+        .map(|p| cell.acquire(p.index, &p.region, p.role, &p.joints, observer))
+        .collect::<anyhow::Result<Vec<_>>>()?;
+    Ok(Acquisition { entries })
+}
+
+impl Acquisition {
+    /// The entries of one role (and region, when given), in plan order.
+    pub fn select<'a>(
+        &'a self,
+        plan: &'a Plan,
+        role: Role,
+        region: Option<&'a str>,
+    ) -> impl Iterator<Item = &'a JournalEntry> + 'a {
+        plan.points
+            .iter()
+            .zip(&self.entries)
+            .filter(move |(p, _)| p.role == role && region.is_none_or(|r| p.region == r))
+            .map(|(_, e)| e)
+    }
+
+    /// [`Acquisition::select`] as observations for `model`.
+    pub fn observations(
+        &self,
+        model: &RobotModelFile,
+        plan: &Plan,
+        role: Role,
+        region: Option<&str>,
+    ) -> Vec<Observation> {
+        self.select(plan, role, region)
+            .map(|e| Observation::from_file(model, &e.joints, e.measured.into(), e.orientation))
+            .collect()
+    }
+}
+
+/// Refuses a joint target outside the model's limits: nothing is commanded beyond them.
+pub fn check_limits(chain: &Chain, target: &[f64]) -> anyhow::Result<()> {
+    let limits = chain.joint_limits();
+    if target.len() != limits.len() {
+        bail!(
+            "joint target has {} values; the robot has {} joints",
+            target.len(),
+            limits.len()
+        );
+    }
+    for (i, (v, (lo, hi))) in target.iter().zip(&limits).enumerate() {
+        if !(v.is_finite() && *v >= *lo && *v <= *hi) {
+            bail!(
+                "joint target q{} = {v} is outside its limits [{lo}, {hi}] (rad / mm): refusing to move",
+                i + 1
+            );
+        }
+    }
+    Ok(())
+}

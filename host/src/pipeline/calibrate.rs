@@ -1,0 +1,132 @@
+//! Stage 3, calibrate: the controller's own model when the job asks for it, then each region
+//! on its own calibration points (evaluated on its held-out points), then all regions together.
+
+use anyhow::Context;
+use robcal_sdk::Solver;
+use robcal_sdk::model::RobotModelFile;
+
+use super::acquire::Acquisition;
+use super::observer::Observer;
+use crate::identification::controller_model::{controller_observation, controller_parameters};
+use crate::identification::{
+    Calibration, CalibrationOptions, ControllerModel, ErrorStats, calibrate,
+    identify_controller_model, position_errors, seed_base,
+};
+use crate::job::Job;
+use crate::plan::{Plan, Role};
+use crate::report::{PointError, RegionResult};
+
+/// What the calibration stage produced.
+#[derive(Debug, Clone)]
+pub struct Calibrated {
+    /// δ of the "before" reference: the nominal model with only its base placement fitted,
+    /// once for the whole cell.
+    pub reference: Vec<f64>,
+    /// Per region, in job order.
+    pub regions: Vec<RegionResult>,
+    /// Per region, its calibrated model.
+    pub region_models: Vec<RobotModelFile>,
+    /// The calibration over every region's calibration points.
+    pub overall: Calibration,
+    /// The model calibrated on every region.
+    pub calibrated: RobotModelFile,
+    /// The controller-model step, when the job has one.
+    pub controller_model: Option<ControllerModel>,
+}
+
+/// Calibrates every region and the whole cell.
+pub fn calibrate_regions(
+    job: &Job,
+    model: &RobotModelFile,
+    plan: &Plan,
+    acquisition: &Acquisition,
+    solver: &mut dyn Solver,
+    observer: &mut dyn Observer,
+) -> anyhow::Result<Calibrated> {
+    let controller_model = match &job.controller_model {
+        Some(section) => Some(controller_model_step(
+            model,
+            section.params.as_deref(),
+            plan,
+            acquisition,
+            solver,
+        )?),
+        None => None,
+    };
+    let options = CalibrationOptions {
+        orientation_weight: job.plan.orientation_weight,
+        seed_base: true,
+    };
+    let chain = model.chain();
+    let all = acquisition.observations(model, plan, Role::Calibration, None);
+    // "Before calibration": the nominal model with only its base placement fitted, once for
+    // the whole cell (rigid registration on every calibration point) — the base cannot be
+    // measured, and an offline program would place the robot once, not once per region.
+    let zeros = vec![0.0; chain.error_parameters().len()];
+    let reference = seed_base(chain, &all, &zeros).unwrap_or_else(|| zeros.clone());
+    let mut regions = Vec::new();
+    let mut region_models = Vec::new();
+    for volume in &job.volumes {
+        let name = Some(volume.name.as_str());
+        let cal = acquisition.observations(model, plan, Role::Calibration, name);
+        let held = acquisition.observations(model, plan, Role::HeldOut, name);
+        let result = calibrate(model, &cal, solver, &options)
+            .with_context(|| format!("identification of region `{}`", volume.name))?;
+        let eval_on = if held.is_empty() { &cal } else { &held };
+        let before_errors_mm = position_errors(chain, &reference, eval_on);
+        let after_errors_mm = position_errors(chain, &result.delta, eval_on);
+        let region = RegionResult {
+            name: volume.name.clone(),
+            side_mm: volume.side,
+            calibration_points: cal.len(),
+            evaluation_points: eval_on.len(),
+            before: ErrorStats::of(&before_errors_mm),
+            after: ErrorStats::of(&after_errors_mm),
+            iterations: result.solution.iterations,
+            stop: result.solution.stop.as_str().to_string(),
+            rank: result.identifiability.rank,
+            points: PointError::of(chain, &reference, &result.delta, eval_on),
+            before_errors_mm,
+            after_errors_mm,
+        };
+        observer.region_calibrated(&region);
+        regions.push(region);
+        region_models.push(model.with_delta(&result.delta));
+    }
+    let overall =
+        calibrate(model, &all, solver, &options).context("identification over all regions")?;
+    Ok(Calibrated {
+        reference,
+        regions,
+        region_models,
+        calibrated: model.with_delta(&overall.delta),
+        overall,
+        controller_model,
+    })
+}
+
+/// The controller's own model from the joints and TCP it reported at the calibration points
+/// (Table 2).
+fn controller_model_step(
+    model: &RobotModelFile,
+    params: Option<&[String]>,
+    plan: &Plan,
+    acquisition: &Acquisition,
+    solver: &mut dyn Solver,
+) -> anyhow::Result<ControllerModel> {
+    let params = controller_parameters(model, params, "[controller_model] params")?;
+    let observations = acquisition
+        .select(plan, Role::Calibration, None)
+        .map(|e| {
+            controller_observation(model, &e.joints, e.controller_tcp.map(Into::into)).ok_or_else(
+                || {
+                    anyhow::anyhow!(
+                        "[controller_model]: the controller reported no TCP at point {}",
+                        e.index
+                    )
+                },
+            )
+        })
+        .collect::<anyhow::Result<Vec<_>>>()?;
+    identify_controller_model(model, &observations, &params, solver).context("[controller_model]")
+}

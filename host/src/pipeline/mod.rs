@@ -1,0 +1,136 @@
+//! `robcal run`: a job as a pipeline of stages, one module each, in the order the data flows:
+//!
+//! 1. [`resolve`]: job → robot model, plan, journal, simulators and components;
+//! 2. [`acquire`]: plan → journaled points (each on disk before the robot moves again);
+//! 3. [`calibrate`]: points → per-region and overall calibrations (and the controller model);
+//! 4. [`validate`]: validation targets sent uncompensated and compensated, and measured;
+//! 5. [`outputs`]: measurement files, calibrated models, report.
+//!
+//! Progress goes to an [`Observer`]; nothing here prints.
+
+pub mod acquire;
+pub mod calibrate;
+pub mod observer;
+pub mod outputs;
+pub mod resolve;
+pub mod validate;
+
+use std::path::PathBuf;
+
+pub use acquire::check_limits;
+pub use observer::{Observer, Silent, Stage};
+pub use resolve::load_model;
+
+use robcal_sdk::Compensator;
+
+use crate::components::ComponentSource;
+use crate::job::Job;
+use crate::report::{CalibrationSummary, JobInfo, Report};
+
+/// How to run a job.
+#[derive(Debug, Clone, Default)]
+pub struct RunOptions {
+    /// Continue an interrupted run from its journal.
+    pub resume: bool,
+    /// Output folder instead of the job's.
+    pub output: Option<PathBuf>,
+    /// Record the serial sessions' raw bytes here (`crate::serial_trace`).
+    pub trace_serial: Option<PathBuf>,
+}
+
+/// What a run produced.
+#[derive(Debug, Clone)]
+pub struct RunOutcome {
+    /// The report (also written as `report.json`).
+    pub report: Report,
+    /// The output folder.
+    pub output: PathBuf,
+}
+
+/// Runs a job end to end, silently, and writes its outputs.
+pub fn run_job(
+    job: &Job,
+    components: &dyn ComponentSource,
+    options: &RunOptions,
+) -> anyhow::Result<RunOutcome> {
+    run_job_observed(job, components, options, &mut Silent)
+}
+
+/// Runs a job end to end, telling `observer` what it does, and writes its outputs.
+pub fn run_job_observed(
+    job: &Job,
+    components: &dyn ComponentSource,
+    options: &RunOptions,
+    observer: &mut dyn Observer,
+) -> anyhow::Result<RunOutcome> {
+    observer.stage_started(Stage::Resolve, 0);
+    let resolved = resolve::resolve(job, components, options)?;
+    observer.stage_finished(Stage::Resolve);
+    let resolve::Resolved {
+        model,
+        plan,
+        output,
+        journal,
+        simulators,
+        controller,
+        device,
+        mut solver,
+        compensators,
+    } = resolved;
+    let mut cell = acquire::Cell {
+        controller,
+        device,
+        model: &model,
+        journal,
+    };
+
+    observer.stage_started(Stage::Acquire, plan.points.len());
+    let acquisition = acquire::acquire(&mut cell, &plan, observer)?;
+    outputs::write_measurement_files(&output, &plan, &acquisition)?;
+    observer.stage_finished(Stage::Acquire);
+
+    observer.stage_started(Stage::Calibrate, 0);
+    let calibrated =
+        calibrate::calibrate_regions(job, &model, &plan, &acquisition, solver.as_mut(), observer)?;
+    observer.stage_finished(Stage::Calibrate);
+
+    let validation = match compensators {
+        Some((mut linear, mut iterated)) => {
+            let targets = plan
+                .validation
+                .iter()
+                .map(|v| v.targets.len())
+                .sum::<usize>();
+            let sends = if iterated.is_some() { 3 } else { 2 };
+            observer.stage_started(Stage::Validate, sends * targets);
+            let results = validate::validate(
+                &mut cell,
+                &model,
+                &plan,
+                &calibrated,
+                linear.as_mut(),
+                iterated
+                    .as_mut()
+                    .map(|c| c.as_mut() as &mut dyn Compensator),
+                observer,
+            )?;
+            observer.stage_finished(Stage::Validate);
+            results
+        }
+        None => Vec::new(),
+    };
+    drop(cell);
+    drop(simulators);
+
+    observer.stage_started(Stage::Write, 0);
+    let report = Report {
+        job: JobInfo::new(job, &model, components)?,
+        regions: calibrated.regions.clone(),
+        calibration: CalibrationSummary::from(&calibrated.overall),
+        validation,
+        controller_model: outputs::controller_model_result(&calibrated),
+    };
+    outputs::write_outputs(&output, job, &calibrated, &report)?;
+    observer.stage_finished(Stage::Write);
+    Ok(RunOutcome { report, output })
+}

@@ -1,0 +1,158 @@
+//! Stage 1, resolve: the job's robot model, its plan, the output folder and journal, the
+//! simulators it asks for, and the components that will move and measure.
+
+use std::path::PathBuf;
+
+use anyhow::Context;
+use robcal_sdk::model::RobotModelFile;
+use robcal_sdk::{Compensator, MeasurementDevice, RobotController, Solver};
+use sha2::{Digest, Sha256};
+
+use super::RunOptions;
+use crate::components::ComponentSource;
+use crate::io::journal::{Journal, JournalHeader};
+use crate::job::Job;
+use crate::plan::{Plan, make_plan};
+use crate::serial_trace::{trace_files, with_trace};
+use crate::simulator::Simulators;
+
+/// Everything a run needs, resolved from the job.
+pub struct Resolved {
+    /// The nominal robot model.
+    pub model: RobotModelFile,
+    /// The acquisition plan.
+    pub plan: Plan,
+    /// The output folder (created).
+    pub output: PathBuf,
+    /// The journal, new or resumed.
+    pub journal: Journal,
+    /// The running simulators; they stop when this is dropped.
+    pub simulators: Simulators,
+    /// The controller link.
+    pub controller: Box<dyn RobotController>,
+    /// The measuring device.
+    pub device: Box<dyn MeasurementDevice>,
+    /// The solver.
+    pub solver: Box<dyn Solver>,
+    /// The linearised and (when the job iterates) the iterated compensator, when the job
+    /// validates.
+    pub compensators: Option<(Box<dyn Compensator>, Option<Box<dyn Compensator>>)>,
+}
+
+/// Builds the model from the job's robot-model component.
+pub fn load_model(job: &Job, components: &dyn ComponentSource) -> anyhow::Result<RobotModelFile> {
+    let ctx = job.path.display().to_string();
+    let what = format!("robot model `{}`", job.robot.plugin);
+    let component = components.robot_model(&job.robot.plugin, &job.robot.settings_text(), &ctx)?;
+    let text = component.description().context(what.clone())?;
+    Ok(RobotModelFile::from_toml(&text, &what)?)
+}
+
+/// Model, plan and journal first (nothing moves if the plan fails), then simulators, then the
+/// components, whose settings may name a simulator's port.
+pub fn resolve(
+    job: &Job,
+    components: &dyn ComponentSource,
+    options: &RunOptions,
+) -> anyhow::Result<Resolved> {
+    let ctx = job.path.display().to_string();
+    let model = load_model(job, components)?;
+    let plan = make_plan(job, &model)?;
+    let output = options
+        .output
+        .clone()
+        .unwrap_or_else(|| job.job.output.clone());
+    std::fs::create_dir_all(&output)
+        .with_context(|| format!("cannot create output folder {}", output.display()))?;
+    let header = JournalHeader {
+        robcal_journal: 1,
+        job: job.job.name.clone(),
+        plan: plan_hash(&plan),
+    };
+    let journal_path = output.join("journal.jsonl");
+    let journal = if options.resume {
+        Journal::resume(&journal_path, &header)?
+    } else {
+        Journal::create(&journal_path, &header)?
+    };
+    let simulators = Simulators::start(job.simulator.as_ref(), components, &ctx)?;
+    let controller_settings = simulators.substitute(&job.controller.settings, "[controller]")?;
+    let device_settings = simulators.substitute(&job.device.settings, "[device]")?;
+    let (controller_trace, device_trace) = match &options.trace_serial {
+        Some(file) => trace_files(file, &controller_settings, &device_settings)?,
+        None => (None, None),
+    };
+    let controller_settings = with_trace(controller_settings, controller_trace.as_deref());
+    let device_settings = with_trace(device_settings, device_trace.as_deref());
+    let controller = components.controller(
+        &job.controller.plugin,
+        &toml::to_string(&controller_settings)?,
+        &ctx,
+    )?;
+    let device = components.device(
+        &job.device.plugin,
+        &toml::to_string(&device_settings)?,
+        &ctx,
+    )?;
+    let solver = components.solver(&job.solver.plugin, &job.solver.settings_text(), &ctx)?;
+    let compensators = match (&job.validation, &job.compensator) {
+        (Some(section), Some(comp)) => {
+            let create = |iterate: bool| {
+                components.compensator(
+                    &comp.plugin,
+                    &with_key(&comp.settings, "iterate", iterate),
+                    &ctx,
+                )
+            };
+            let iterated = if section.iterate {
+                Some(create(true)?)
+            } else {
+                None
+            };
+            Some((create(false)?, iterated))
+        }
+        _ => None,
+    };
+    Ok(Resolved {
+        model,
+        plan,
+        output,
+        journal,
+        simulators,
+        controller,
+        device,
+        solver,
+        compensators,
+    })
+}
+
+/// SHA-256 over the plan's roles, regions and joint targets, for the journal header.
+fn plan_hash(plan: &Plan) -> String {
+    let mut h = Sha256::new();
+    for p in &plan.points {
+        h.update(format!(
+            "{}|{}|{}|{:?}\n",
+            p.index,
+            p.region,
+            p.role.as_str(),
+            p.joints
+        ));
+    }
+    for v in &plan.validation {
+        for t in &v.targets {
+            h.update(format!(
+                "{}|{:?}\n",
+                v.region,
+                t.to_homogeneous().as_slice()
+            ));
+        }
+    }
+    format!("{:x}", h.finalize())
+}
+
+/// The settings table with one boolean key set, as TOML text.
+fn with_key(settings: &toml::Table, key: &str, value: bool) -> String {
+    let mut t = settings.clone();
+    t.insert(key.to_string(), toml::Value::Boolean(value));
+    toml::to_string(&t).unwrap_or_default()
+}

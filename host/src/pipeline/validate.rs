@@ -1,0 +1,137 @@
+//! Stage 4, validate: each region's validation targets sent to the robot as they are,
+//! compensated by pose redefinition (Eq. 7), and iterated-compensated, and measured.
+
+use anyhow::{Context, bail};
+use nalgebra::{Isometry3, Point3};
+use robcal_sdk::kinematics::ik::{IkOptions, inverse_kinematics};
+use robcal_sdk::model::RobotModelFile;
+use robcal_sdk::{CompensationRequest, Compensator};
+
+use super::acquire::Cell;
+use super::calibrate::Calibrated;
+use super::observer::Observer;
+use crate::identification::{ErrorStats, base_of};
+use crate::plan::{Plan, Role};
+use crate::report::ValidationResult;
+
+/// Validates every region with its own calibrated model; `iterated` is run when given.
+pub fn validate(
+    cell: &mut Cell<'_>,
+    model: &RobotModelFile,
+    plan: &Plan,
+    calibrated: &Calibrated,
+    linear: &mut dyn Compensator,
+    mut iterated: Option<&mut dyn Compensator>,
+    observer: &mut dyn Observer,
+) -> anyhow::Result<Vec<ValidationResult>> {
+    // The offline program's targets, placed in the measuring frame with the reference base:
+    // sent as they are (nominal IK), the robot misses them by the "before" error.
+    let to_measuring = base_of(model, &calibrated.reference) * base_of(model, &[]).inverse();
+    let mut results = Vec::new();
+    let mut index = 0;
+    for (targets, region_model) in plan.validation.iter().zip(&calibrated.region_models) {
+        let region = targets.region.as_str();
+        let desired: Vec<Isometry3<f64>> =
+            targets.targets.iter().map(|t| to_measuring * t).collect();
+        let seed = plan
+            .points
+            .iter()
+            .find(|p| p.region == region)
+            .map(|p| p.joints.clone())
+            .unwrap_or_default();
+        let request = CompensationRequest {
+            nominal: model.to_toml(),
+            calibrated: region_model.to_toml(),
+            targets: desired.clone(),
+            seed: seed.clone(),
+            controller_frame: Some(to_measuring),
+        };
+        let mut measure = |role: Role, joints: &[Vec<f64>]| -> anyhow::Result<Vec<f64>> {
+            joints
+                .iter()
+                .enumerate()
+                .map(|(k, q)| {
+                    let e = cell.acquire(index + k, region, role, q, observer)?;
+                    Ok(
+                        (Point3::from(e.measured) - Point3::from(desired[k].translation.vector))
+                            .norm(),
+                    )
+                })
+                .collect()
+        };
+        let nominal = measure(
+            Role::ValidationNominal,
+            &nominal_ik(model, &targets.targets, &seed)?,
+        )?;
+        let (joints, compensated_predicted) = compensated_joints(linear, &request, region)?;
+        let compensated = measure(Role::ValidationCompensated, &joints)?;
+        let (iterated_stats, iterated_predicted) = match iterated.as_deref_mut() {
+            Some(c) => {
+                let (joints, predicted) = compensated_joints(c, &request, region)?;
+                let measured = measure(Role::ValidationIterated, &joints)?;
+                (
+                    Some(ErrorStats::of(&measured)),
+                    Some(ErrorStats::of(&predicted)),
+                )
+            }
+            None => (None, None),
+        };
+        index += targets.targets.len();
+        results.push(ValidationResult {
+            region: region.to_string(),
+            targets: targets.targets.len(),
+            uncompensated: ErrorStats::of(&nominal),
+            compensated: ErrorStats::of(&compensated),
+            iterated: iterated_stats,
+            compensated_predicted: ErrorStats::of(&compensated_predicted),
+            iterated_predicted,
+        });
+    }
+    Ok(results)
+}
+
+/// Joints for targets by IK on the nominal model, each solve starting from the previous one.
+fn nominal_ik(
+    model: &RobotModelFile,
+    targets: &[Isometry3<f64>],
+    seed: &[f64],
+) -> anyhow::Result<Vec<Vec<f64>>> {
+    let options = IkOptions::default();
+    let mut seed = seed.to_vec();
+    targets
+        .iter()
+        .map(|t| {
+            let q = inverse_kinematics(model.chain(), t, &seed, &[], &options)
+                .context("validation target not reachable")?;
+            seed = q.clone();
+            Ok(q)
+        })
+        .collect()
+}
+
+/// The compensator's joints and predicted residuals (mm) for every target; a target it could
+/// not compensate is an error naming the region and the target.
+fn compensated_joints(
+    compensator: &mut dyn Compensator,
+    request: &CompensationRequest,
+    region: &str,
+) -> anyhow::Result<(Vec<Vec<f64>>, Vec<f64>)> {
+    let results = compensator
+        .compensate(request)
+        .with_context(|| format!("compensator, region `{region}`"))?;
+    if results.len() != request.targets.len() {
+        bail!(
+            "compensator returned {} results for {} targets",
+            results.len(),
+            request.targets.len()
+        );
+    }
+    let mut joints = Vec::with_capacity(results.len());
+    let mut predicted = Vec::with_capacity(results.len());
+    for (k, r) in results.into_iter().enumerate() {
+        let c = r.with_context(|| format!("region `{region}`, validation target {}", k + 1))?;
+        joints.push(c.joints);
+        predicted.push(c.predicted_residual);
+    }
+    Ok((joints, predicted))
+}
