@@ -1,11 +1,10 @@
 //! The robcal host: plugin discovery and loading, job files, the calibration pipeline.
-//! The `robcal` binary is a thin layer over this library ([`cli::main`]).
+//! The `robcal` binary is a thin layer over this library ([`cmd::main`]).
 //!
 //! Layers, each knowing only those below it: `cmd` (arguments and printing) → `pipeline`
 //! (a job's stages) → `identification`, `plan`, `report`, `html` → `io` (files), `components`,
 //! `plugins`, `simulator`.
 
-pub mod cli;
 pub mod cmd;
 pub mod components;
 pub mod html;

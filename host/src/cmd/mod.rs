@@ -1,4 +1,6 @@
-//! One module per `robcal` subcommand.
+//! The `robcal` command line: one subcommand per module, each holding its arguments, the calls
+//! into the library and the printing. No module here imports another; nothing outside
+//! imports this one but the binary.
 
 pub mod analyze;
 pub mod check;
@@ -9,3 +11,127 @@ pub mod identify;
 pub mod plugins;
 pub mod predict;
 pub mod run;
+
+use std::path::PathBuf;
+
+use clap::{Parser, Subcommand};
+
+use crate::job::Job;
+use crate::plugins::PluginRegistry;
+
+/// robcal — kinematic calibration of industrial robots.
+#[derive(Debug, Parser)]
+#[command(name = "robcal", version, about)]
+pub struct Cli {
+    /// More log output (-v info, -vv debug, -vvv trace); `RUST_LOG` overrides it.
+    #[arg(short, long, action = clap::ArgAction::Count, global = true)]
+    pub verbose: u8,
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+/// The subcommands.
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Run a calibration job: plan, acquire, identify, evaluate, compensate, report.
+    Run(run::RunArgs),
+    /// Validate a job and print its plan (reachability, identifiability) without moving.
+    Check(check::CheckArgs),
+    /// Identify a model's error parameters from a measurement file.
+    Identify(WithPlugins<identify::IdentifyArgs>),
+    /// Mean and σ of the position errors (Eq. 8) of a model on a measurement file.
+    Evaluate(evaluate::EvaluateArgs),
+    /// Identify the controller's own nominal model from its reported TCP (Table 2).
+    ControllerModel(WithPlugins<controller_model::ControllerModelArgs>),
+    /// Compensate a CSV of target poses by pose redefinition (Eq. 7).
+    Compensate(WithPlugins<CompensateCommand>),
+    /// TCP poses of a robot model for a CSV of joint values.
+    Predict(predict::PredictArgs),
+    /// Identifiability of a model's error parameters over a set of joint values.
+    Analyze(analyze::AnalyzeArgs),
+    /// List the plugin libraries found, their versions and components, and failures.
+    Plugins(plugins::Args),
+}
+
+/// A subcommand's arguments plus the plugin folders to search.
+#[derive(Debug, clap::Args)]
+pub struct WithPlugins<T: clap::Args> {
+    /// The subcommand's own arguments.
+    #[command(flatten)]
+    pub args: T,
+    /// Extra folder to search for plugin libraries (repeatable).
+    #[arg(long = "plugin-dir", value_name = "DIR")]
+    pub plugin_dirs: Vec<PathBuf>,
+}
+
+/// `robcal compensate` with the compensator's name.
+#[derive(Debug, clap::Args)]
+pub struct CompensateCommand {
+    /// The compensator component.
+    #[arg(long, default_value = "pose-redefinition")]
+    pub compensator: String,
+    /// The compensation arguments.
+    #[command(flatten)]
+    pub args: compensate::CompensateArgs,
+}
+
+/// Runs the command line; returns the process exit code.
+pub fn main() -> std::process::ExitCode {
+    let cli = Cli::parse();
+    init_tracing(cli.verbose);
+    let result = dispatch(&cli.command);
+    match result {
+        Ok(code) => code,
+        Err(err) => {
+            eprintln!("error: {err:#}");
+            std::process::ExitCode::FAILURE
+        }
+    }
+}
+
+fn dispatch(command: &Command) -> anyhow::Result<std::process::ExitCode> {
+    match command {
+        Command::Run(args) => {
+            let job = Job::read(&args.job)?;
+            let registry = PluginRegistry::discover(&job.plugin_dirs())?;
+            run::run(args, &job, &registry)
+        }
+        Command::Check(args) => {
+            let job = Job::read(&args.job)?;
+            let registry = PluginRegistry::discover(&job.plugin_dirs())?;
+            check::run(&job, &registry)
+        }
+        Command::Identify(w) => identify::run(&w.args, &PluginRegistry::discover(&w.plugin_dirs)?),
+        Command::Evaluate(args) => evaluate::run(args),
+        Command::ControllerModel(w) => {
+            controller_model::run(&w.args, &PluginRegistry::discover(&w.plugin_dirs)?)
+        }
+        Command::Compensate(w) => {
+            let registry = PluginRegistry::discover(&w.plugin_dirs)?;
+            let mut compensator = registry.create_compensator(
+                &w.args.compensator,
+                &w.args.args.settings_toml(),
+                "command line",
+            )?;
+            compensate::run(&w.args.args, compensator.as_mut())
+        }
+        Command::Predict(args) => predict::run(args),
+        Command::Analyze(args) => analyze::run(args),
+        Command::Plugins(args) => plugins::run(args),
+    }
+}
+
+fn init_tracing(verbose: u8) {
+    use tracing_subscriber::EnvFilter;
+    let default = match verbose {
+        0 => "warn",
+        1 => "info",
+        2 => "debug",
+        _ => "trace",
+    };
+    let filter = EnvFilter::try_from_default_env().unwrap_or_else(|_| EnvFilter::new(default));
+    let _ = tracing_subscriber::fmt()
+        .with_env_filter(filter)
+        .with_writer(std::io::stderr)
+        .try_init();
+}

@@ -85,7 +85,7 @@ impl CsvTable {
             .from_reader(bytes.as_slice());
         let header = csv
             .headers()
-            .map_err(|e| anyhow::anyhow!("{source}:1: cannot read the CSV header: {e}"))?
+            .with_context(|| format!("{source}:1: cannot read the CSV header"))?
             .iter()
             .map(String::from)
             .collect();
