@@ -1,0 +1,1 @@
+pub use robcal_leica_emscon_link as link;
