@@ -229,6 +229,23 @@ mod tests {
     }
 
     #[test]
+    fn beam_breaks_hit_their_share_of_poses() {
+        let mut f = TrackerFaults::new(&TrackerFaultSettings {
+            seed: 11,
+            beam_break_share: 0.05,
+            beam_break_requests: 1,
+            ..Default::default()
+        });
+        let hits = (0..4000)
+            .filter(|_| {
+                f.new_pose();
+                f.beam_broken()
+            })
+            .count();
+        assert!((150..250).contains(&hits), "{hits} of 4000");
+    }
+
+    #[test]
     fn beam_breaks_last_their_request_count() {
         let mut f = TrackerFaults::new(&TrackerFaultSettings {
             beam_break_share: 1.0,

@@ -169,6 +169,8 @@ pub struct ServeSummary {
     pub connections: u64,
     /// Requests received.
     pub requests: u64,
+    /// Distinct reflector poses seen (a pose is new when the backend's pose changed).
+    pub poses: u64,
     /// Measurement results sent.
     pub results: u64,
     /// Reflector requests failed by a beam break.
@@ -232,6 +234,7 @@ impl<B: TrackerBackend> Tracker<B> {
         });
         if moved {
             self.last_pose = Some(pose);
+            self.summary.poses += 1;
             self.faults.new_pose();
         }
         Ok(self.station.inverse() * pose)

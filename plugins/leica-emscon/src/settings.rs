@@ -134,7 +134,9 @@ impl LeicaTrackerSettings {
             ("initialize_timeout_ms", self.initialize_timeout_ms),
         ] {
             if v == 0 {
-                return Err(Error::Config(format!("{key}: expected a positive time (ms)")));
+                return Err(Error::Config(format!(
+                    "{key}: expected a positive time (ms)"
+                )));
             }
         }
         for (key, v) in [
@@ -180,11 +182,19 @@ mod tests {
             ("host = \"h\"\nretry = 3", "unknown field `retry`"),
             ("host = \"h\"\nreply_timeout_ms = 0", "reply_timeout_ms"),
             ("host = \"h\"\nuncertainty_mm = -1.0", "uncertainty_mm"),
-            ("host = \"h\"\n[environment]\npressure_mbar = 10.0", "environment.pressure_mbar"),
-            ("host = \"h\"\n[stationary]\nmeasure_time = 5", "unknown field `measure_time`"),
+            (
+                "host = \"h\"\n[environment]\npressure_mbar = 10.0",
+                "environment.pressure_mbar",
+            ),
+            (
+                "host = \"h\"\n[stationary]\nmeasure_time = 5",
+                "unknown field `measure_time`",
+            ),
             ("host = \" \"", "host"),
         ] {
-            let e = LeicaTrackerSettings::from_toml(text).unwrap_err().to_string();
+            let e = LeicaTrackerSettings::from_toml(text)
+                .unwrap_err()
+                .to_string();
             assert!(e.contains(needle), "{text:?}: {e}");
         }
     }

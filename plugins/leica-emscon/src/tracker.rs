@@ -5,8 +5,8 @@ use std::time::{Duration, Instant};
 
 use nalgebra::{Point3, Quaternion, UnitQuaternion};
 use robcal_leica_emscon_link::{
-    Command, CoordinateSystem, FrameError, MeasMode, PacketReader, PacketTrace, Reply, TrackerError,
-    Units, write_packet,
+    Command, CoordinateSystem, FrameError, MeasMode, PacketReader, PacketTrace, Reply,
+    TrackerError, Units, write_packet,
 };
 use robcal_sdk::{Error, Measurement, MeasurementDevice, Result};
 
@@ -176,7 +176,13 @@ impl LeicaTracker {
     }
 
     fn reading(&self, reply: Reply) -> Result<TrackerReading> {
-        let sigma = |s: f64| if s > 0.0 { s } else { self.settings.uncertainty_mm };
+        let sigma = |s: f64| {
+            if s > 0.0 {
+                s
+            } else {
+                self.settings.uncertainty_mm
+            }
+        };
         match reply {
             Reply::SingleMeasResult(m) if !self.settings.six_dof => Ok(TrackerReading {
                 position: Point3::from(m.position),
@@ -197,13 +203,20 @@ impl LeicaTracker {
                     position_sigma: sigma(m.apriori_std_position[3]),
                     orientation: Some((
                         UnitQuaternion::from_quaternion(q),
-                        m.apriori_std_rotation[..3].iter().cloned().fold(0.0, f64::max),
+                        m.apriori_std_rotation[..3]
+                            .iter()
+                            .cloned()
+                            .fold(0.0, f64::max),
                     )),
                 })
             }
             other => Err(self.device_error(format!(
                 "expected a {} result, got {other:?}",
-                if self.settings.six_dof { "6-DoF" } else { "3-DoF" }
+                if self.settings.six_dof {
+                    "6-DoF"
+                } else {
+                    "3-DoF"
+                }
             ))),
         }
     }
@@ -298,7 +311,9 @@ impl LeicaTracker {
             match self.request(&c, false) {
                 Ok(_) => {}
                 Err(Failure::Tracker(e)) => {
-                    return Err(Failure::Fatal(self.device_error(format!("{:?}: {e}", c.id()))));
+                    return Err(Failure::Fatal(
+                        self.device_error(format!("{:?}: {e}", c.id())),
+                    ));
                 }
                 Err(f) => {
                     if let Failure::Link(m) = &f {
@@ -326,7 +341,10 @@ impl LeicaTracker {
         if let Some(t) = self.trace.as_mut() {
             t.sent(&bytes);
         }
-        let conn = self.conn.as_mut().ok_or(Failure::Link("not connected".into()))?;
+        let conn = self
+            .conn
+            .as_mut()
+            .ok_or(Failure::Link("not connected".into()))?;
         write_packet(&mut conn.stream, &bytes)
             .map_err(|e| Failure::Link(format!("sending {id:?}: {e}")))?;
         let deadline = Instant::now() + Duration::from_millis(reply_ms);
@@ -338,10 +356,14 @@ impl LeicaTracker {
                     Some(e) => return Err(Failure::Tracker(e)),
                 },
                 Reply::Error { command, status } if command == id.code() => {
-                    return Err(Failure::Tracker(status.error().unwrap_or(TrackerError::Rejected(status))));
+                    return Err(Failure::Tracker(
+                        status.error().unwrap_or(TrackerError::Rejected(status)),
+                    ));
                 }
                 Reply::Answer { command, .. } => {
-                    return Err(Failure::Link(format!("answer to {command:?} while waiting for {id:?}")));
+                    return Err(Failure::Link(format!(
+                        "answer to {command:?} while waiting for {id:?}"
+                    )));
                 }
                 _ => {} // unsolicited status changes, reflector positions, others' errors
             }
@@ -359,7 +381,9 @@ impl LeicaTracker {
                     return Err(self.refusal(*status));
                 }
                 Reply::Answer { command, .. } => {
-                    return Err(Failure::Link(format!("answer to {command:?} while waiting for a result")));
+                    return Err(Failure::Link(format!(
+                        "answer to {command:?} while waiting for a result"
+                    )));
                 }
                 _ => {}
             }
@@ -376,8 +400,13 @@ impl LeicaTracker {
         deadline: Instant,
         waiting_for: robcal_leica_emscon_link::CommandId,
     ) -> std::result::Result<Reply, Failure> {
-        let conn = self.conn.as_mut().ok_or(Failure::Link("not connected".into()))?;
-        let timeout_ms = deadline.saturating_duration_since(Instant::now()).as_millis();
+        let conn = self
+            .conn
+            .as_mut()
+            .ok_or(Failure::Link("not connected".into()))?;
+        let timeout_ms = deadline
+            .saturating_duration_since(Instant::now())
+            .as_millis();
         let bytes = match conn.reader.read(&mut conn.stream, deadline) {
             Ok(Some(b)) => b,
             Ok(None) => {
@@ -386,7 +415,9 @@ impl LeicaTracker {
                     self.settings.reply_timeout_ms.max(timeout_ms as u64)
                 )));
             }
-            Err(FrameError::Closed) => return Err(Failure::Link("connection closed by the tracker".into())),
+            Err(FrameError::Closed) => {
+                return Err(Failure::Link("connection closed by the tracker".into()));
+            }
             Err(e) => return Err(Failure::Link(format!("reading: {e}"))),
         };
         if let Some(t) = self.trace.as_mut() {
