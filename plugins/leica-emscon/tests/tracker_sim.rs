@@ -151,7 +151,10 @@ fn every_pose_measured_once_through_beam_breaks_a_dropped_connection_and_garbage
     }
     let s = cell.server.stop().unwrap();
     assert_eq!(s.poses, poses as u64, "{s:?}");
-    assert!(s.beam_breaks >= 3 && s.beam_breaks.is_multiple_of(3), "{s:?}");
+    assert!(
+        s.beam_breaks >= 3 && s.beam_breaks.is_multiple_of(3),
+        "{s:?}"
+    );
     assert_eq!(s.disconnects, 1, "{s:?}");
     assert!(s.garbage >= 1, "{s:?}");
     assert!(s.late >= 1, "{s:?}");
