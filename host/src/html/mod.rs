@@ -3,18 +3,18 @@
 //! in the cell), the parameter table and the identifiability summary.
 //!
 //! The page fetches nothing: no scripts, fonts or style sheets, every chart is inline SVG
-//! written by [`svg`]. It is written as well-formed XHTML-compatible HTML5 (every element
-//! closed, attributes quoted, only the five XML entities), so an XML parser reads it too.
+//! written by [`svg`]. It is written with [`maud`] as well-formed XHTML-compatible HTML5
+//! (every element closed, attributes quoted, only the five XML entities), so an XML parser
+//! reads it too.
 
 pub mod svg;
 
-use std::fmt::Write;
-
+use maud::{DOCTYPE, Markup, PreEscaped, html};
 use robcal_sdk::kinematics::Chain;
 
 use crate::identify::{ErrorStats, Observation, position_errors};
 use crate::report::{CalibrationSummary, PointError, Report, ValidationResult};
-use svg::{Arrow, BarGroup, BoxGroup, Extent, escape};
+use svg::{Arrow, BarGroup, BoxGroup, Extent, Text};
 
 /// One input file of the report and its SHA-256.
 #[derive(Debug, Clone, PartialEq)]
@@ -128,6 +128,9 @@ svg text.value { font-size: 11px; }
 .swatch { display: inline-block; width: 12px; height: 12px; margin-right: 4px; vertical-align: middle; }
 ";
 
+/// A line break written the XML way (maud writes void elements the HTML way, `<br>`).
+const BR: PreEscaped<&str> = PreEscaped("<br/>");
+
 /// `v` in mm with three decimals.
 fn mm(v: f64) -> String {
     format!("{v:.3} mm")
@@ -209,58 +212,50 @@ impl Page {
 
     /// The whole page as HTML text.
     pub fn render(&self) -> String {
-        let mut h = String::new();
-        let _ = write!(
-            h,
-            "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\"/>\n\
-             <meta name=\"viewport\" content=\"width=device-width, initial-scale=1\"/>\n\
-             <title>robcal report: {t}</title>\n<style>{STYLE}</style>\n</head>\n<body>\n\
-             <h1>Calibration report: {t}</h1>\n",
-            t = escape(&self.title)
-        );
-        self.job_section(&mut h);
-        self.region_section(&mut h);
-        self.distribution_section(&mut h);
-        self.vector_section(&mut h);
-        self.validation_section(&mut h);
-        self.calibration_section(&mut h);
-        h.push_str("</body>\n</html>\n");
-        h
+        html! {
+            (DOCTYPE)
+            html lang="en" {
+                head {
+                    (PreEscaped("<meta charset=\"utf-8\"/><meta name=\"viewport\" content=\"width=device-width, initial-scale=1\"/>"))
+                    title { "robcal report: " (Text(&self.title)) }
+                    style { (PreEscaped(STYLE)) }
+                }
+                body {
+                    h1 { "Calibration report: " (Text(&self.title)) }
+                    (self.job_section())
+                    (self.region_section())
+                    (self.distribution_section())
+                    (self.vector_section())
+                    (self.validation_section())
+                    (self.calibration_section())
+                }
+            }
+        }
+        .into_string()
     }
 
-    fn job_section(&self, h: &mut String) {
-        h.push_str("<section id=\"job\">\n<h2>Job</h2>\n<table>\n");
-        for (k, v) in &self.facts {
-            let _ = writeln!(h, "<tr><th>{}</th><td>{}</td></tr>", escape(k), escape(v));
-        }
-        h.push_str("</table>\n");
-        if !self.inputs.is_empty() {
-            h.push_str(
-                "<table class=\"inputs\">\n<tr><th>input</th><th>file</th><th>SHA-256</th></tr>\n",
-            );
-            for f in &self.inputs {
-                let _ = writeln!(
-                    h,
-                    "<tr><td>{}</td><td><code>{}</code></td><td class=\"hash\">{}</td></tr>",
-                    escape(&f.role),
-                    escape(&f.path),
-                    escape(&f.sha256)
-                );
+    fn job_section(&self) -> Markup {
+        html! {
+            section id="job" {
+                h2 { "Job" }
+                table { @for (k, v) in &self.facts { tr { th { (Text(k)) } td { (Text(v)) } } } }
+                @if !self.inputs.is_empty() {
+                    table.inputs {
+                        tr { th { "input" } th { "file" } th { "SHA-256" } }
+                        @for f in &self.inputs {
+                            tr { td { (Text(&f.role)) } td { code { (Text(&f.path)) } } td.hash { (Text(&f.sha256)) } }
+                        }
+                    }
+                }
             }
-            h.push_str("</table>\n");
         }
-        h.push_str("</section>\n");
     }
 
     fn series_names(&self) -> [&str; 2] {
         [self.series[0].as_str(), self.series[1].as_str()]
     }
 
-    fn region_section(&self, h: &mut String) {
-        h.push_str(
-            "<section id=\"regions\">\n<h2>Mean position error per region (Eq. 8, Fig. 10)</h2>\n",
-        );
-        let _ = writeln!(h, "<p class=\"note\">{}</p>", escape(&self.points_note));
+    fn region_section(&self) -> Markup {
         let groups: Vec<BarGroup> = self
             .regions
             .iter()
@@ -269,44 +264,32 @@ impl Page {
                 values: vec![Some(r.before), Some(r.after)],
             })
             .collect();
-        h.push_str("<div class=\"row\">\n");
-        h.push_str(&svg::bar_chart(
-            "Mean position error Ē ± σ per region",
-            &self.series_names(),
-            &groups,
-        ));
-        let _ = write!(
-            h,
-            "\n<table class=\"eq8\">\n<tr><th>region</th><th class=\"num\">points</th><th class=\"num\">{a}<br/>Ē ± σ</th><th class=\"num\">{b}<br/>Ē ± σ</th><th class=\"num\">{b}<br/>max</th></tr>\n",
-            a = escape(&self.series[0]),
-            b = escape(&self.series[1])
-        );
-        for r in &self.regions {
-            let _ = writeln!(
-                h,
-                "<tr data-region=\"{n}\"><td title=\"{d}\">{n}</td><td class=\"num\">{p}</td><td class=\"num\">{}</td><td class=\"num\">{}</td><td class=\"num\">{}</td></tr>",
-                mean_sd(&r.before),
-                mean_sd(&r.after),
-                mm(r.after.max),
-                n = escape(&r.name),
-                d = escape(&r.detail),
-                p = r.before.n,
-            );
+        let [a, b] = self.series_names();
+        html! {
+            section id="regions" {
+                h2 { "Mean position error per region (Eq. 8, Fig. 10)" }
+                p.note { (Text(&self.points_note)) }
+                div.row {
+                    (svg::bar_chart("Mean position error Ē ± σ per region", &self.series_names(), &groups))
+                    table.eq8 {
+                        tr {
+                            th { "region" } th.num { "points" } th.num { (Text(a)) (BR) "Ē ± σ" }
+                            th.num { (Text(b)) (BR) "Ē ± σ" } th.num { (Text(b)) (BR) "max" }
+                        }
+                        @for r in &self.regions {
+                            tr data-region=(Text(&r.name)) {
+                                td title=(Text(&r.detail)) { (Text(&r.name)) } td.num { (r.before.n) }
+                                td.num { (mean_sd(&r.before)) } td.num { (mean_sd(&r.after)) } td.num { (mm(r.after.max)) }
+                            }
+                        }
+                    }
+                }
+                ul.note { @for r in &self.regions { li { b { (Text(&r.name)) } ": " (Text(&r.detail)) } } }
+            }
         }
-        h.push_str("</table>\n</div>\n<ul class=\"note\">\n");
-        for r in &self.regions {
-            let _ = writeln!(
-                h,
-                "<li><b>{}</b>: {}</li>",
-                escape(&r.name),
-                escape(&r.detail)
-            );
-        }
-        h.push_str("</ul>\n</section>\n");
     }
 
-    fn distribution_section(&self, h: &mut String) {
-        h.push_str("<section id=\"distribution\">\n<h2>Per-point errors</h2>\n");
+    fn distribution_section(&self) -> Markup {
         let groups: Vec<BoxGroup> = self
             .regions
             .iter()
@@ -315,20 +298,20 @@ impl Page {
                 errors: vec![r.before_errors_mm.clone(), r.after_errors_mm.clone()],
             })
             .collect();
-        h.push_str(&svg::box_plot(
-            "Distribution of per-point position errors",
-            &self.series_names(),
-            &groups,
-        ));
-        h.push_str(
-            "\n<p class=\"note\">Box: quartiles; thick line: median; whiskers: smallest and \
-             largest error; dots: the points. Logarithmic axis, so errors before and after \
-             calibration can be read on one chart.</p>\n</section>\n",
-        );
+        html! {
+            section id="distribution" {
+                h2 { "Per-point errors" }
+                (svg::box_plot("Distribution of per-point position errors", &self.series_names(), &groups))
+                p.note {
+                    "Box: quartiles; thick line: median; whiskers: smallest and largest error; dots: \
+                     the points. Logarithmic axis, so errors before and after calibration can be \
+                     read on one chart."
+                }
+            }
+        }
     }
 
-    fn vector_section(&self, h: &mut String) {
-        h.push_str("<section id=\"vectors\">\n<h2>Error vectors in the cell</h2>\n");
+    fn vector_section(&self) -> Markup {
         let arrows = |after: bool| -> Vec<Arrow> {
             self.regions
                 .iter()
@@ -343,209 +326,154 @@ impl Page {
                 .collect()
         };
         let (before, after) = (arrows(false), arrows(true));
-        if before.is_empty() {
-            h.push_str("<p>No per-point data.</p>\n</section>\n");
-            return;
-        }
-        h.push_str("<p class=\"note\">Regions: ");
-        for (i, r) in self.regions.iter().enumerate() {
-            let _ = write!(
-                h,
-                "<span class=\"swatch\" style=\"background:{}\"></span>{} &#160; ",
-                svg::region_colour(i),
-                escape(&r.name)
-            );
-        }
-        h.push_str(
-            "<br/>Each arrow starts at a point's measured position M and shows its error \
-             vector ΔP = M − P (where the robot is relative to where the model puts it), \
-             magnified by the factor stated on each view; all coordinates in the measuring \
-             frame. Top view: x–y; side view: x–z.</p>\n<div class=\"row\">\n",
-        );
         let views = [("top view (x–y)", [0, 1]), ("side view (x–z)", [0, 2])];
-        for (label, list) in [(&self.series[0], &before), (&self.series[1], &after)] {
-            let longest = list
-                .iter()
-                .map(|a| {
-                    (a.error[0] * a.error[0] + a.error[1] * a.error[1] + a.error[2] * a.error[2])
-                        .sqrt()
-                })
-                .fold(0.0, f64::max)
-                .max(1e-6);
-            for (view, axes) in views {
-                let extent = Extent::of(&before, axes);
-                // The longest arrow spans about a tenth of the view.
-                let scale = svg::nice_floor(0.1 * extent.size() / longest);
-                let reference = svg::nice_floor(longest);
-                h.push_str(&svg::vector_view(
-                    &format!("{label}: {view}, arrows ×{scale}"),
-                    list,
-                    axes,
-                    extent,
-                    scale,
-                    reference,
-                ));
-                h.push('\n');
+        html! {
+            section id="vectors" {
+                h2 { "Error vectors in the cell" }
+                @if before.is_empty() {
+                    p { "No per-point data." }
+                } @else {
+                    p.note {
+                        "Regions: "
+                        @for (i, r) in self.regions.iter().enumerate() {
+                            span.swatch style={ "background:" (svg::region_colour(i)) } {} (Text(&r.name)) " \u{a0} "
+                        }
+                        (BR)
+                        "Each arrow starts at a point's measured position M and shows its error vector \
+                         ΔP = M − P (where the robot is relative to where the model puts it), magnified \
+                         by the factor stated on each view; all coordinates in the measuring frame. Top \
+                         view: x–y; side view: x–z."
+                    }
+                    div.row {
+                        @for (label, list) in [(&self.series[0], &before), (&self.series[1], &after)] {
+                            @let longest = list.iter().map(|a| a.error.iter().map(|e| e * e).sum::<f64>().sqrt()).fold(0.0, f64::max).max(1e-6);
+                            @for (view, axes) in views {
+                                @let extent = Extent::of(&before, axes);
+                                // The longest arrow spans about a tenth of the view.
+                                @let scale = svg::nice_floor(0.1 * extent.size() / longest);
+                                (svg::vector_view(&format!("{label}: {view}, arrows ×{scale}"), list, axes, extent, scale, svg::nice_floor(longest)))
+                            }
+                        }
+                    }
+                }
             }
         }
-        h.push_str("</div>\n</section>\n");
     }
 
-    fn validation_section(&self, h: &mut String) {
+    fn validation_section(&self) -> Markup {
         if self.validation.is_empty() {
-            return;
+            return html! {};
         }
         let has_iterated = self.validation.iter().any(|v| v.iterated.is_some());
-        let mut series = vec!["uncompensated", "compensated"];
-        if has_iterated {
-            series.push("compensated, iterated");
-        }
-        h.push_str("<section id=\"validation\">\n<h2>Validation: compensated targets</h2>\n");
-        h.push_str(
-            "<p class=\"note\">New targets per region, sent as they are (nominal inverse \
-             kinematics), compensated by pose redefinition (Eq. 7), and compensated with \
-             iteration; distance from the measured position to the target.</p>\n<div class=\"row\">\n",
-        );
+        let series = ["uncompensated", "compensated", "compensated, iterated"];
         let groups: Vec<BarGroup> = self
             .validation
             .iter()
-            .map(|v| {
-                let mut values = vec![Some(v.uncompensated), Some(v.compensated)];
-                if has_iterated {
-                    values.push(v.iterated);
-                }
-                BarGroup {
-                    name: v.region.clone(),
-                    values,
-                }
+            .map(|v| BarGroup {
+                name: v.region.clone(),
+                values: [Some(v.uncompensated), Some(v.compensated)]
+                    .into_iter()
+                    .chain(has_iterated.then_some(v.iterated))
+                    .collect(),
             })
             .collect();
-        h.push_str(&svg::bar_chart(
-            "Distance to target Ē ± σ per region",
-            &series,
-            &groups,
-        ));
-        h.push_str(
-            "\n<table class=\"validation\">\n<tr><th>region</th><th class=\"num\">targets</th><th class=\"num\">uncompensated</th><th class=\"num\">compensated</th><th class=\"num\">iterated</th></tr>\n",
-        );
-        for v in &self.validation {
-            let _ = writeln!(
-                h,
-                "<tr><td>{}</td><td class=\"num\">{}</td><td class=\"num\">{}</td><td class=\"num\">{}</td><td class=\"num\">{}</td></tr>",
-                escape(&v.region),
-                v.targets,
-                mean_sd(&v.uncompensated),
-                mean_sd(&v.compensated),
-                v.iterated.as_ref().map_or("–".to_string(), mean_sd)
-            );
+        html! {
+            section id="validation" {
+                h2 { "Validation: compensated targets" }
+                p.note {
+                    "New targets per region, sent as they are (nominal inverse kinematics), \
+                     compensated by pose redefinition (Eq. 7), and compensated with iteration; \
+                     distance from the measured position to the target."
+                }
+                div.row {
+                    (svg::bar_chart("Distance to target Ē ± σ per region", &series[..2 + has_iterated as usize], &groups))
+                    table.validation {
+                        tr {
+                            th { "region" } th.num { "targets" } th.num { "uncompensated" }
+                            th.num { "compensated" } th.num { "iterated" }
+                        }
+                        @for v in &self.validation {
+                            tr {
+                                td { (Text(&v.region)) } td.num { (v.targets) } td.num { (mean_sd(&v.uncompensated)) }
+                                td.num { (mean_sd(&v.compensated)) } td.num { (v.iterated.as_ref().map_or("–".to_string(), mean_sd)) }
+                            }
+                        }
+                    }
+                }
+            }
         }
-        h.push_str("</table>\n</div>\n</section>\n");
     }
 
-    fn calibration_section(&self, h: &mut String) {
+    fn calibration_section(&self) -> Markup {
         let Some(c) = &self.calibration else {
-            return;
+            return html! {};
         };
-        h.push_str("<section id=\"parameters\">\n<h2>Identified parameters</h2>\n");
-        let _ = writeln!(
-            h,
-            "<p class=\"note\">Identification over {n} points: {it} iterations, stopped on \
-             {stop}; final cost ½‖r‖² = {cost:.4} mm²; residual σ̂ = {sigma}. Fit before: {b}; \
-             after: {a}.</p>",
-            n = c.fit_after.n,
-            it = c.iterations,
-            stop = escape(&c.stop),
-            cost = c.final_cost,
-            sigma = mm(c.sigma),
-            b = mean_sd(&c.fit_before),
-            a = mean_sd(&c.fit_after),
-        );
-        h.push_str(
-            "<table class=\"parameters\">\n<tr><th>parameter</th><th class=\"num\">nominal</th><th class=\"num\">δ</th><th class=\"num\">standard error</th><th>identifiable</th><th>at a bound</th></tr>\n",
-        );
-        for p in &c.parameters {
-            let unit = escape(&p.unit);
-            let flag = !p.identifiable || p.at_bound;
-            let _ = writeln!(
-                h,
-                "<tr{cls} data-parameter=\"{name}\"><td><code>{name}</code></td><td class=\"num\">{nom:.4} {unit}</td><td class=\"num\">{d:.5} {unit}</td><td class=\"num\">{se}</td><td>{id}</td><td>{b}</td></tr>",
-                cls = if flag { " class=\"flag\"" } else { "" },
-                name = escape(&p.name),
-                nom = p.nominal,
-                d = p.delta,
-                se = p
-                    .std_error
-                    .map_or("not fitted".to_string(), |e| format!("{e:.5} {unit}")),
-                id = if p.identifiable { "yes" } else { "no" },
-                b = if p.at_bound { "yes" } else { "no" },
-            );
-        }
-        h.push_str("</table>\n");
-        let at_bound: Vec<String> = c
-            .parameters
-            .iter()
-            .filter(|p| p.at_bound)
-            .map(|p| escape(&p.name))
-            .collect();
-        let _ = writeln!(
-            h,
-            "<p>Parameters at a bound: {}.</p>",
-            if at_bound.is_empty() {
-                "none".to_string()
-            } else {
-                at_bound.join(", ")
-            }
-        );
         let id = &c.identifiability;
         let cond = if id.condition_number.is_finite() {
             format!("{:.4e}", id.condition_number)
         } else {
             "∞ (rank-deficient)".to_string()
         };
-        let _ = writeln!(
-            h,
-            "<h2>Identifiability</h2>\n<table class=\"identifiability\">\n\
-             <tr><th>rank</th><td class=\"num\">{r} of {n} parameters</td></tr>\n\
-             <tr><th>condition number σmax/σmin</th><td class=\"num\">{cond}</td></tr>\n\
-             <tr><th>O1 = (∏σ)^(1/n)/√m</th><td class=\"num\">{o1}</td></tr>\n\
-             <tr><th>O2 = σmin/σmax</th><td class=\"num\">{o2}</td></tr>\n\
-             <tr><th>O3 = σmin</th><td class=\"num\">{o3}</td></tr>\n\
-             <tr><th>O4 = σmin²/σmax</th><td class=\"num\">{o4}</td></tr>\n</table>",
-            r = id.rank,
-            n = id.parameters,
-            o1 = index(id.o1),
-            o2 = index(id.o2),
-            o3 = index(id.o3),
-            o4 = index(id.o4),
-        );
-        if id.groups.is_empty() {
-            h.push_str("<p>Every parameter can be told apart from the others.</p>\n");
-        } else {
-            h.push_str("<p>Groups that cannot be told apart (they move the TCP in linearly dependent ways):</p>\n<ul>\n");
-            for g in &id.groups {
-                let names: Vec<String> = g.iter().map(|n| escape(n)).collect();
-                let _ = writeln!(h, "<li><code>{}</code></li>", names.join(", "));
-            }
-            h.push_str("</ul>\n");
-        }
-        if !id.unidentifiable.is_empty() {
-            let names: Vec<String> = id.unidentifiable.iter().map(|n| escape(n)).collect();
-            let _ = writeln!(
-                h,
-                "<p>Dropped from the fit (one per null-space direction): <code>{}</code>.</p>",
-                names.join(", ")
-            );
-        }
-        let sv: Vec<String> = id
-            .singular_values
+        let names = |list: &[String]| list.join(", ");
+        let at_bound: Vec<String> = c
+            .parameters
             .iter()
-            .map(|v| format!("{v:.4e}"))
+            .filter(|p| p.at_bound)
+            .map(|p| p.name.clone())
             .collect();
-        let _ = writeln!(
-            h,
-            "<details><summary>Singular values of the identification Jacobian (mm per mm or per rad)</summary><p class=\"hash\">{}</p></details>\n</section>",
-            sv.join(" ")
-        );
+        let yes_no = |b: bool| if b { "yes" } else { "no" };
+        html! {
+            section id="parameters" {
+                h2 { "Identified parameters" }
+                p.note {
+                    (format_args!("Identification over {} points: {} iterations, stopped on ", c.fit_after.n, c.iterations))
+                    (Text(&c.stop))
+                    (format_args!("; final cost ½‖r‖² = {:.4} mm²; residual σ̂ = {}. Fit before: {}; after: {}.",
+                        c.final_cost, mm(c.sigma), mean_sd(&c.fit_before), mean_sd(&c.fit_after)))
+                }
+                table.parameters {
+                    tr {
+                        th { "parameter" } th.num { "nominal" } th.num { "δ" } th.num { "standard error" }
+                        th { "identifiable" } th { "at a bound" }
+                    }
+                    @for p in &c.parameters {
+                        @let unit = Text(&p.unit);
+                        tr class=[(!p.identifiable || p.at_bound).then_some("flag")] data-parameter=(Text(&p.name)) {
+                            td { code { (Text(&p.name)) } }
+                            td.num { (format_args!("{:.4} ", p.nominal)) (unit) }
+                            td.num { (format_args!("{:.5} ", p.delta)) (unit) }
+                            td.num {
+                                @if let Some(e) = p.std_error { (format_args!("{e:.5} ")) (unit) } @else { "not fitted" }
+                            }
+                            td { (yes_no(p.identifiable)) } td { (yes_no(p.at_bound)) }
+                        }
+                    }
+                }
+                p { "Parameters at a bound: " @if at_bound.is_empty() { "none" } @else { (Text(&names(&at_bound))) } "." }
+                h2 { "Identifiability" }
+                table.identifiability {
+                    tr { th { "rank" } td.num { (id.rank) " of " (id.parameters) " parameters" } }
+                    tr { th { "condition number σmax/σmin" } td.num { (cond) } }
+                    tr { th { "O1 = (∏σ)^(1/n)/√m" } td.num { (index(id.o1)) } }
+                    tr { th { "O2 = σmin/σmax" } td.num { (index(id.o2)) } }
+                    tr { th { "O3 = σmin" } td.num { (index(id.o3)) } }
+                    tr { th { "O4 = σmin²/σmax" } td.num { (index(id.o4)) } }
+                }
+                @if id.groups.is_empty() {
+                    p { "Every parameter can be told apart from the others." }
+                } @else {
+                    p { "Groups that cannot be told apart (they move the TCP in linearly dependent ways):" }
+                    ul { @for g in &id.groups { li { code { (Text(&names(g))) } } } }
+                }
+                @if !id.unidentifiable.is_empty() {
+                    p { "Dropped from the fit (one per null-space direction): " code { (Text(&names(&id.unidentifiable))) } "." }
+                }
+                details {
+                    summary { "Singular values of the identification Jacobian (mm per mm or per rad)" }
+                    p.hash { @for (i, v) in id.singular_values.iter().enumerate() { @if i > 0 { " " } (format_args!("{v:.4e}")) } }
+                }
+            }
+        }
     }
 }
 

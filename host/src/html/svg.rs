@@ -1,9 +1,12 @@
-//! Hand-written inline SVG charts for the report page: grouped bars with ±σ whiskers, box
-//! plots on a logarithmic axis, and error-vector views of the cell. Every string that reaches
-//! the output goes through [`escape`]; numbers in `data-*` attributes are written in Rust's
-//! shortest round-trip form so a script reads back exactly the JSON report's values.
+//! Inline SVG charts for the report page: grouped bars with ±σ whiskers, box plots on a
+//! logarithmic axis, and error-vector views of the cell, written with [`maud`] so every
+//! element is closed by construction. Every string from a user file goes through [`Text`];
+//! numbers in `data-*` attributes are written in Rust's shortest round-trip form so a script
+//! reads back exactly the JSON report's values.
 
 use std::fmt::Write;
+
+use maud::{Markup, Render, html};
 
 use crate::identify::ErrorStats;
 
@@ -39,6 +42,27 @@ pub fn escape(text: &str) -> String {
         }
     }
     out
+}
+
+/// Text from a user file in a template, written through [`escape`]: maud's own escaping
+/// lets XML-invalid control characters through.
+#[derive(Debug, Clone, Copy)]
+pub struct Text<'a>(pub &'a str);
+
+impl Render for Text<'_> {
+    fn render_to(&self, buffer: &mut String) {
+        buffer.push_str(&escape(self.0));
+    }
+}
+
+/// A coordinate (px) with one decimal.
+#[derive(Debug, Clone, Copy)]
+struct Px(f64);
+
+impl Render for Px {
+    fn render_to(&self, buffer: &mut String) {
+        let _ = write!(buffer, "{:.1}", self.0);
+    }
 }
 
 /// A step of 1, 2 or 5 × 10^k near `range / target` (for axis ticks).
@@ -90,6 +114,27 @@ fn tick_label(v: f64, step: f64) -> String {
     format!("{v:.decimals$}")
 }
 
+/// The multiples of `step` from `from` up to `to` (for ticks).
+fn steps(from: f64, to: f64, step: f64) -> impl Iterator<Item = f64> {
+    std::iter::successors(Some(from), move |v| Some(v + step)).take_while(move |v| *v <= to)
+}
+
+/// The `<svg>` element of a chart of `width` × `height` px with a tooltip `title`.
+fn chart(class: &str, title: &str, width: f64, height: f64, content: Markup) -> Markup {
+    html! {
+        svg class=(class) role="img" viewBox={ "0 0 " (width) " " (height) } width=(width) height=(height) {
+            title { (Text(title)) } (content)
+        }
+    }
+}
+
+/// A y-axis title, rotated, centred at height `cy`.
+fn y_title(cy: f64, label: &str) -> Markup {
+    html! {
+        text.axis x="16" y=(cy) transform={ "rotate(-90 16 " (cy) ")" } text-anchor="middle" { (label) }
+    }
+}
+
 /// One group of bars (a region) with one statistic per series.
 #[derive(Debug, Clone)]
 pub struct BarGroup {
@@ -102,7 +147,7 @@ pub struct BarGroup {
 /// Grouped bar chart of mean ± σ (mm) in the style of the paper's Fig. 10. Each group is a
 /// `<g class="bar-group" data-group=…>`, each bar a `<g class="bar" data-series=…
 /// data-mean=… data-std-dev=… data-n=…>`.
-pub fn bar_chart(title: &str, series: &[&str], groups: &[BarGroup]) -> String {
+pub fn bar_chart(title: &str, series: &[&str], groups: &[BarGroup]) -> Markup {
     let (width, mut height) = (540.0, 360.0);
     let (left, right, top, mut bottom) = (56.0, 10.0, 40.0, 36.0);
     let plot_w = width - left - right;
@@ -129,111 +174,68 @@ pub fn bar_chart(title: &str, series: &[&str], groups: &[BarGroup]) -> String {
     // Headroom above the tallest whisker for its value label.
     let y_max = (max * 1.15 / step).ceil().max(1.0) * step;
     let y = |v: f64| top + plot_h * (1.0 - v / y_max);
-    let mut s = String::new();
-    let _ = write!(
-        s,
-        r#"<svg class="chart" role="img" viewBox="0 0 {width} {height}" width="{width}" height="{height}"><title>{t}</title>"#,
-        t = escape(title)
-    );
-    // Grid and y axis.
-    let mut v = 0.0;
-    while v <= y_max + step * 1e-6 {
-        let yy = y(v);
-        let _ = write!(
-            s,
-            r##"<line x1="{left}" x2="{x2}" y1="{yy:.1}" y2="{yy:.1}" stroke="#ddd"/><text x="{tx}" y="{ty:.1}" text-anchor="end" class="tick">{label}</text>"##,
-            x2 = left + plot_w,
-            tx = left - 6.0,
-            ty = yy + 4.0,
-            label = tick_label(v, step)
-        );
-        v += step;
-    }
-    let _ = write!(
-        s,
-        r#"<text x="16" y="{cy}" transform="rotate(-90 16 {cy})" text-anchor="middle" class="axis">mean error Ē ± σ (mm)</text>"#,
-        cy = top + plot_h / 2.0
-    );
-    legend(&mut s, left, series, "");
     let bar_w = (group_w * 0.8 / series.len().max(1) as f64).min(60.0);
-    for (gi, g) in groups.iter().enumerate() {
-        let gx = left + group_w * gi as f64;
-        let bars_x = gx + (group_w - bar_w * series.len() as f64) / 2.0;
-        let _ = write!(
-            s,
-            r#"<g class="bar-group" data-group="{}">"#,
-            escape(&g.name)
-        );
-        for (k, value) in g.values.iter().enumerate() {
-            let Some(st) = value else { continue };
-            let x = bars_x + bar_w * k as f64;
-            let (y0, y1) = (y(st.mean), y(0.0));
-            let (ya, yb) = (y(st.mean + st.std_dev), y((st.mean - st.std_dev).max(0.0)));
-            let cx = x + bar_w / 2.0;
-            let label_y = ya.min(y0) - 5.0;
-            // A label wider than its bar is turned upright so neighbours do not overlap.
-            let label_pos = if bar_w < 36.0 {
-                format!(
-                    r#"text-anchor="start" transform="rotate(-90 {:.1} {:.1})" dx="0" dy="4""#,
-                    cx, label_y
-                )
-            } else {
-                r#"text-anchor="middle""#.to_string()
-            };
-            let _ = write!(
-                s,
-                r##"<g class="bar" data-series="{series}" data-mean="{mean}" data-std-dev="{sd}" data-n="{n}"><title>{series}: {mean:.3} ± {sd:.3} mm (n = {n})</title><rect x="{x:.1}" y="{y0:.1}" width="{w:.1}" height="{h:.1}" fill="{c}"/><line x1="{cx:.1}" x2="{cx:.1}" y1="{ya:.1}" y2="{yb:.1}" stroke="#222" stroke-width="1.5"/><line x1="{l:.1}" x2="{r:.1}" y1="{ya:.1}" y2="{ya:.1}" stroke="#222" stroke-width="1.5"/><line x1="{l:.1}" x2="{r:.1}" y1="{yb:.1}" y2="{yb:.1}" stroke="#222" stroke-width="1.5"/><text x="{cx:.1}" y="{label_y:.1}" {label_pos} class="value">{mean:.3}</text></g>"##,
-                series = escape(series.get(k).copied().unwrap_or("")),
-                mean = st.mean,
-                sd = st.std_dev,
-                n = st.n,
-                w = bar_w - 2.0,
-                h = (y1 - y0).max(0.5),
-                c = SERIES_COLOURS[k % SERIES_COLOURS.len()],
-                l = cx - bar_w / 5.0,
-                r = cx + bar_w / 5.0,
-                label_pos = label_pos,
-            );
+    // A label wider than its bar is turned upright so neighbours do not overlap.
+    let upright = bar_w < 36.0;
+    let (x_axis, ty) = (top + plot_h, top + plot_h + 18.0);
+    let content = html! {
+        @for v in steps(0.0, y_max + step * 1e-6, step) {
+            line x1=(left) x2=(left + plot_w) y1=(Px(y(v))) y2=(Px(y(v))) stroke="#ddd" {}
+            text.tick x=(left - 6.0) y=(Px(y(v) + 4.0)) text-anchor="end" { (tick_label(v, step)) }
         }
-        let (x, ty) = (gx + group_w / 2.0, top + plot_h + 18.0);
-        let place = if slant {
-            format!(r#"text-anchor="end" transform="rotate(-30 {x:.1} {ty:.1})""#)
-        } else {
-            r#"text-anchor="middle""#.to_string()
-        };
-        let _ = write!(
-            s,
-            r#"<text x="{x:.1}" y="{ty:.1}" {place} class="group">{name}</text></g>"#,
-            name = escape(&g.name)
-        );
+        (y_title(top + plot_h / 2.0, "mean error Ē ± σ (mm)"))
+        (legend(left, series, false))
+        @for (gi, group) in groups.iter().enumerate() {
+            @let gx = left + group_w * gi as f64;
+            @let bars_x = gx + (group_w - bar_w * series.len() as f64) / 2.0;
+            g.bar-group data-group=(Text(&group.name)) {
+                @for (k, st) in group.values.iter().enumerate().filter_map(|(k, v)| Some((k, v.as_ref()?))) {
+                    @let name = series.get(k).copied().unwrap_or("");
+                    @let x = bars_x + bar_w * k as f64;
+                    @let (y0, ya, yb) = (y(st.mean), y(st.mean + st.std_dev), y((st.mean - st.std_dev).max(0.0)));
+                    @let cx = x + bar_w / 2.0;
+                    @let (l, r) = (Px(cx - bar_w / 5.0), Px(cx + bar_w / 5.0));
+                    @let label_y = ya.min(y0) - 5.0;
+                    g.bar data-series=(Text(name)) data-mean=(st.mean) data-std-dev=(st.std_dev) data-n=(st.n) {
+                        title { (Text(name)) (format_args!(": {:.3} ± {:.3} mm (n = {})", st.mean, st.std_dev, st.n)) }
+                        rect x=(Px(x)) y=(Px(y0)) width=(Px(bar_w - 2.0)) height=(Px((y(0.0) - y0).max(0.5))) fill=(SERIES_COLOURS[k % SERIES_COLOURS.len()]) {}
+                        line x1=(Px(cx)) x2=(Px(cx)) y1=(Px(ya)) y2=(Px(yb)) stroke="#222" stroke-width="1.5" {}
+                        line x1=(l) x2=(r) y1=(Px(ya)) y2=(Px(ya)) stroke="#222" stroke-width="1.5" {}
+                        line x1=(l) x2=(r) y1=(Px(yb)) y2=(Px(yb)) stroke="#222" stroke-width="1.5" {}
+                        text.value x=(Px(cx)) y=(Px(label_y)) text-anchor=(if upright { "start" } else { "middle" })
+                            transform=[upright.then(|| format!("rotate(-90 {cx:.1} {label_y:.1})"))]
+                            dx=[upright.then_some("0")] dy=[upright.then_some("4")] { (format_args!("{:.3}", st.mean)) }
+                    }
+                }
+                @let x = gx + group_w / 2.0;
+                text.group x=(Px(x)) y=(Px(ty)) text-anchor=(if slant { "end" } else { "middle" })
+                    transform=[slant.then(|| format!("rotate(-30 {x:.1} {ty:.1})"))] { (Text(&group.name)) }
+            }
+        }
+        line x1=(left) x2=(left + plot_w) y1=(x_axis) y2=(x_axis) stroke="#222" {}
+        line x1=(left) x2=(left) y1=(top) y2=(x_axis) stroke="#222" {}
+    };
+    chart("chart", title, width, height, content)
+}
+
+/// A row of series swatches and names from `left`; `outline` swatches are pale with a
+/// border in the series colour (as the boxes), others solid (as the bars).
+fn legend(left: f64, series: &[&str], outline: bool) -> Markup {
+    let xs = series.iter().scan(left, |x, name| {
+        let here = *x;
+        *x += 30.0 + 7.5 * name.chars().count() as f64;
+        Some(here)
+    });
+    html! {
+        @for ((k, name), lx) in series.iter().enumerate().zip(xs) {
+            @let c = SERIES_COLOURS[k % SERIES_COLOURS.len()];
+            rect x=(lx) y="12" width="14" height="14" fill=(c) fill-opacity=[outline.then_some("0.35")] stroke=[outline.then_some(c)] {}
+            text.legend x=(lx + 20.0) y="24" { (Text(name)) }
+        }
     }
-    let _ = write!(
-        s,
-        r##"<line x1="{left}" x2="{x2}" y1="{yb}" y2="{yb}" stroke="#222"/><line x1="{left}" x2="{left}" y1="{top}" y2="{yb}" stroke="#222"/></svg>"##,
-        x2 = left + plot_w,
-        yb = top + plot_h
-    );
-    s
 }
 
 /// Quartile `q` (0–1) of sorted values, by linear interpolation.
-/// A row of series swatches and names from `left`; `swatch` is extra attributes of each
-/// swatch, where `{c}` stands for the series colour.
-fn legend(s: &mut String, left: f64, series: &[&str], swatch: &str) {
-    let mut lx = left;
-    for (k, name) in series.iter().enumerate() {
-        let c = SERIES_COLOURS[k % SERIES_COLOURS.len()];
-        let _ = write!(
-            s,
-            r#"<rect x="{lx}" y="12" width="14" height="14" fill="{c}"{extra}/><text x="{tx}" y="24" class="legend">{n}</text>"#,
-            extra = swatch.replace("{c}", c),
-            tx = lx + 20.0,
-            n = escape(name)
-        );
-        lx += 30.0 + 7.5 * name.chars().count() as f64;
-    }
-}
-
 fn quantile(sorted: &[f64], q: f64) -> f64 {
     if sorted.is_empty() {
         return f64::NAN;
@@ -241,6 +243,13 @@ fn quantile(sorted: &[f64], q: f64) -> f64 {
     let pos = q * (sorted.len() - 1) as f64;
     let (lo, hi) = (pos.floor() as usize, pos.ceil() as usize);
     sorted[lo] + (sorted[hi] - sorted[lo]) * (pos - lo as f64)
+}
+
+/// The finite values of `v` in ascending order.
+fn sorted_finite(v: &[f64]) -> Vec<f64> {
+    let mut sorted: Vec<f64> = v.iter().copied().filter(|v| v.is_finite()).collect();
+    sorted.sort_by(f64::total_cmp);
+    sorted
 }
 
 /// One box of a box plot: a group's per-point errors for one series (mm).
@@ -254,7 +263,7 @@ pub struct BoxGroup {
 
 /// Box plots of per-point errors on a log axis (mm): box = quartiles, line = median,
 /// whiskers = min and max, dots = the points.
-pub fn box_plot(title: &str, series: &[&str], groups: &[BoxGroup]) -> String {
+pub fn box_plot(title: &str, series: &[&str], groups: &[BoxGroup]) -> Markup {
     let (width, height) = (1180.0, 380.0);
     let (left, right, top, bottom) = (70.0, 16.0, 40.0, 50.0);
     let plot_w = width - left - right;
@@ -278,109 +287,55 @@ pub fn box_plot(title: &str, series: &[&str], groups: &[BoxGroup]) -> String {
         let l = v.max(floor).log10();
         top + plot_h * (1.0 - (l - d0 as f64) / (d1 - d0) as f64)
     };
-    let mut s = String::new();
-    let _ = write!(
-        s,
-        r#"<svg class="chart" role="img" viewBox="0 0 {width} {height}" width="{width}" height="{height}"><title>{t}</title>"#,
-        t = escape(title)
-    );
-    for d in d0..=d1 {
-        let v = 10f64.powi(d);
-        let yy = y(v);
-        let label = if d >= 0 {
-            format!("{v:.0}")
-        } else {
-            format!("{v:.prec$}", prec = (-d) as usize)
-        };
-        let _ = write!(
-            s,
-            r##"<line x1="{left}" x2="{x2}" y1="{yy:.1}" y2="{yy:.1}" stroke="#ccc"/><text x="{tx}" y="{ty:.1}" text-anchor="end" class="tick">{label}</text>"##,
-            x2 = left + plot_w,
-            tx = left - 6.0,
-            ty = yy + 4.0
-        );
-        if d < d1 {
-            for m in 2..10 {
-                let ym = y(v * m as f64);
-                let _ = write!(
-                    s,
-                    r##"<line x1="{left}" x2="{x2}" y1="{ym:.1}" y2="{ym:.1}" stroke="#f0f0f0"/>"##,
-                    x2 = left + plot_w
-                );
-            }
-        }
-    }
-    let _ = write!(
-        s,
-        r#"<text x="16" y="{cy}" transform="rotate(-90 16 {cy})" text-anchor="middle" class="axis">|M − P| per point (mm, log scale)</text>"#,
-        cy = top + plot_h / 2.0
-    );
-    legend(&mut s, left, series, r#" fill-opacity="0.35" stroke="{c}""#);
     let group_w = plot_w / groups.len().max(1) as f64;
     let box_w = (group_w * 0.7 / series.len().max(1) as f64).min(70.0);
-    for (gi, g) in groups.iter().enumerate() {
-        let gx = left + group_w * gi as f64;
-        let x0 = gx + (group_w - box_w * series.len() as f64) / 2.0;
-        let _ = write!(
-            s,
-            r#"<g class="box-group" data-group="{}">"#,
-            escape(&g.name)
-        );
-        for (k, errors) in g.errors.iter().enumerate() {
-            let mut sorted: Vec<f64> = errors.iter().copied().filter(|v| v.is_finite()).collect();
-            if sorted.is_empty() {
-                continue;
+    let x_axis = top + plot_h;
+    let content = html! {
+        @for d in d0..=d1 {
+            @let v = 10f64.powi(d);
+            line x1=(left) x2=(left + plot_w) y1=(Px(y(v))) y2=(Px(y(v))) stroke="#ccc" {}
+            text.tick x=(left - 6.0) y=(Px(y(v) + 4.0)) text-anchor="end" { (format_args!("{v:.prec$}", prec = (-d).max(0) as usize)) }
+            @if d < d1 {
+                @for m in 2..10 {
+                    line x1=(left) x2=(left + plot_w) y1=(Px(y(v * m as f64))) y2=(Px(y(v * m as f64))) stroke="#f0f0f0" {}
+                }
             }
-            sorted.sort_by(f64::total_cmp);
-            let (q1, med, q3) = (
-                quantile(&sorted, 0.25),
-                quantile(&sorted, 0.5),
-                quantile(&sorted, 0.75),
-            );
-            let (min, max) = (sorted[0], sorted[sorted.len() - 1]);
-            let c = SERIES_COLOURS[k % SERIES_COLOURS.len()];
-            let x = x0 + box_w * k as f64 + 3.0;
-            let w = box_w - 6.0;
-            let cx = x + w / 2.0;
-            let _ = write!(
-                s,
-                r##"<g class="box" data-series="{series}" data-n="{n}" data-median="{med}"><title>{series}: median {med:.3} mm, quartiles {q1:.3}–{q3:.3} mm, range {min:.3}–{max:.3} mm</title><line x1="{cx:.1}" x2="{cx:.1}" y1="{ymax:.1}" y2="{ymin:.1}" stroke="{c}"/><rect x="{x:.1}" y="{yq3:.1}" width="{w:.1}" height="{h:.1}" fill="{c}" fill-opacity="0.25" stroke="{c}"/><line x1="{x:.1}" x2="{xr:.1}" y1="{ym:.1}" y2="{ym:.1}" stroke="{c}" stroke-width="3"/>"##,
-                series = escape(series.get(k).copied().unwrap_or("")),
-                n = sorted.len(),
-                ymax = y(max),
-                ymin = y(min),
-                yq3 = y(q3),
-                h = (y(q1) - y(q3)).max(1.0),
-                xr = x + w,
-                ym = y(med),
-            );
-            // The points themselves, spread sideways in a fixed pattern (no randomness).
-            for (i, e) in errors.iter().enumerate() {
-                let dx = ((i * 7) % 11) as f64 / 10.0 - 0.5;
-                let _ = write!(
-                    s,
-                    r##"<circle cx="{px:.1}" cy="{py:.1}" r="2.2" fill="#333" fill-opacity="0.6"/>"##,
-                    px = cx + dx * w * 0.6,
-                    py = y(*e)
-                );
-            }
-            s.push_str("</g>");
         }
-        let _ = write!(
-            s,
-            r#"<text x="{x:.1}" y="{ty}" text-anchor="middle" class="group">{name}</text></g>"#,
-            x = gx + group_w / 2.0,
-            ty = top + plot_h + 20.0,
-            name = escape(&g.name)
-        );
-    }
-    let _ = write!(
-        s,
-        r##"<line x1="{left}" x2="{left}" y1="{top}" y2="{yb}" stroke="#222"/><line x1="{left}" x2="{x2}" y1="{yb}" y2="{yb}" stroke="#222"/></svg>"##,
-        yb = top + plot_h,
-        x2 = left + plot_w
-    );
-    s
+        (y_title(top + plot_h / 2.0, "|M − P| per point (mm, log scale)"))
+        (legend(left, series, true))
+        @for (gi, group) in groups.iter().enumerate() {
+            @let gx = left + group_w * gi as f64;
+            @let x0 = gx + (group_w - box_w * series.len() as f64) / 2.0;
+            g.box-group data-group=(Text(&group.name)) {
+                @for (k, errors) in group.errors.iter().enumerate() {
+                    @let sorted = sorted_finite(errors);
+                    @if !sorted.is_empty() {
+                        @let (q1, med, q3) = (quantile(&sorted, 0.25), quantile(&sorted, 0.5), quantile(&sorted, 0.75));
+                        @let (min, max) = (sorted[0], sorted[sorted.len() - 1]);
+                        @let name = series.get(k).copied().unwrap_or("");
+                        @let c = SERIES_COLOURS[k % SERIES_COLOURS.len()];
+                        @let (x, w) = (x0 + box_w * k as f64 + 3.0, box_w - 6.0);
+                        @let cx = x + w / 2.0;
+                        g.box data-series=(Text(name)) data-n=(sorted.len()) data-median=(med) {
+                            title { (Text(name)) (format_args!(": median {med:.3} mm, quartiles {q1:.3}–{q3:.3} mm, range {min:.3}–{max:.3} mm")) }
+                            line x1=(Px(cx)) x2=(Px(cx)) y1=(Px(y(max))) y2=(Px(y(min))) stroke=(c) {}
+                            rect x=(Px(x)) y=(Px(y(q3))) width=(Px(w)) height=(Px((y(q1) - y(q3)).max(1.0))) fill=(c) fill-opacity="0.25" stroke=(c) {}
+                            line x1=(Px(x)) x2=(Px(x + w)) y1=(Px(y(med))) y2=(Px(y(med))) stroke=(c) stroke-width="3" {}
+                            // The points themselves, spread sideways in a fixed pattern (no randomness).
+                            @for (i, e) in errors.iter().enumerate() {
+                                @let dx = ((i * 7) % 11) as f64 / 10.0 - 0.5;
+                                circle cx=(Px(cx + dx * w * 0.6)) cy=(Px(y(*e))) r="2.2" fill="#333" fill-opacity="0.6" {}
+                            }
+                        }
+                    }
+                }
+                text.group x=(Px(gx + group_w / 2.0)) y=(x_axis + 20.0) text-anchor="middle" { (Text(&group.name)) }
+            }
+        }
+        line x1=(left) x2=(left) y1=(top) y2=(x_axis) stroke="#222" {}
+        line x1=(left) x2=(left + plot_w) y1=(x_axis) y2=(x_axis) stroke="#222" {}
+    };
+    chart("chart", title, width, height, content)
 }
 
 /// One arrow of a vector view: where it starts and the error vector (mm, measuring frame).
@@ -433,6 +388,31 @@ impl Extent {
     }
 }
 
+/// An arrow from (`x0`, `y0`) to (`x1`, `y1`) (px): a dot at its start and a head unless it
+/// is too short to hold one.
+fn arrow(x0: f64, y0: f64, x1: f64, y1: f64, colour: &str) -> Markup {
+    let (ux, uy) = (x1 - x0, y1 - y0);
+    let len = ux.hypot(uy);
+    let head = (len > 3.0).then(|| {
+        let (ux, uy) = (ux / len, uy / len);
+        let head = 7.0_f64.min(len * 0.5);
+        let (bx, by) = (x1 - ux * head, y1 - uy * head);
+        let (nx, ny) = (-uy * head * 0.45, ux * head * 0.45);
+        format!(
+            "{x1:.1},{y1:.1} {:.1},{:.1} {:.1},{:.1}",
+            bx + nx,
+            by + ny,
+            bx - nx,
+            by - ny
+        )
+    });
+    html! {
+        circle cx=(Px(x0)) cy=(Px(y0)) r="2" fill=(colour) {}
+        line x1=(Px(x0)) y1=(Px(y0)) x2=(Px(x1)) y2=(Px(y1)) stroke=(colour) stroke-width="1.4" {}
+        @if let Some(points) = head { polygon points=(points) fill=(colour) {} }
+    }
+}
+
 /// A view of the cell along two axes (`axes`, e.g. `[0, 1]` for top x–y) with each arrow drawn
 /// from its measured position along `scale` × its error vector; one mm per pixel ratio for
 /// both axes. `reference_mm` is the length of the scale arrow in the corner (mm of error).
@@ -443,7 +423,7 @@ pub fn vector_view(
     extent: Extent,
     scale: f64,
     reference_mm: f64,
-) -> String {
+) -> Markup {
     const AXIS: [&str; 3] = ["x", "y", "z"];
     let (width, height) = (580.0, 460.0);
     let (left, right, top, bottom) = (64.0, 14.0, 30.0, 46.0);
@@ -457,94 +437,37 @@ pub fn vector_view(
     let oy = top + (plot_h - dy * px_per_mm) / 2.0;
     let sx = |v: f64| ox + (v - extent.min[0]) * px_per_mm;
     let sy = |v: f64| oy + (extent.max[1] - v) * px_per_mm;
-    let mut s = String::new();
-    let _ = write!(
-        s,
-        r##"<svg class="chart view" role="img" viewBox="0 0 {width} {height}" width="{width}" height="{height}"><title>{t}</title><text x="{left}" y="18" class="legend">{t}</text><rect x="{rx:.1}" y="{ry:.1}" width="{rw:.1}" height="{rh:.1}" fill="#fafafa" stroke="#888"/>"##,
-        t = escape(title),
-        rx = sx(extent.min[0]),
-        ry = sy(extent.max[1]),
-        rw = dx * px_per_mm,
-        rh = dy * px_per_mm,
+    let (x_lo, x_hi, y_lo, y_hi) = (
+        sx(extent.min[0]),
+        sx(extent.max[0]),
+        sy(extent.min[1]),
+        sy(extent.max[1]),
     );
-    // Ticks on both axes.
     let step = nice_step(extent.size(), 6.0);
-    let mut v = (extent.min[0] / step).ceil() * step;
-    while v <= extent.max[0] {
-        let x = sx(v);
-        let _ = write!(
-            s,
-            r##"<line x1="{x:.1}" x2="{x:.1}" y1="{y0:.1}" y2="{y1:.1}" stroke="#e4e4e4"/><text x="{x:.1}" y="{ty:.1}" text-anchor="middle" class="tick">{label}</text>"##,
-            y0 = sy(extent.min[1]),
-            y1 = sy(extent.max[1]),
-            ty = sy(extent.min[1]) + 16.0,
-            label = tick_label(v, step)
-        );
-        v += step;
-    }
-    let mut v = (extent.min[1] / step).ceil() * step;
-    while v <= extent.max[1] {
-        let y = sy(v);
-        let _ = write!(
-            s,
-            r##"<line x1="{x0:.1}" x2="{x1:.1}" y1="{y:.1}" y2="{y:.1}" stroke="#e4e4e4"/><text x="{tx:.1}" y="{ty:.1}" text-anchor="end" class="tick">{label}</text>"##,
-            x0 = sx(extent.min[0]),
-            x1 = sx(extent.max[0]),
-            tx = sx(extent.min[0]) - 5.0,
-            ty = y + 4.0,
-            label = tick_label(v, step)
-        );
-        v += step;
-    }
-    let _ = write!(
-        s,
-        r#"<text x="{cx:.1}" y="{by}" text-anchor="middle" class="axis">{a} (mm)</text><text x="14" y="{cy:.1}" transform="rotate(-90 14 {cy:.1})" text-anchor="middle" class="axis">{b} (mm)</text>"#,
-        cx = left + plot_w / 2.0,
-        by = height - 8.0,
-        cy = top + plot_h / 2.0,
-        a = AXIS[axes[0]],
-        b = AXIS[axes[1]],
-    );
-    let arrow = |s: &mut String, x0: f64, y0: f64, x1: f64, y1: f64, colour: &str| {
-        let (ux, uy) = (x1 - x0, y1 - y0);
-        let len = (ux * ux + uy * uy).sqrt();
-        let _ = write!(
-            s,
-            r#"<circle cx="{x0:.1}" cy="{y0:.1}" r="2" fill="{colour}"/><line x1="{x0:.1}" y1="{y0:.1}" x2="{x1:.1}" y2="{y1:.1}" stroke="{colour}" stroke-width="1.4"/>"#
-        );
-        if len > 3.0 {
-            let (ux, uy) = (ux / len, uy / len);
-            let head = 7.0_f64.min(len * 0.5);
-            let (bx, by) = (x1 - ux * head, y1 - uy * head);
-            let (nx, ny) = (-uy * head * 0.45, ux * head * 0.45);
-            let _ = write!(
-                s,
-                r#"<polygon points="{x1:.1},{y1:.1} {:.1},{:.1} {:.1},{:.1}" fill="{colour}"/>"#,
-                bx + nx,
-                by + ny,
-                bx - nx,
-                by - ny
-            );
-        }
-    };
-    for a in arrows {
-        let (x0, y0) = (sx(a.at[axes[0]]), sy(a.at[axes[1]]));
-        let x1 = x0 + a.error[axes[0]] * scale * px_per_mm;
-        let y1 = y0 - a.error[axes[1]] * scale * px_per_mm;
-        arrow(&mut s, x0, y0, x1, y1, region_colour(a.region));
-    }
+    let first = |v: f64| (v / step).ceil() * step;
     // The scale arrow, bottom right inside the frame.
-    let len_px = reference_mm * scale * px_per_mm;
-    let x1 = sx(extent.max[0]) - 10.0;
-    let y0 = sy(extent.min[1]) - 12.0;
-    arrow(&mut s, x1 - len_px, y0, x1, y0, "#000");
-    let _ = write!(
-        s,
-        r#"<text x="{x1:.1}" y="{ty:.1}" text-anchor="end" class="tick">{r} mm error (arrows ×{scale})</text></svg>"#,
-        ty = y0 - 8.0,
-        r = reference_mm,
-    );
-    s
+    let (x1, y0) = (x_hi - 10.0, y_lo - 12.0);
+    let content = html! {
+        text.legend x=(left) y="18" { (Text(title)) }
+        rect x=(Px(x_lo)) y=(Px(y_hi)) width=(Px(dx * px_per_mm)) height=(Px(dy * px_per_mm)) fill="#fafafa" stroke="#888" {}
+        @for v in steps(first(extent.min[0]), extent.max[0], step) {
+            line x1=(Px(sx(v))) x2=(Px(sx(v))) y1=(Px(y_lo)) y2=(Px(y_hi)) stroke="#e4e4e4" {}
+            text.tick x=(Px(sx(v))) y=(Px(y_lo + 16.0)) text-anchor="middle" { (tick_label(v, step)) }
+        }
+        @for v in steps(first(extent.min[1]), extent.max[1], step) {
+            line x1=(Px(x_lo)) x2=(Px(x_hi)) y1=(Px(sy(v))) y2=(Px(sy(v))) stroke="#e4e4e4" {}
+            text.tick x=(Px(x_lo - 5.0)) y=(Px(sy(v) + 4.0)) text-anchor="end" { (tick_label(v, step)) }
+        }
+        text.axis x=(Px(left + plot_w / 2.0)) y=(height - 8.0) text-anchor="middle" { (AXIS[axes[0]]) " (mm)" }
+        text.axis x="14" y=(Px(top + plot_h / 2.0)) transform=(format!("rotate(-90 14 {:.1})", top + plot_h / 2.0)) text-anchor="middle" { (AXIS[axes[1]]) " (mm)" }
+        @for a in arrows {
+            @let (x0, y0) = (sx(a.at[axes[0]]), sy(a.at[axes[1]]));
+            (arrow(x0, y0, x0 + a.error[axes[0]] * scale * px_per_mm, y0 - a.error[axes[1]] * scale * px_per_mm, region_colour(a.region)))
+        }
+        (arrow(x1 - reference_mm * scale * px_per_mm, y0, x1, y0, "#000"))
+        text.tick x=(Px(x1)) y=(Px(y0 - 8.0)) text-anchor="end" { (reference_mm) " mm error (arrows ×" (scale) ")" }
+    };
+    chart("chart view", title, width, height, content)
 }
 
 #[cfg(test)]
