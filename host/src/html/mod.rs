@@ -128,7 +128,13 @@ svg text.value { font-size: 11px; }
 .swatch { display: inline-block; width: 12px; height: 12px; margin-right: 4px; vertical-align: middle; }
 ";
 
-/// A line break written the XML way (maud writes void elements the HTML way, `<br>`).
+/// The `<meta>` elements, written the XML way (maud writes void elements the HTML way).
+const META: PreEscaped<&str> = PreEscaped(concat!(
+    r#"<meta charset="utf-8"/>"#,
+    r#"<meta name="viewport" content="width=device-width, initial-scale=1"/>"#
+));
+
+/// A line break written the XML way (as [`META`]).
 const BR: PreEscaped<&str> = PreEscaped("<br/>");
 
 /// `v` in mm with three decimals.
@@ -216,7 +222,7 @@ impl Page {
             (DOCTYPE)
             html lang="en" {
                 head {
-                    (PreEscaped("<meta charset=\"utf-8\"/><meta name=\"viewport\" content=\"width=device-width, initial-scale=1\"/>"))
+                    (META)
                     title { "robcal report: " (Text(&self.title)) }
                     style { (PreEscaped(STYLE)) }
                 }
@@ -243,7 +249,10 @@ impl Page {
                     table.inputs {
                         tr { th { "input" } th { "file" } th { "SHA-256" } }
                         @for f in &self.inputs {
-                            tr { td { (Text(&f.role)) } td { code { (Text(&f.path)) } } td.hash { (Text(&f.sha256)) } }
+                            tr {
+                                td { (Text(&f.role)) } td { code { (Text(&f.path)) } }
+                                td.hash { (Text(&f.sha256)) }
+                            }
                         }
                     }
                 }
@@ -265,12 +274,17 @@ impl Page {
             })
             .collect();
         let [a, b] = self.series_names();
+        let chart = svg::bar_chart(
+            "Mean position error Ē ± σ per region",
+            &self.series_names(),
+            &groups,
+        );
         html! {
             section id="regions" {
                 h2 { "Mean position error per region (Eq. 8, Fig. 10)" }
                 p.note { (Text(&self.points_note)) }
                 div.row {
-                    (svg::bar_chart("Mean position error Ē ± σ per region", &self.series_names(), &groups))
+                    (chart)
                     table.eq8 {
                         tr {
                             th { "region" } th.num { "points" } th.num { (Text(a)) (BR) "Ē ± σ" }
@@ -278,13 +292,16 @@ impl Page {
                         }
                         @for r in &self.regions {
                             tr data-region=(Text(&r.name)) {
-                                td title=(Text(&r.detail)) { (Text(&r.name)) } td.num { (r.before.n) }
-                                td.num { (mean_sd(&r.before)) } td.num { (mean_sd(&r.after)) } td.num { (mm(r.after.max)) }
+                                td title=(Text(&r.detail)) { (Text(&r.name)) }
+                                td.num { (r.before.n) } td.num { (mean_sd(&r.before)) }
+                                td.num { (mean_sd(&r.after)) } td.num { (mm(r.after.max)) }
                             }
                         }
                     }
                 }
-                ul.note { @for r in &self.regions { li { b { (Text(&r.name)) } ": " (Text(&r.detail)) } } }
+                ul.note {
+                    @for r in &self.regions { li { b { (Text(&r.name)) } ": " (Text(&r.detail)) } }
+                }
             }
         }
     }
@@ -298,14 +315,19 @@ impl Page {
                 errors: vec![r.before_errors_mm.clone(), r.after_errors_mm.clone()],
             })
             .collect();
+        let chart = svg::box_plot(
+            "Distribution of per-point position errors",
+            &self.series_names(),
+            &groups,
+        );
         html! {
             section id="distribution" {
                 h2 { "Per-point errors" }
-                (svg::box_plot("Distribution of per-point position errors", &self.series_names(), &groups))
+                (chart)
                 p.note {
-                    "Box: quartiles; thick line: median; whiskers: smallest and largest error; dots: \
-                     the points. Logarithmic axis, so errors before and after calibration can be \
-                     read on one chart."
+                    "Box: quartiles; thick line: median; whiskers: smallest and largest error; \
+                     dots: the points. Logarithmic axis, so errors before and after calibration \
+                     can be read on one chart."
                 }
             }
         }
@@ -327,6 +349,27 @@ impl Page {
         };
         let (before, after) = (arrows(false), arrows(true));
         let views = [("top view (x–y)", [0, 1]), ("side view (x–z)", [0, 2])];
+        let mut charts = Vec::new();
+        for (label, list) in [(&self.series[0], &before), (&self.series[1], &after)] {
+            let longest = list
+                .iter()
+                .map(|a| a.error.iter().map(|e| e * e).sum::<f64>().sqrt())
+                .fold(0.0, f64::max)
+                .max(1e-6);
+            for (view, axes) in views {
+                let extent = Extent::of(&before, axes);
+                // The longest arrow spans about a tenth of the view.
+                let scale = svg::nice_floor(0.1 * extent.size() / longest);
+                charts.push(svg::vector_view(
+                    &format!("{label}: {view}, arrows ×{scale}"),
+                    list,
+                    axes,
+                    extent,
+                    scale,
+                    svg::nice_floor(longest),
+                ));
+            }
+        }
         html! {
             section id="vectors" {
                 h2 { "Error vectors in the cell" }
@@ -336,25 +379,16 @@ impl Page {
                     p.note {
                         "Regions: "
                         @for (i, r) in self.regions.iter().enumerate() {
-                            span.swatch style={ "background:" (svg::region_colour(i)) } {} (Text(&r.name)) " \u{a0} "
+                            span.swatch style={ "background:" (svg::region_colour(i)) } {}
+                            (Text(&r.name)) " \u{a0} "
                         }
                         (BR)
-                        "Each arrow starts at a point's measured position M and shows its error vector \
-                         ΔP = M − P (where the robot is relative to where the model puts it), magnified \
-                         by the factor stated on each view; all coordinates in the measuring frame. Top \
-                         view: x–y; side view: x–z."
+                        "Each arrow starts at a point's measured position M and shows its error \
+                         vector ΔP = M − P (where the robot is relative to where the model puts \
+                         it), magnified by the factor stated on each view; all coordinates in the \
+                         measuring frame. Top view: x–y; side view: x–z."
                     }
-                    div.row {
-                        @for (label, list) in [(&self.series[0], &before), (&self.series[1], &after)] {
-                            @let longest = list.iter().map(|a| a.error.iter().map(|e| e * e).sum::<f64>().sqrt()).fold(0.0, f64::max).max(1e-6);
-                            @for (view, axes) in views {
-                                @let extent = Extent::of(&before, axes);
-                                // The longest arrow spans about a tenth of the view.
-                                @let scale = svg::nice_floor(0.1 * extent.size() / longest);
-                                (svg::vector_view(&format!("{label}: {view}, arrows ×{scale}"), list, axes, extent, scale, svg::nice_floor(longest)))
-                            }
-                        }
-                    }
+                    div.row { @for chart in &charts { (chart) } }
                 }
             }
         }
@@ -377,6 +411,11 @@ impl Page {
                     .collect(),
             })
             .collect();
+        let chart = svg::bar_chart(
+            "Distance to target Ē ± σ per region",
+            &series[..2 + has_iterated as usize],
+            &groups,
+        );
         html! {
             section id="validation" {
                 h2 { "Validation: compensated targets" }
@@ -386,7 +425,7 @@ impl Page {
                      distance from the measured position to the target."
                 }
                 div.row {
-                    (svg::bar_chart("Distance to target Ē ± σ per region", &series[..2 + has_iterated as usize], &groups))
+                    (chart)
                     table.validation {
                         tr {
                             th { "region" } th.num { "targets" } th.num { "uncompensated" }
@@ -394,8 +433,10 @@ impl Page {
                         }
                         @for v in &self.validation {
                             tr {
-                                td { (Text(&v.region)) } td.num { (v.targets) } td.num { (mean_sd(&v.uncompensated)) }
-                                td.num { (mean_sd(&v.compensated)) } td.num { (v.iterated.as_ref().map_or("–".to_string(), mean_sd)) }
+                                td { (Text(&v.region)) } td.num { (v.targets) }
+                                td.num { (mean_sd(&v.uncompensated)) }
+                                td.num { (mean_sd(&v.compensated)) }
+                                td.num { (v.iterated.as_ref().map_or("–".to_string(), mean_sd)) }
                             }
                         }
                     }
@@ -414,7 +455,6 @@ impl Page {
         } else {
             "∞ (rank-deficient)".to_string()
         };
-        let names = |list: &[String]| list.join(", ");
         let at_bound: Vec<String> = c
             .parameters
             .iter()
@@ -426,30 +466,36 @@ impl Page {
             section id="parameters" {
                 h2 { "Identified parameters" }
                 p.note {
-                    (format_args!("Identification over {} points: {} iterations, stopped on ", c.fit_after.n, c.iterations))
-                    (Text(&c.stop))
-                    (format_args!("; final cost ½‖r‖² = {:.4} mm²; residual σ̂ = {}. Fit before: {}; after: {}.",
-                        c.final_cost, mm(c.sigma), mean_sd(&c.fit_before), mean_sd(&c.fit_after)))
+                    "Identification over " (c.fit_after.n) " points: " (c.iterations)
+                    " iterations, stopped on " (Text(&c.stop))
+                    (format_args!("; final cost ½‖r‖² = {:.4} mm²", c.final_cost))
+                    "; residual σ̂ = " (mm(c.sigma)) ". Fit before: " (mean_sd(&c.fit_before))
+                    "; after: " (mean_sd(&c.fit_after)) "."
                 }
                 table.parameters {
                     tr {
-                        th { "parameter" } th.num { "nominal" } th.num { "δ" } th.num { "standard error" }
-                        th { "identifiable" } th { "at a bound" }
+                        th { "parameter" } th.num { "nominal" } th.num { "δ" }
+                        th.num { "standard error" } th { "identifiable" } th { "at a bound" }
                     }
                     @for p in &c.parameters {
                         @let unit = Text(&p.unit);
-                        tr class=[(!p.identifiable || p.at_bound).then_some("flag")] data-parameter=(Text(&p.name)) {
+                        @let flag = !p.identifiable || p.at_bound;
+                        tr class=[flag.then_some("flag")] data-parameter=(Text(&p.name)) {
                             td { code { (Text(&p.name)) } }
                             td.num { (format_args!("{:.4} ", p.nominal)) (unit) }
                             td.num { (format_args!("{:.5} ", p.delta)) (unit) }
                             td.num {
-                                @if let Some(e) = p.std_error { (format_args!("{e:.5} ")) (unit) } @else { "not fitted" }
+                                @if let Some(e) = p.std_error { (format_args!("{e:.5} ")) (unit) }
+                                @else { "not fitted" }
                             }
                             td { (yes_no(p.identifiable)) } td { (yes_no(p.at_bound)) }
                         }
                     }
                 }
-                p { "Parameters at a bound: " @if at_bound.is_empty() { "none" } @else { (Text(&names(&at_bound))) } "." }
+                p {
+                    "Parameters at a bound: "
+                    @if at_bound.is_empty() { "none" } @else { (Text(&at_bound.join(", "))) } "."
+                }
                 h2 { "Identifiability" }
                 table.identifiability {
                     tr { th { "rank" } td.num { (id.rank) " of " (id.parameters) " parameters" } }
@@ -462,15 +508,27 @@ impl Page {
                 @if id.groups.is_empty() {
                     p { "Every parameter can be told apart from the others." }
                 } @else {
-                    p { "Groups that cannot be told apart (they move the TCP in linearly dependent ways):" }
-                    ul { @for g in &id.groups { li { code { (Text(&names(g))) } } } }
+                    p {
+                        "Groups that cannot be told apart (they move the TCP in linearly \
+                         dependent ways):"
+                    }
+                    ul { @for g in &id.groups { li { code { (Text(&g.join(", "))) } } } }
                 }
                 @if !id.unidentifiable.is_empty() {
-                    p { "Dropped from the fit (one per null-space direction): " code { (Text(&names(&id.unidentifiable))) } "." }
+                    p {
+                        "Dropped from the fit (one per null-space direction): "
+                        code { (Text(&id.unidentifiable.join(", "))) } "."
+                    }
                 }
                 details {
-                    summary { "Singular values of the identification Jacobian (mm per mm or per rad)" }
-                    p.hash { @for (i, v) in id.singular_values.iter().enumerate() { @if i > 0 { " " } (format_args!("{v:.4e}")) } }
+                    summary {
+                        "Singular values of the identification Jacobian (mm per mm or per rad)"
+                    }
+                    p.hash {
+                        @for (i, v) in id.singular_values.iter().enumerate() {
+                            @if i > 0 { " " } (format_args!("{v:.4e}"))
+                        }
+                    }
                 }
             }
         }

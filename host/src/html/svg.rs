@@ -55,13 +55,21 @@ impl Render for Text<'_> {
     }
 }
 
-/// A coordinate (px) with one decimal.
+/// A coordinate (px) to a tenth of a pixel, without a trailing `.0`.
 #[derive(Debug, Clone, Copy)]
 struct Px(f64);
 
 impl Render for Px {
     fn render_to(&self, buffer: &mut String) {
+        let start = buffer.len();
         let _ = write!(buffer, "{:.1}", self.0);
+        if buffer.ends_with(".0") {
+            buffer.truncate(buffer.len() - 2);
+        }
+        // Snap so rounding noise never prints "-0".
+        if &buffer[start..] == "-0" {
+            buffer.replace_range(start.., "0");
+        }
     }
 }
 
@@ -122,16 +130,24 @@ fn steps(from: f64, to: f64, step: f64) -> impl Iterator<Item = f64> {
 /// The `<svg>` element of a chart of `width` × `height` px with a tooltip `title`.
 fn chart(class: &str, title: &str, width: f64, height: f64, content: Markup) -> Markup {
     html! {
-        svg class=(class) role="img" viewBox={ "0 0 " (width) " " (height) } width=(width) height=(height) {
-            title { (Text(title)) } (content)
-        }
+        svg class=(class) role="img" viewBox={ "0 0 " (width) " " (height) } width=(width)
+            height=(height) { title { (Text(title)) } (content) }
     }
 }
 
-/// A y-axis title, rotated, centred at height `cy`.
-fn y_title(cy: f64, label: &str) -> Markup {
+/// A line from (`x1`, `y1`) to (`x2`, `y2`) (px), `width` px wide (1 if `None`).
+fn line(x1: f64, y1: f64, x2: f64, y2: f64, stroke: &str, width: Option<&str>) -> Markup {
     html! {
-        text.axis x="16" y=(cy) transform={ "rotate(-90 16 " (cy) ")" } text-anchor="middle" { (label) }
+        line x1=(Px(x1)) y1=(Px(y1)) x2=(Px(x2)) y2=(Px(y2)) stroke=(stroke)
+            stroke-width=[width] {}
+    }
+}
+
+/// A y-axis title, rotated, centred at height `cy` (px) beside `x` (px).
+fn y_title(x: f64, cy: f64, label: &str) -> Markup {
+    html! {
+        text.axis x=(x) y=(Px(cy)) transform={ "rotate(-90 " (x) " " (Px(cy)) ")" }
+            text-anchor="middle" { (label) }
     }
 }
 
@@ -177,43 +193,61 @@ pub fn bar_chart(title: &str, series: &[&str], groups: &[BarGroup]) -> Markup {
     let bar_w = (group_w * 0.8 / series.len().max(1) as f64).min(60.0);
     // A label wider than its bar is turned upright so neighbours do not overlap.
     let upright = bar_w < 36.0;
+    // Bar `k` of a group whose bars start at `x0` (px).
+    let bar = |x0: f64, k: usize, st: &ErrorStats| {
+        let name = series.get(k).copied().unwrap_or("");
+        let x = x0 + bar_w * k as f64;
+        let cx = x + bar_w / 2.0;
+        let (l, r) = (cx - bar_w / 5.0, cx + bar_w / 5.0);
+        let (y0, ya) = (y(st.mean), y(st.mean + st.std_dev));
+        let yb = y((st.mean - st.std_dev).max(0.0));
+        let label_y = ya.min(y0) - 5.0;
+        html! {
+            g.bar data-series=(Text(name)) data-mean=(st.mean) data-std-dev=(st.std_dev)
+                data-n=(st.n) {
+                title {
+                    (Text(name))
+                    (format_args!(": {:.3} ± {:.3} mm (n = {})", st.mean, st.std_dev, st.n))
+                }
+                rect x=(Px(x)) y=(Px(y0)) width=(Px(bar_w - 2.0))
+                    height=(Px((y(0.0) - y0).max(0.5)))
+                    fill=(SERIES_COLOURS[k % SERIES_COLOURS.len()]) {}
+                (line(cx, ya, cx, yb, "#222", Some("1.5")))
+                (line(l, ya, r, ya, "#222", Some("1.5")))
+                (line(l, yb, r, yb, "#222", Some("1.5")))
+                text.value x=(Px(cx)) y=(Px(label_y))
+                    text-anchor=(if upright { "start" } else { "middle" })
+                    transform=[upright.then(|| format!("rotate(-90 {cx:.1} {label_y:.1})"))]
+                    dx=[upright.then_some("0")] dy=[upright.then_some("4")] {
+                    (format_args!("{:.3}", st.mean))
+                }
+            }
+        }
+    };
     let (x_axis, ty) = (top + plot_h, top + plot_h + 18.0);
     let content = html! {
         @for v in steps(0.0, y_max + step * 1e-6, step) {
-            line x1=(left) x2=(left + plot_w) y1=(Px(y(v))) y2=(Px(y(v))) stroke="#ddd" {}
+            (line(left, y(v), left + plot_w, y(v), "#ddd", None))
             text.tick x=(left - 6.0) y=(Px(y(v) + 4.0)) text-anchor="end" { (tick_label(v, step)) }
         }
-        (y_title(top + plot_h / 2.0, "mean error Ē ± σ (mm)"))
+        (y_title(16.0, top + plot_h / 2.0, "mean error Ē ± σ (mm)"))
         (legend(left, series, false))
         @for (gi, group) in groups.iter().enumerate() {
             @let gx = left + group_w * gi as f64;
-            @let bars_x = gx + (group_w - bar_w * series.len() as f64) / 2.0;
+            @let x0 = gx + (group_w - bar_w * series.len() as f64) / 2.0;
+            @let x = gx + group_w / 2.0;
             g.bar-group data-group=(Text(&group.name)) {
-                @for (k, st) in group.values.iter().enumerate().filter_map(|(k, v)| Some((k, v.as_ref()?))) {
-                    @let name = series.get(k).copied().unwrap_or("");
-                    @let x = bars_x + bar_w * k as f64;
-                    @let (y0, ya, yb) = (y(st.mean), y(st.mean + st.std_dev), y((st.mean - st.std_dev).max(0.0)));
-                    @let cx = x + bar_w / 2.0;
-                    @let (l, r) = (Px(cx - bar_w / 5.0), Px(cx + bar_w / 5.0));
-                    @let label_y = ya.min(y0) - 5.0;
-                    g.bar data-series=(Text(name)) data-mean=(st.mean) data-std-dev=(st.std_dev) data-n=(st.n) {
-                        title { (Text(name)) (format_args!(": {:.3} ± {:.3} mm (n = {})", st.mean, st.std_dev, st.n)) }
-                        rect x=(Px(x)) y=(Px(y0)) width=(Px(bar_w - 2.0)) height=(Px((y(0.0) - y0).max(0.5))) fill=(SERIES_COLOURS[k % SERIES_COLOURS.len()]) {}
-                        line x1=(Px(cx)) x2=(Px(cx)) y1=(Px(ya)) y2=(Px(yb)) stroke="#222" stroke-width="1.5" {}
-                        line x1=(l) x2=(r) y1=(Px(ya)) y2=(Px(ya)) stroke="#222" stroke-width="1.5" {}
-                        line x1=(l) x2=(r) y1=(Px(yb)) y2=(Px(yb)) stroke="#222" stroke-width="1.5" {}
-                        text.value x=(Px(cx)) y=(Px(label_y)) text-anchor=(if upright { "start" } else { "middle" })
-                            transform=[upright.then(|| format!("rotate(-90 {cx:.1} {label_y:.1})"))]
-                            dx=[upright.then_some("0")] dy=[upright.then_some("4")] { (format_args!("{:.3}", st.mean)) }
-                    }
+                @for (k, value) in group.values.iter().enumerate() {
+                    @if let Some(st) = value { (bar(x0, k, st)) }
                 }
-                @let x = gx + group_w / 2.0;
                 text.group x=(Px(x)) y=(Px(ty)) text-anchor=(if slant { "end" } else { "middle" })
-                    transform=[slant.then(|| format!("rotate(-30 {x:.1} {ty:.1})"))] { (Text(&group.name)) }
+                    transform=[slant.then(|| format!("rotate(-30 {x:.1} {ty:.1})"))] {
+                    (Text(&group.name))
+                }
             }
         }
-        line x1=(left) x2=(left + plot_w) y1=(x_axis) y2=(x_axis) stroke="#222" {}
-        line x1=(left) x2=(left) y1=(top) y2=(x_axis) stroke="#222" {}
+        (line(left, x_axis, left + plot_w, x_axis, "#222", None))
+        (line(left, top, left, x_axis, "#222", None))
     };
     chart("chart", title, width, height, content)
 }
@@ -229,7 +263,8 @@ fn legend(left: f64, series: &[&str], outline: bool) -> Markup {
     html! {
         @for ((k, name), lx) in series.iter().enumerate().zip(xs) {
             @let c = SERIES_COLOURS[k % SERIES_COLOURS.len()];
-            rect x=(lx) y="12" width="14" height="14" fill=(c) fill-opacity=[outline.then_some("0.35")] stroke=[outline.then_some(c)] {}
+            rect x=(lx) y="12" width="14" height="14" fill=(c)
+                fill-opacity=[outline.then_some("0.35")] stroke=[outline.then_some(c)] {}
             text.legend x=(lx + 20.0) y="24" { (Text(name)) }
         }
     }
@@ -289,19 +324,53 @@ pub fn box_plot(title: &str, series: &[&str], groups: &[BoxGroup]) -> Markup {
     };
     let group_w = plot_w / groups.len().max(1) as f64;
     let box_w = (group_w * 0.7 / series.len().max(1) as f64).min(70.0);
+    // Box `k` of a group whose boxes start at `x0` (px), of `errors` sorted as `sorted`.
+    let one_box = |x0: f64, k: usize, errors: &[f64], sorted: &[f64]| {
+        let name = series.get(k).copied().unwrap_or("");
+        let (q1, med, q3) = (
+            quantile(sorted, 0.25),
+            quantile(sorted, 0.5),
+            quantile(sorted, 0.75),
+        );
+        let (min, max) = (sorted[0], sorted[sorted.len() - 1]);
+        let c = SERIES_COLOURS[k % SERIES_COLOURS.len()];
+        let (x, w) = (x0 + box_w * k as f64 + 3.0, box_w - 6.0);
+        let cx = x + w / 2.0;
+        html! {
+            g.box data-series=(Text(name)) data-n=(sorted.len()) data-median=(med) {
+                title {
+                    (Text(name))
+                    (format_args!(": median {med:.3} mm, quartiles {q1:.3}–{q3:.3} mm, \
+                                   range {min:.3}–{max:.3} mm"))
+                }
+                (line(cx, y(max), cx, y(min), c, None))
+                rect x=(Px(x)) y=(Px(y(q3))) width=(Px(w)) height=(Px((y(q1) - y(q3)).max(1.0)))
+                    fill=(c) fill-opacity="0.25" stroke=(c) {}
+                (line(x, y(med), x + w, y(med), c, Some("3")))
+                // The points themselves, spread sideways in a fixed pattern (no randomness).
+                @for (i, e) in errors.iter().enumerate() {
+                    @let dx = ((i * 7) % 11) as f64 / 10.0 - 0.5;
+                    circle cx=(Px(cx + dx * w * 0.6)) cy=(Px(y(*e))) r="2.2" fill="#333"
+                        fill-opacity="0.6" {}
+                }
+            }
+        }
+    };
     let x_axis = top + plot_h;
     let content = html! {
         @for d in d0..=d1 {
             @let v = 10f64.powi(d);
-            line x1=(left) x2=(left + plot_w) y1=(Px(y(v))) y2=(Px(y(v))) stroke="#ccc" {}
-            text.tick x=(left - 6.0) y=(Px(y(v) + 4.0)) text-anchor="end" { (format_args!("{v:.prec$}", prec = (-d).max(0) as usize)) }
+            (line(left, y(v), left + plot_w, y(v), "#ccc", None))
+            text.tick x=(left - 6.0) y=(Px(y(v) + 4.0)) text-anchor="end" {
+                (format_args!("{v:.prec$}", prec = (-d).max(0) as usize))
+            }
             @if d < d1 {
                 @for m in 2..10 {
-                    line x1=(left) x2=(left + plot_w) y1=(Px(y(v * m as f64))) y2=(Px(y(v * m as f64))) stroke="#f0f0f0" {}
+                    (line(left, y(v * m as f64), left + plot_w, y(v * m as f64), "#f0f0f0", None))
                 }
             }
         }
-        (y_title(top + plot_h / 2.0, "|M − P| per point (mm, log scale)"))
+        (y_title(16.0, top + plot_h / 2.0, "|M − P| per point (mm, log scale)"))
         (legend(left, series, true))
         @for (gi, group) in groups.iter().enumerate() {
             @let gx = left + group_w * gi as f64;
@@ -309,31 +378,15 @@ pub fn box_plot(title: &str, series: &[&str], groups: &[BoxGroup]) -> Markup {
             g.box-group data-group=(Text(&group.name)) {
                 @for (k, errors) in group.errors.iter().enumerate() {
                     @let sorted = sorted_finite(errors);
-                    @if !sorted.is_empty() {
-                        @let (q1, med, q3) = (quantile(&sorted, 0.25), quantile(&sorted, 0.5), quantile(&sorted, 0.75));
-                        @let (min, max) = (sorted[0], sorted[sorted.len() - 1]);
-                        @let name = series.get(k).copied().unwrap_or("");
-                        @let c = SERIES_COLOURS[k % SERIES_COLOURS.len()];
-                        @let (x, w) = (x0 + box_w * k as f64 + 3.0, box_w - 6.0);
-                        @let cx = x + w / 2.0;
-                        g.box data-series=(Text(name)) data-n=(sorted.len()) data-median=(med) {
-                            title { (Text(name)) (format_args!(": median {med:.3} mm, quartiles {q1:.3}–{q3:.3} mm, range {min:.3}–{max:.3} mm")) }
-                            line x1=(Px(cx)) x2=(Px(cx)) y1=(Px(y(max))) y2=(Px(y(min))) stroke=(c) {}
-                            rect x=(Px(x)) y=(Px(y(q3))) width=(Px(w)) height=(Px((y(q1) - y(q3)).max(1.0))) fill=(c) fill-opacity="0.25" stroke=(c) {}
-                            line x1=(Px(x)) x2=(Px(x + w)) y1=(Px(y(med))) y2=(Px(y(med))) stroke=(c) stroke-width="3" {}
-                            // The points themselves, spread sideways in a fixed pattern (no randomness).
-                            @for (i, e) in errors.iter().enumerate() {
-                                @let dx = ((i * 7) % 11) as f64 / 10.0 - 0.5;
-                                circle cx=(Px(cx + dx * w * 0.6)) cy=(Px(y(*e))) r="2.2" fill="#333" fill-opacity="0.6" {}
-                            }
-                        }
-                    }
+                    @if !sorted.is_empty() { (one_box(x0, k, errors, &sorted)) }
                 }
-                text.group x=(Px(gx + group_w / 2.0)) y=(x_axis + 20.0) text-anchor="middle" { (Text(&group.name)) }
+                text.group x=(Px(gx + group_w / 2.0)) y=(x_axis + 20.0) text-anchor="middle" {
+                    (Text(&group.name))
+                }
             }
         }
-        line x1=(left) x2=(left) y1=(top) y2=(x_axis) stroke="#222" {}
-        line x1=(left) x2=(left + plot_w) y1=(x_axis) y2=(x_axis) stroke="#222" {}
+        (line(left, top, left, x_axis, "#222", None))
+        (line(left, x_axis, left + plot_w, x_axis, "#222", None))
     };
     chart("chart", title, width, height, content)
 }
@@ -408,7 +461,7 @@ fn arrow(x0: f64, y0: f64, x1: f64, y1: f64, colour: &str) -> Markup {
     });
     html! {
         circle cx=(Px(x0)) cy=(Px(y0)) r="2" fill=(colour) {}
-        line x1=(Px(x0)) y1=(Px(y0)) x2=(Px(x1)) y2=(Px(y1)) stroke=(colour) stroke-width="1.4" {}
+        (line(x0, y0, x1, y1, colour, Some("1.4")))
         @if let Some(points) = head { polygon points=(points) fill=(colour) {} }
     }
 }
@@ -447,25 +500,35 @@ pub fn vector_view(
     let first = |v: f64| (v / step).ceil() * step;
     // The scale arrow, bottom right inside the frame.
     let (x1, y0) = (x_hi - 10.0, y_lo - 12.0);
+    let tip = |a: &Arrow, k: usize| a.error[axes[k]] * scale * px_per_mm;
     let content = html! {
         text.legend x=(left) y="18" { (Text(title)) }
-        rect x=(Px(x_lo)) y=(Px(y_hi)) width=(Px(dx * px_per_mm)) height=(Px(dy * px_per_mm)) fill="#fafafa" stroke="#888" {}
+        rect x=(Px(x_lo)) y=(Px(y_hi)) width=(Px(dx * px_per_mm)) height=(Px(dy * px_per_mm))
+            fill="#fafafa" stroke="#888" {}
         @for v in steps(first(extent.min[0]), extent.max[0], step) {
-            line x1=(Px(sx(v))) x2=(Px(sx(v))) y1=(Px(y_lo)) y2=(Px(y_hi)) stroke="#e4e4e4" {}
-            text.tick x=(Px(sx(v))) y=(Px(y_lo + 16.0)) text-anchor="middle" { (tick_label(v, step)) }
+            (line(sx(v), y_lo, sx(v), y_hi, "#e4e4e4", None))
+            text.tick x=(Px(sx(v))) y=(Px(y_lo + 16.0)) text-anchor="middle" {
+                (tick_label(v, step))
+            }
         }
         @for v in steps(first(extent.min[1]), extent.max[1], step) {
-            line x1=(Px(x_lo)) x2=(Px(x_hi)) y1=(Px(sy(v))) y2=(Px(sy(v))) stroke="#e4e4e4" {}
-            text.tick x=(Px(x_lo - 5.0)) y=(Px(sy(v) + 4.0)) text-anchor="end" { (tick_label(v, step)) }
+            (line(x_lo, sy(v), x_hi, sy(v), "#e4e4e4", None))
+            text.tick x=(Px(x_lo - 5.0)) y=(Px(sy(v) + 4.0)) text-anchor="end" {
+                (tick_label(v, step))
+            }
         }
-        text.axis x=(Px(left + plot_w / 2.0)) y=(height - 8.0) text-anchor="middle" { (AXIS[axes[0]]) " (mm)" }
-        text.axis x="14" y=(Px(top + plot_h / 2.0)) transform=(format!("rotate(-90 14 {:.1})", top + plot_h / 2.0)) text-anchor="middle" { (AXIS[axes[1]]) " (mm)" }
+        text.axis x=(Px(left + plot_w / 2.0)) y=(height - 8.0) text-anchor="middle" {
+            (AXIS[axes[0]]) " (mm)"
+        }
+        (y_title(14.0, top + plot_h / 2.0, &format!("{} (mm)", AXIS[axes[1]])))
         @for a in arrows {
             @let (x0, y0) = (sx(a.at[axes[0]]), sy(a.at[axes[1]]));
-            (arrow(x0, y0, x0 + a.error[axes[0]] * scale * px_per_mm, y0 - a.error[axes[1]] * scale * px_per_mm, region_colour(a.region)))
+            (arrow(x0, y0, x0 + tip(a, 0), y0 - tip(a, 1), region_colour(a.region)))
         }
         (arrow(x1 - reference_mm * scale * px_per_mm, y0, x1, y0, "#000"))
-        text.tick x=(Px(x1)) y=(Px(y0 - 8.0)) text-anchor="end" { (reference_mm) " mm error (arrows ×" (scale) ")" }
+        text.tick x=(Px(x1)) y=(Px(y0 - 8.0)) text-anchor="end" {
+            (reference_mm) " mm error (arrows ×" (scale) ")"
+        }
     };
     chart("chart view", title, width, height, content)
 }
