@@ -29,6 +29,8 @@ pub struct ReceiveFaultStream<S> {
     /// The frame being received is dropped.
     dropping: bool,
     last_byte: Option<Instant>,
+    /// A silence longer than this starts a new frame ([`FRAME_GAP`] unless set).
+    frame_gap: Duration,
     corrupted: u64,
     dropped: u64,
 }
@@ -52,9 +54,18 @@ impl<S: ByteStream> ReceiveFaultStream<S> {
             fresh: true,
             dropping: false,
             last_byte: None,
+            frame_gap: FRAME_GAP,
             corrupted: 0,
             dropped: 0,
         }
+    }
+
+    /// The same stream with another silence that starts a new frame. A reader that sees
+    /// every turn (a test feeding frames separated by empty reads) sets it long, so a
+    /// scheduling pause inside a frame is not taken for the end of one.
+    pub fn with_frame_gap(mut self, gap: Duration) -> Self {
+        self.frame_gap = gap;
+        self
     }
 
     /// Bytes corrupted and frames dropped so far.
@@ -87,7 +98,7 @@ impl<S: ByteStream> ByteStream for ReceiveFaultStream<S> {
                 return Ok(None);
             };
             let now = Instant::now();
-            if self.last_byte.is_some_and(|t| now - t > FRAME_GAP) {
+            if self.last_byte.is_some_and(|t| now - t > self.frame_gap) {
                 self.turn();
             }
             self.last_byte = Some(now);
@@ -146,7 +157,8 @@ mod tests {
             q.extend((0..10u8).map(|k| Some((f as u8) ^ k)));
             q.push_back(None);
         }
-        let mut s = ReceiveFaultStream::new(Source(q), settings);
+        let mut s = ReceiveFaultStream::new(Source(q), settings)
+            .with_frame_gap(Duration::from_secs(3600));
         let (mut frames, mut current) = (Vec::new(), Vec::new());
         for _ in 0..11_000 {
             match s.read_byte(Duration::ZERO).unwrap() {
