@@ -17,13 +17,13 @@ use crate::plan::{Plan, Role};
 const ARRIVAL_TOLERANCE: f64 = 0.02;
 
 /// The robot cell during a run: controller, device, model and journal.
-pub struct Cell<'a> {
+pub struct Cell {
     /// The controller link.
     pub controller: Box<dyn RobotController>,
     /// The measuring device.
     pub device: Box<dyn MeasurementDevice>,
     /// The nominal model (joint limits, mapping).
-    pub model: &'a RobotModelFile,
+    pub model: RobotModelFile,
     /// The journal every point goes to.
     pub journal: Journal,
 }
@@ -35,7 +35,7 @@ pub struct Acquisition {
     pub entries: Vec<JournalEntry>,
 }
 
-impl Cell<'_> {
+impl Cell {
     /// Moves to model joints `target`, reads the controller and the device, and journals the
     /// point before returning (so it is on disk before the robot moves again). A point already
     /// in the journal (a resumed run) is returned without moving.
@@ -113,7 +113,7 @@ impl Cell<'_> {
 
 /// Acquires every planned point.
 pub fn acquire(
-    cell: &mut Cell<'_>,
+    cell: &mut Cell,
     plan: &Plan,
     observer: &mut dyn Observer,
 ) -> anyhow::Result<Acquisition> {

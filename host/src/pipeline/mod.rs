@@ -64,38 +64,22 @@ pub fn run_job_observed(
     observer: &mut dyn Observer,
 ) -> anyhow::Result<RunOutcome> {
     observer.stage_started(Stage::Resolve, 0);
-    let resolved = resolve::resolve(job, components, options)?;
+    let mut r = resolve::resolve(job, components, options)?;
     observer.stage_finished(Stage::Resolve);
-    let resolve::Resolved {
-        model,
-        plan,
-        output,
-        journal,
-        simulators,
-        controller,
-        device,
-        mut solver,
-        compensators,
-    } = resolved;
-    let mut cell = acquire::Cell {
-        controller,
-        device,
-        model: &model,
-        journal,
-    };
+    let (model, plan) = (&r.model, &r.plan);
 
     observer.stage_started(Stage::Acquire, plan.points.len());
-    let acquisition = acquire::acquire(&mut cell, &plan, observer)?;
-    outputs::write_measurement_files(&output, &plan, &acquisition)?;
+    let acquisition = acquire::acquire(&mut r.cell, plan, observer)?;
+    outputs::write_measurement_files(&r.output, plan, &acquisition)?;
     observer.stage_finished(Stage::Acquire);
 
     observer.stage_started(Stage::Calibrate, 0);
     let calibrated =
-        calibrate::calibrate_regions(job, &model, &plan, &acquisition, solver.as_mut(), observer)?;
+        calibrate::calibrate_regions(job, model, plan, &acquisition, r.solver.as_mut(), observer)?;
     observer.stage_finished(Stage::Calibrate);
 
-    let validation = match compensators {
-        Some((mut linear, mut iterated)) => {
+    let validation = match &mut r.compensators {
+        Some((linear, iterated)) => {
             let targets = plan
                 .validation
                 .iter()
@@ -104,9 +88,9 @@ pub fn run_job_observed(
             let sends = if iterated.is_some() { 3 } else { 2 };
             observer.stage_started(Stage::Validate, sends * targets);
             let results = validate::validate(
-                &mut cell,
-                &model,
-                &plan,
+                &mut r.cell,
+                model,
+                plan,
                 &calibrated,
                 linear.as_mut(),
                 iterated
@@ -119,18 +103,18 @@ pub fn run_job_observed(
         }
         None => Vec::new(),
     };
-    drop(cell);
-    drop(simulators);
-
     observer.stage_started(Stage::Write, 0);
     let report = Report {
-        job: JobInfo::new(job, &model, components)?,
+        job: JobInfo::new(job, model, components)?,
         regions: calibrated.regions.clone(),
         calibration: CalibrationSummary::from(&calibrated.overall),
         validation,
         controller_model: outputs::controller_model_result(&calibrated),
     };
-    outputs::write_outputs(&output, job, &calibrated, &report)?;
+    outputs::write_outputs(&r.output, job, &calibrated, &report)?;
     observer.stage_finished(Stage::Write);
-    Ok(RunOutcome { report, output })
+    Ok(RunOutcome {
+        report,
+        output: r.output,
+    })
 }

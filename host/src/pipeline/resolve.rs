@@ -5,10 +5,11 @@ use std::path::PathBuf;
 
 use anyhow::Context;
 use robcal_sdk::model::RobotModelFile;
-use robcal_sdk::{Compensator, MeasurementDevice, RobotController, Solver};
+use robcal_sdk::{Compensator, Solver};
 use sha2::{Digest, Sha256};
 
 use super::RunOptions;
+use super::acquire::Cell;
 use crate::components::ComponentSource;
 use crate::io::journal::{Journal, JournalHeader};
 use crate::job::Job;
@@ -24,14 +25,10 @@ pub struct Resolved {
     pub plan: Plan,
     /// The output folder (created).
     pub output: PathBuf,
-    /// The journal, new or resumed.
-    pub journal: Journal,
     /// The running simulators; they stop when this is dropped.
     pub simulators: Simulators,
-    /// The controller link.
-    pub controller: Box<dyn RobotController>,
-    /// The measuring device.
-    pub device: Box<dyn MeasurementDevice>,
+    /// Controller, device and journal.
+    pub cell: Cell,
     /// The solver.
     pub solver: Box<dyn Solver>,
     /// The linearised and (when the job iterates) the iterated compensator, when the job
@@ -114,13 +111,16 @@ pub fn resolve(
         _ => None,
     };
     Ok(Resolved {
+        cell: Cell {
+            controller,
+            device,
+            model: model.clone(),
+            journal,
+        },
         model,
         plan,
         output,
-        journal,
         simulators,
-        controller,
-        device,
         solver,
         compensators,
     })

@@ -16,7 +16,7 @@ use crate::report::ValidationResult;
 
 /// Validates every region with its own calibrated model; `iterated` is run when given.
 pub fn validate(
-    cell: &mut Cell<'_>,
+    cell: &mut Cell,
     model: &RobotModelFile,
     plan: &Plan,
     calibrated: &Calibrated,

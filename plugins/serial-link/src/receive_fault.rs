@@ -157,8 +157,8 @@ mod tests {
             q.extend((0..10u8).map(|k| Some((f as u8) ^ k)));
             q.push_back(None);
         }
-        let mut s = ReceiveFaultStream::new(Source(q), settings)
-            .with_frame_gap(Duration::from_secs(3600));
+        let mut s =
+            ReceiveFaultStream::new(Source(q), settings).with_frame_gap(Duration::from_secs(3600));
         let (mut frames, mut current) = (Vec::new(), Vec::new());
         for _ in 0..11_000 {
             match s.read_byte(Duration::ZERO).unwrap() {

@@ -146,6 +146,18 @@ pub struct RobotModelFile {
     chain: Chain,
 }
 
+/// Every step's parameter name `<link>.<step>`, identified or not, in chain order.
+fn step_names(links: &[LinkSpec]) -> Vec<String> {
+    links
+        .iter()
+        .flat_map(|l| {
+            l.steps
+                .iter()
+                .map(move |s| format!("{}.{}", l.name, s.name))
+        })
+        .collect()
+}
+
 /// File units → internal units for a step value: degrees → radians for rotations.
 fn to_internal(kind: StepKind, v: f64) -> f64 {
     if kind.is_rotation() {
@@ -338,15 +350,7 @@ impl RobotModelFile {
     /// A model whose identify flags are replaced: exactly the named parameters (any step of the
     /// chain, by `"<link>.<step>"` name) are identified. An unknown name is an error.
     pub fn with_identified(&self, names: &[String]) -> Result<RobotModelFile, ModelError> {
-        let all: Vec<String> = self
-            .links
-            .iter()
-            .flat_map(|l| {
-                l.steps
-                    .iter()
-                    .map(move |s| format!("{}.{}", l.name, s.name))
-            })
-            .collect();
+        let all = step_names(&self.links);
         if let Some(unknown) = names.iter().find(|n| !all.contains(n)) {
             return Err(ModelError {
                 file: format!("model `{}`", self.name),

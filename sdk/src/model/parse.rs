@@ -56,14 +56,7 @@ pub(super) fn parse(text: &str, name: &str) -> Result<RobotModelFile, ModelError
         Some(m) => parse_mapping(&src, m, &joint_kinds)?,
         None => JointMapping::identity(joint_kinds.len()),
     };
-    let all: Vec<String> = links
-        .iter()
-        .flat_map(|l| {
-            l.steps
-                .iter()
-                .map(move |s| format!("{}.{}", l.name, s.name))
-        })
-        .collect();
+    let all = super::step_names(&links);
     let mut controller_model = Vec::new();
     for name in raw.controller_model.iter().flatten() {
         if !all.contains(name.get_ref()) {
