@@ -40,6 +40,10 @@ pub enum Command {
     Analyze(cmd::analyze::AnalyzeArgs),
     /// List the plugin libraries found, their versions and components, and failures.
     Plugins(cmd::plugins::Args),
+    /// Build a robot model from another format (`robcal import urdf FILE --base LINK --tip LINK`).
+    Import(cmd::import::ImportArgs),
+    /// Write a calibrated robot model into another format (`robcal export urdf …`).
+    Export(cmd::export::ExportArgs),
 }
 
 /// A subcommand's arguments plus the plugin folders to search.
@@ -109,6 +113,8 @@ fn dispatch(command: &Command) -> anyhow::Result<std::process::ExitCode> {
         Command::Predict(args) => cmd::predict::run(args),
         Command::Analyze(args) => cmd::analyze::run(args),
         Command::Plugins(args) => cmd::plugins::run(args),
+        Command::Import(args) => cmd::import::run(args),
+        Command::Export(args) => cmd::export::run(args),
     }
 }
 

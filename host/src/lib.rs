@@ -17,3 +17,4 @@ pub mod run;
 pub mod serial_trace;
 pub mod simulator;
 pub mod units;
+pub mod urdf;

@@ -1,0 +1,76 @@
+//! `robcal export urdf`: a calibrated robot model written back into the URDF it came from.
+
+use std::io::Write as _;
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use anyhow::Context;
+
+use crate::robot_file::load_robot;
+use crate::urdf::{Urdf, export};
+
+/// Arguments of `robcal export`.
+#[derive(Debug, clap::Args)]
+pub struct ExportArgs {
+    /// The format to export to.
+    #[command(subcommand)]
+    pub format: ExportFormat,
+}
+
+/// The formats `robcal export` writes.
+#[derive(Debug, clap::Subcommand)]
+pub enum ExportFormat {
+    /// The URDF the model was imported from, with the calibrated joint origins.
+    Urdf(UrdfExportArgs),
+}
+
+/// Arguments of `robcal export urdf`.
+#[derive(Debug, clap::Args)]
+pub struct UrdfExportArgs {
+    /// The calibrated robot model (from `robcal import urdf`, then `robcal identify`).
+    #[arg(long, value_name = "FILE")]
+    pub robot: PathBuf,
+    /// The URDF the model was imported from.
+    #[arg(long, value_name = "FILE")]
+    pub urdf: PathBuf,
+    /// Where to write the calibrated URDF; standard output if not given.
+    #[arg(long, value_name = "FILE")]
+    pub output: Option<PathBuf>,
+}
+
+/// Runs `robcal export`.
+pub fn run(args: &ExportArgs) -> anyhow::Result<ExitCode> {
+    let ExportFormat::Urdf(args) = &args.format;
+    let file = args.urdf.display().to_string();
+    let text =
+        std::fs::read_to_string(&args.urdf).with_context(|| format!("cannot read URDF {file}"))?;
+    let urdf = Urdf::parse(&text, &file)?;
+    let model = load_robot(&args.robot)?;
+    let out = export(&text, &urdf, &model, &args.robot.display().to_string())?;
+    let changed = if out.changed.is_empty() {
+        "none".to_owned()
+    } else {
+        out.changed.join(", ")
+    };
+    eprintln!("joint origins rewritten: {changed}");
+    let t = out.tool;
+    eprintln!(
+        "not in the URDF: tool point in `{}` ({:.4}, {:.4}, {:.4}) mm; base `{}` in the measuring frame at ({:.4}, {:.4}, {:.4}) mm",
+        out.tip_link,
+        t.x,
+        t.y,
+        t.z,
+        out.base_link,
+        out.base.translation.x,
+        out.base.translation.y,
+        out.base.translation.z
+    );
+    match &args.output {
+        Some(path) => std::fs::write(path, &out.text)
+            .with_context(|| format!("cannot write {}", path.display()))?,
+        None => std::io::stdout()
+            .write_all(out.text.as_bytes())
+            .context("cannot write to standard output")?,
+    }
+    Ok(ExitCode::SUCCESS)
+}

@@ -1,0 +1,422 @@
+//! URDF chain → robcal robot model: one `steps` link per URDF joint between a base and a tip
+//! link, a six-parameter base link `B` and a three-parameter tool point `T`.
+//!
+//! A URDF joint's frame is `origin · motion(q)`, with origin = Trans(xyz)·Rz(yaw)·Ry(pitch)·
+//! Rx(roll) and the motion a rotation about (or translation along) the unit axis `a`. Its
+//! robcal link is, in order:
+//!
+//! - `Tx Ty Tz yaw pitch roll`: the origin (mm, deg), never identified;
+//! - `axis_Rz axis_Ry`: fixed rotations bringing z onto `a` (only those that are non-zero);
+//! - `dTx dTy dRx dRy`: error steps (value 0) in the joint's axis frame, translations and
+//!   rotations perpendicular to the axis (`dRx dRy` only for a prismatic joint);
+//! - `theta` (Rz) or `d` (Tz): the joint step, whose value is the joint offset;
+//! - `axis_Ry_back axis_Rz_back`: the inverse alignment, so that the next origin is written in
+//!   the URDF child frame as before.
+//!
+//! A fixed joint is its origin steps only.
+
+use std::collections::HashMap;
+
+use anyhow::{Context, bail};
+use nalgebra::DMatrix;
+use rand::{Rng, SeedableRng};
+use robcal_sdk::kinematics::{JointKind, StepKind, identifiability};
+use robcal_sdk::model::RobotModelFile;
+
+use super::parse::{Urdf, UrdfJoint, UrdfJointType};
+
+/// Which steps of an imported model carry an error parameter δ.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum ErrorRule {
+    /// Base (6), for every moving joint after the first the perpendicular translations and
+    /// rotations of its axis frame and its offset, tool point (3); then the parameters the
+    /// chain cannot tell from earlier ones are dropped.
+    Full,
+    /// Base (6), the offsets of the moving joints after the first, tool point (3); then the
+    /// parameters the chain cannot tell from earlier ones are dropped.
+    Offsets,
+}
+
+impl ErrorRule {
+    /// The name used on the command line and in the model's description.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            ErrorRule::Full => "full",
+            ErrorRule::Offsets => "offsets",
+        }
+    }
+}
+
+/// One step of an imported link, in file units (mm, deg).
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) struct StepDraft {
+    pub name: &'static str,
+    pub kind: StepKind,
+    pub value: f64,
+    /// Whether the step is an error-parameter candidate under the `full` rule.
+    pub full: bool,
+    /// Whether it is one under the `offsets` rule.
+    pub offsets: bool,
+}
+
+/// One imported link: a URDF joint of the chain.
+#[derive(Debug, Clone)]
+pub(crate) struct LinkDraft<'u> {
+    /// The model's link name (the joint name, made a valid link name).
+    pub name: String,
+    /// The URDF joint.
+    pub joint: &'u UrdfJoint,
+    pub steps: Vec<StepDraft>,
+    /// Joint kind, index of the joint step, limits (deg or mm).
+    pub motion: Option<(JointKind, usize, (f64, f64))>,
+}
+
+/// The imported model, its TOML text and the candidates dropped as redundant.
+#[derive(Debug, Clone)]
+pub struct Imported {
+    /// The model as robot TOML.
+    pub toml: String,
+    /// The same, parsed.
+    pub model: RobotModelFile,
+    /// Error-parameter candidates of the rule that the chain cannot tell from earlier ones.
+    pub dropped: Vec<String>,
+}
+
+/// A URDF joint name as a robcal link name (no dots or white space).
+pub(crate) fn link_name(joint: &str) -> String {
+    joint
+        .chars()
+        .map(|c| {
+            if c == '.' || c.is_whitespace() {
+                '_'
+            } else {
+                c
+            }
+        })
+        .collect()
+}
+
+/// Base and tool link names of an imported model.
+pub(crate) const BASE: &str = "B";
+pub(crate) const TOOL: &str = "T";
+
+fn step(name: &'static str, kind: StepKind, value: f64) -> StepDraft {
+    StepDraft {
+        name,
+        kind,
+        value,
+        full: false,
+        offsets: false,
+    }
+}
+
+/// The links of the chain's joints, nominal values from the URDF, candidates marked. The first
+/// moving joint gets no candidates: everything about its placement is covered by the base.
+pub(crate) fn links<'u>(
+    urdf: &Urdf,
+    chain: &[&'u UrdfJoint],
+) -> anyhow::Result<Vec<LinkDraft<'u>>> {
+    use StepKind::*;
+    let mut out: Vec<LinkDraft<'u>> = Vec::new();
+    let mut names: HashMap<String, &str> = HashMap::new();
+    let mut first_moving = true;
+    for &j in chain {
+        let what = format!("{}: joint `{}`", j.at, j.name);
+        if let Some(m) = &j.mimic {
+            bail!(
+                "{what} mimics joint `{m}`: robcal's joints are independent, so a mimic joint cannot be part of the chain"
+            );
+        }
+        let name = link_name(&j.name);
+        if name.is_empty() || name == BASE || name == TOOL {
+            bail!(
+                "{what}: its link name `{name}` is taken by the model's base `{BASE}` or tool `{TOOL}` link; rename the joint"
+            );
+        }
+        if let Some(other) = names.insert(name.clone(), &j.name) {
+            bail!(
+                "{what}: joints `{other}` and `{}` both become link `{name}` (dots and spaces are replaced by `_`); rename one",
+                j.name
+            );
+        }
+        let [x, y, z] = j.xyz.map(|v| v * 1000.0);
+        let [roll, pitch, yaw] = j.rpy.map(f64::to_degrees);
+        let mut steps = vec![
+            step("Tx", Tx, x),
+            step("Ty", Ty, y),
+            step("Tz", Tz, z),
+            step("yaw", Rz, yaw),
+            step("pitch", Ry, pitch),
+            step("roll", Rx, roll),
+        ];
+        let kind = match j.kind {
+            UrdfJointType::Fixed => None,
+            UrdfJointType::Revolute | UrdfJointType::Continuous => Some(JointKind::Revolute),
+            UrdfJointType::Prismatic => Some(JointKind::Prismatic),
+            other => bail!(
+                "{what} is {}: only revolute, continuous, prismatic and fixed joints make a serial chain",
+                other.as_str()
+            ),
+        };
+        let mut motion = None;
+        if let Some(kind) = kind {
+            let limits = match (j.kind, j.limits) {
+                (UrdfJointType::Continuous, _) => (-180.0, 180.0),
+                (_, None) => bail!(
+                    "{what}: a {} joint needs <limit lower=\"…\" upper=\"…\"/>",
+                    j.kind.as_str()
+                ),
+                (_, Some((lo, hi))) => {
+                    let unit = if kind == JointKind::Revolute {
+                        "rad"
+                    } else {
+                        "m"
+                    };
+                    if lo >= hi {
+                        bail!(
+                            "{what}: <limit lower=\"{lo}\" upper=\"{hi}\">: lower must be below upper ({unit})"
+                        );
+                    }
+                    match kind {
+                        JointKind::Revolute => (lo.to_degrees(), hi.to_degrees()),
+                        JointKind::Prismatic => (lo * 1000.0, hi * 1000.0),
+                    }
+                }
+            };
+            let [ax, ay, az] = j.axis;
+            let elevation = ax.hypot(ay).atan2(az).to_degrees();
+            let azimuth = if ax.hypot(ay) > 0.0 {
+                ay.atan2(ax).to_degrees()
+            } else {
+                0.0
+            };
+            if azimuth != 0.0 {
+                steps.push(step("axis_Rz", Rz, azimuth));
+            }
+            if elevation != 0.0 {
+                steps.push(step("axis_Ry", Ry, elevation));
+            }
+            let candidate = !first_moving;
+            let error = |name, kind| StepDraft {
+                full: candidate,
+                ..step(name, kind, 0.0)
+            };
+            if kind == JointKind::Revolute {
+                steps.push(error("dTx", Tx));
+                steps.push(error("dTy", Ty));
+            }
+            steps.push(error("dRx", Rx));
+            steps.push(error("dRy", Ry));
+            let (joint_name, joint_kind) = match kind {
+                JointKind::Revolute => ("theta", Rz),
+                JointKind::Prismatic => ("d", Tz),
+            };
+            let index = steps.len();
+            steps.push(StepDraft {
+                full: candidate,
+                offsets: candidate,
+                ..step(joint_name, joint_kind, 0.0)
+            });
+            if elevation != 0.0 {
+                steps.push(step("axis_Ry_back", Ry, -elevation));
+            }
+            if azimuth != 0.0 {
+                steps.push(step("axis_Rz_back", Rz, -azimuth));
+            }
+            motion = Some((kind, index, limits));
+            first_moving = false;
+        }
+        out.push(LinkDraft {
+            name,
+            joint: j,
+            steps,
+            motion,
+        });
+    }
+    if first_moving {
+        bail!(
+            "{}: the chain has no moving joint (only fixed ones): nothing to calibrate",
+            urdf.file
+        );
+    }
+    Ok(out)
+}
+
+/// A TOML string literal.
+fn quote(s: &str) -> String {
+    toml::Value::String(s.to_owned()).to_string()
+}
+
+/// A TOML float that reads back as the same f64.
+fn num(v: f64) -> String {
+    format!("{v:?}")
+}
+
+const BASE_STEPS: [&str; 6] = ["Tx", "Ty", "Tz", "Rx", "Ry", "Rz"];
+const TOOL_STEPS: [&str; 3] = ["Tx", "Ty", "Tz"];
+
+/// The model's TOML with exactly the parameters `identified` (by `<link>.<step>`) carrying a δ.
+fn write_toml(
+    header: &[String],
+    robot: &str,
+    description: &str,
+    links: &[LinkDraft<'_>],
+    identified: &dyn Fn(&str, &str) -> bool,
+) -> String {
+    let mut out = String::new();
+    for line in header {
+        out.push_str(&format!("# {line}\n"));
+    }
+    out.push_str(&format!(
+        "name = {}\ndescription = {}\n",
+        quote(robot),
+        quote(description)
+    ));
+    let frame = |out: &mut String, name: &str, steps: &[&str], comment: &str| {
+        let ids: Vec<String> = steps
+            .iter()
+            .filter(|s| identified(name, s))
+            .map(|s| quote(s))
+            .collect();
+        out.push_str(&format!(
+            "\n# {comment}\n[[links]]\nname = {}\nconvention = \"frame\"\nidentify = [{}]\n",
+            quote(name),
+            ids.join(", ")
+        ));
+    };
+    frame(
+        &mut out,
+        BASE,
+        &BASE_STEPS,
+        "Where the base link sits in the measuring frame (identified, not part of the URDF).",
+    );
+    for l in links {
+        let j = l.joint;
+        out.push_str(&format!(
+            "\n# URDF joint `{}` ({}): parent `{}`, child `{}`.\n[[links]]\nname = {}\nconvention = \"steps\"\nsteps = [\n",
+            j.name,
+            j.kind.as_str(),
+            j.parent,
+            j.child,
+            quote(&l.name)
+        ));
+        for s in &l.steps {
+            let id = if identified(&l.name, s.name) {
+                ", identify = true"
+            } else {
+                ""
+            };
+            let named = if s.name == s.kind.as_str() {
+                String::new()
+            } else {
+                format!(", name = {}", quote(s.name))
+            };
+            out.push_str(&format!(
+                "    {{ kind = \"{}\"{named}, value = {}{id} }},\n",
+                s.kind.as_str(),
+                num(s.value)
+            ));
+        }
+        out.push_str("]\n");
+        if let Some((kind, index, (lo, hi))) = l.motion {
+            let kind = match kind {
+                JointKind::Revolute => "revolute",
+                JointKind::Prismatic => "prismatic",
+            };
+            out.push_str(&format!(
+                "joint = {{ kind = \"{kind}\", step = {}, limits = [{}, {}] }}\n",
+                quote(l.steps[index].name),
+                num(lo),
+                num(hi)
+            ));
+        }
+    }
+    frame(
+        &mut out,
+        TOOL,
+        &TOOL_STEPS,
+        "The measured point in the tip link's frame (identified, not part of the URDF).",
+    );
+    out
+}
+
+/// Poses over which redundancy is judged: joints drawn uniformly within their limits.
+const POSES: usize = 60;
+
+/// Names of the error parameters that raise the rank of the position Jacobian stacked over
+/// random poses, earlier (base-side) ones first.
+fn minimal(model: &RobotModelFile) -> Vec<String> {
+    let chain = model.chain();
+    let limits = chain.joint_limits();
+    let names = model.parameter_names();
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
+    let mut jacobian = DMatrix::zeros(3 * POSES, names.len());
+    for p in 0..POSES {
+        let q: Vec<f64> = limits
+            .iter()
+            .map(|&(lo, hi)| rng.random_range(lo..hi))
+            .collect();
+        let (_, j) = chain.parameter_jacobian(&q, &[]);
+        jacobian
+            .view_mut((3 * p, 0), (3, names.len()))
+            .copy_from(&j.rows(0, 3));
+    }
+    let (kept, _) = identifiability::minimal_set(&jacobian, &names);
+    kept.into_iter().map(|i| names[i].clone()).collect()
+}
+
+/// Builds the robot model of the URDF chain from link `base` to link `tip`.
+pub fn import(urdf: &Urdf, base: &str, tip: &str, rule: ErrorRule) -> anyhow::Result<Imported> {
+    let chain = urdf.chain(base, tip)?;
+    let links = links(urdf, &chain)?;
+    let robot = if urdf.robot.trim().is_empty() {
+        "URDF robot".to_owned()
+    } else {
+        urdf.robot.clone()
+    };
+    let description = format!(
+        "Imported from URDF `{}`: chain `{base}` -> `{tip}`, `{}` error parameters",
+        urdf.file,
+        rule.as_str()
+    );
+    let header = vec![
+        format!("Robot model imported from the URDF `{}` by `robcal import urdf`.", urdf.file),
+        "Lengths in mm, angles in degrees. One link per URDF joint, named after it: the origin".into(),
+        "(Tx Ty Tz yaw pitch roll), steps turning z onto the joint axis, error steps dTx dTy dRx dRy".into(),
+        "in the axis frame, the joint step (its value is the joint offset) and the turn back.".into(),
+        "`robcal export urdf` writes a calibrated copy of this model back into the URDF.".into(),
+    ];
+    let candidate = |link: &str, step: &str| -> bool {
+        match link {
+            BASE => true,
+            TOOL => true,
+            _ => links
+                .iter()
+                .find(|l| l.name == link)
+                .and_then(|l| l.steps.iter().find(|s| s.name == step))
+                .is_some_and(|s| match rule {
+                    ErrorRule::Full => s.full,
+                    ErrorRule::Offsets => s.offsets,
+                }),
+        }
+    };
+    let source = format!("model imported from {}", urdf.file);
+    let draft_text = write_toml(&header, &robot, &description, &links, &candidate);
+    let draft = RobotModelFile::from_toml(&draft_text, &source)
+        .with_context(|| format!("the model imported from {} is invalid", urdf.file))?;
+    let kept = minimal(&draft);
+    let dropped: Vec<String> = draft
+        .parameter_names()
+        .into_iter()
+        .filter(|n| !kept.contains(n))
+        .collect();
+    let keep = |link: &str, step: &str| kept.iter().any(|n| *n == format!("{link}.{step}"));
+    let toml = write_toml(&header, &robot, &description, &links, &keep);
+    let model = RobotModelFile::from_toml(&toml, &source)
+        .with_context(|| format!("the model imported from {} is invalid", urdf.file))?;
+    Ok(Imported {
+        toml,
+        model,
+        dropped,
+    })
+}

@@ -1,0 +1,11 @@
+//! URDF in and out: a robot model from the URDF chain between two links
+//! ([`import::import`]), and a URDF whose joint origins carry a calibrated model
+//! ([`export::export`]). See `docs/urdf.md`.
+
+pub mod export;
+pub mod import;
+pub mod parse;
+
+pub use export::{Exported, export};
+pub use import::{ErrorRule, Imported, import};
+pub use parse::{Urdf, UrdfJoint, UrdfJointType};
