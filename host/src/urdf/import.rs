@@ -343,26 +343,61 @@ fn write_toml(
 /// Poses over which redundancy is judged: joints drawn uniformly within their limits.
 const POSES: usize = 60;
 
+/// A candidate is dropped when, columns scaled to unit norm, it would leave the smallest
+/// singular value of the kept set below this share of the largest: such a direction is
+/// either redundant or so weak that the data could not determine it.
+const WEAKEST: f64 = 1e-4;
+
+/// RMS motion of the point (mm per mm or per rad) below which a parameter does not move it.
+const STILL: f64 = 1e-6;
+
+/// Order in which candidates are offered to the minimal set: base, tool point, then per link
+/// the joint offset, the axis tilts and the axis shifts. Of parameters the chain cannot tell
+/// apart, the one offered first is kept.
+fn preference(name: &str) -> (u8, u8) {
+    let (link, step) = name.split_once('.').unwrap_or((name, ""));
+    let group = match link {
+        BASE => 0,
+        TOOL => 1,
+        _ => 2,
+    };
+    let within = match step {
+        "theta" | "d" => 0,
+        "dRx" | "dRy" => 1,
+        _ => 2,
+    };
+    (group, within)
+}
+
 /// Names of the error parameters that raise the rank of the position Jacobian stacked over
-/// random poses, earlier (base-side) ones first.
+/// random poses, in [`preference`] order.
 fn minimal(model: &RobotModelFile) -> Vec<String> {
     let chain = model.chain();
     let limits = chain.joint_limits();
     let names = model.parameter_names();
+    let mut order: Vec<usize> = (0..names.len()).collect();
+    // Stable: chain order within one preference class.
+    order.sort_by_key(|&i| preference(&names[i]));
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
     let mut jacobian = DMatrix::zeros(3 * POSES, names.len());
     for p in 0..POSES {
-        let q: Vec<f64> = limits
-            .iter()
-            .map(|&(lo, hi)| rng.random_range(lo..hi))
-            .collect();
+        let q: Vec<f64> = limits.iter().map(|&(lo, hi)| rng.random_range(lo..hi)).collect();
         let (_, j) = chain.parameter_jacobian(&q, &[]);
-        jacobian
-            .view_mut((3 * p, 0), (3, names.len()))
-            .copy_from(&j.rows(0, 3));
+        for (col, &i) in order.iter().enumerate() {
+            jacobian
+                .view_mut((3 * p, col), (3, 1))
+                .copy_from(&j.view((0, i), (3, 1)));
+        }
     }
-    let (kept, _) = identifiability::minimal_set(&jacobian, &names);
-    kept.into_iter().map(|i| names[i].clone()).collect()
+    // A parameter that does not move the point at all (a rotation about an axis through it)
+    // has a column of rounding noise, which unit-norm scaling would make look independent.
+    let moving: Vec<usize> = (0..names.len())
+        .filter(|&c| jacobian.column(c).norm() / (POSES as f64).sqrt() > STILL)
+        .collect();
+    let jacobian = jacobian.select_columns(&moving);
+    let ordered: Vec<String> = moving.iter().map(|&c| names[order[c]].clone()).collect();
+    let (kept, _) = identifiability::minimal_set_with_tolerance(&jacobian, &ordered, WEAKEST);
+    kept.into_iter().map(|i| ordered[i].clone()).collect()
 }
 
 /// Builds the robot model of the URDF chain from link `base` to link `tip`.
