@@ -77,7 +77,10 @@ fn urdf_fk(text: &str, base: &str, tip: &str, q: &[f64]) -> Matrix4<f64> {
     let mut chain = Vec::new();
     let mut link = tip.to_owned();
     while link != base {
-        let j = *joints.iter().find(|j| child_link(j, "child") == link).unwrap();
+        let j = *joints
+            .iter()
+            .find(|j| child_link(j, "child") == link)
+            .unwrap();
         link = child_link(&j, "parent");
         chain.push(j);
     }
@@ -280,7 +283,10 @@ fn round_trip(arm: &Arm, seed: u64) {
     let header: Vec<String> = (1..=arm.joints).map(|i| format!("q{i}")).collect();
     let mut csv = header.join(",") + "\n";
     for q in &poses {
-        let v: Vec<String> = file_joints(chain, q).iter().map(|v| format!("{v:?}")).collect();
+        let v: Vec<String> = file_joints(chain, q)
+            .iter()
+            .map(|v| format!("{v:?}"))
+            .collect();
         csv += &(v.join(",") + "\n");
     }
     let joints_path = dir.path().join("joints.csv");
@@ -334,7 +340,10 @@ fn round_trip(arm: &Arm, seed: u64) {
     for _ in 0..80 {
         let q = random_joints(chain, &mut rng);
         let p = truth.chain().position(&q, &[]);
-        let mut v: Vec<String> = file_joints(chain, &q).iter().map(|v| format!("{v:?}")).collect();
+        let mut v: Vec<String> = file_joints(chain, &q)
+            .iter()
+            .map(|v| format!("{v:?}"))
+            .collect();
         v.extend([p.x, p.y, p.z].map(|x| format!("{x:?}")));
         csv += &(v.join(",") + "\n");
     }
@@ -405,8 +414,11 @@ fn round_trip(arm: &Arm, seed: u64) {
     let re = import(&again, arm.base, arm.tip, ErrorRule::Full).unwrap();
     for _ in 0..20 {
         let q = random_joints(chain, &mut rng);
-        let p = (base_inv * matrix(&cal_chain.forward(&q, &[]))).fixed_view::<3, 1>(0, 3).into_owned();
-        let r = re.model.chain().forward(&q, &[]) * nalgebra::Point3::from(tool.fixed_view::<3, 1>(0, 3).into_owned());
+        let p = (base_inv * matrix(&cal_chain.forward(&q, &[])))
+            .fixed_view::<3, 1>(0, 3)
+            .into_owned();
+        let r = re.model.chain().forward(&q, &[])
+            * nalgebra::Point3::from(tool.fixed_view::<3, 1>(0, 3).into_owned());
         assert!((p - r.coords).norm() < 1e-6);
     }
 }
@@ -436,7 +448,10 @@ fn the_offsets_rule_identifies_joint_offsets_base_and_tool_only() {
     let names = imported.model.parameter_names();
     for n in &names {
         assert!(
-            n.starts_with("B.") || n.starts_with("T.") || n.ends_with(".theta") || n.ends_with(".d"),
+            n.starts_with("B.")
+                || n.starts_with("T.")
+                || n.ends_with(".theta")
+                || n.ends_with(".d"),
             "{n}"
         );
     }
@@ -445,7 +460,10 @@ fn the_offsets_rule_identifies_joint_offsets_base_and_tool_only() {
     assert!(names.contains(&"j4.d".to_owned()), "{names:?}");
     // Offsets alone, folded into origins, give the same forward kinematics.
     let mut rng = ChaCha8Rng::seed_from_u64(3);
-    let delta: Vec<f64> = names.iter().map(|_| rng.random_range(-0.01..0.01)).collect();
+    let delta: Vec<f64> = names
+        .iter()
+        .map(|_| rng.random_range(-0.01..0.01))
+        .collect();
     let cal = imported.model.with_delta(&delta);
     let out = export(&text, &urdf, &cal, "cal.toml").unwrap();
     let chain = cal.chain();
@@ -472,13 +490,16 @@ fn a_model_not_imported_from_this_urdf_is_refused() {
         .unwrap_err()
         .to_string();
     assert!(
-        e.contains("cal6.toml") && e.contains("`joint_1`") && e.contains("not imported from this URDF"),
+        e.contains("cal6.toml")
+            && e.contains("`joint_1`")
+            && e.contains("not imported from this URDF"),
         "{e}"
     );
     // Same joint names, other nominal geometry: the URDF changed since the import.
-    let edited = model6
-        .toml
-        .replace("{ kind = \"Ty\", value = 600.0 }", "{ kind = \"Ty\", value = 601.0 }");
+    let edited = model6.toml.replace(
+        "{ kind = \"Ty\", value = 600.0 }",
+        "{ kind = \"Ty\", value = 601.0 }",
+    );
     assert_ne!(edited, model6.toml);
     let edited = RobotModelFile::from_toml(&edited, "edited.toml").unwrap();
     let e = export(&text6, &urdf6, &edited, "edited.toml")
@@ -489,7 +510,9 @@ fn a_model_not_imported_from_this_urdf_is_refused() {
     let puma = Path::new(env!("CARGO_MANIFEST_DIR")).join("../configs/robots/puma560.toml");
     let puma = RobotModelFile::from_toml(&std::fs::read_to_string(&puma).unwrap(), "puma560.toml")
         .unwrap();
-    let e = export(&text6, &urdf6, &puma, "puma560.toml").unwrap_err().to_string();
+    let e = export(&text6, &urdf6, &puma, "puma560.toml")
+        .unwrap_err()
+        .to_string();
     assert!(e.contains("puma560.toml") && e.contains("link `1`"), "{e}");
     // Only part of the chain.
     let part = import(&urdf6, "base_link", "link_3", ErrorRule::Full).unwrap();
@@ -521,33 +544,52 @@ fn bad_urdfs_are_refused_naming_the_file_and_the_element() {
     assert!(e.contains("bad.urdf") && e.contains("`tool9`"), "{e}");
     // A chain that does not connect base to tip (siblings, and reversed).
     let e = import_error(&text, "finger_left", "finger_right");
-    assert!(e.contains("does not descend from link `finger_left`"), "{e}");
+    assert!(
+        e.contains("does not descend from link `finger_left`"),
+        "{e}"
+    );
     let e = import_error(&text, "tool0", "base_link");
     assert!(e.contains("does not descend"), "{e}");
     // Bad numbers, with the line of the element.
-    let e = import_error(&text.replace("0.15 0 0.2", "0.15 0,0 0.2"), "base_link", "tool0");
+    let e = import_error(
+        &text.replace("0.15 0 0.2", "0.15 0,0 0.2"),
+        "base_link",
+        "tool0",
+    );
     assert!(
         e.starts_with("bad.urdf:31:") && e.contains("joint `joint_2`") && e.contains("xyz"),
         "{e}"
     );
     let e = import_error(
-        &text.replace("lower=\"-2.5\" upper=\"1.2\"", "lower=\"-2.5\" upper=\"inf\""),
+        &text.replace(
+            "lower=\"-2.5\" upper=\"1.2\"",
+            "lower=\"-2.5\" upper=\"inf\"",
+        ),
         "base_link",
         "tool0",
     );
     assert!(e.contains("joint `joint_3`") && e.contains("upper"), "{e}");
     let e = import_error(
-        &text.replace("lower=\"-2.5\" upper=\"1.2\"", "lower=\"1.2\" upper=\"-2.5\""),
+        &text.replace(
+            "lower=\"-2.5\" upper=\"1.2\"",
+            "lower=\"1.2\" upper=\"-2.5\"",
+        ),
         "base_link",
         "tool0",
     );
-    assert!(e.contains("joint `joint_3`") && e.contains("lower must be below upper"), "{e}");
+    assert!(
+        e.contains("joint `joint_3`") && e.contains("lower must be below upper"),
+        "{e}"
+    );
     let e = import_error(
         &text.replace("<axis xyz=\"0 0 -1\"/>", "<axis xyz=\"0 0 0\"/>"),
         "base_link",
         "tool0",
     );
-    assert!(e.contains("joint `joint_6`") && e.contains("zero vector"), "{e}");
+    assert!(
+        e.contains("joint `joint_6`") && e.contains("zero vector"),
+        "{e}"
+    );
     // A revolute joint without limits, a floating joint, an undefined link.
     let no_limit = text.replace(
         "<limit lower=\"-1.5\" upper=\"1.7\" effort=\"100\" velocity=\"2\"/>",
@@ -560,13 +602,19 @@ fn bad_urdfs_are_refused_naming_the_file_and_the_element() {
         "<joint name=\"world_to_base\" type=\"floating\">",
     );
     let e = import_error(&floating, "world", "tool0");
-    assert!(e.contains("joint `world_to_base`") && e.contains("floating"), "{e}");
+    assert!(
+        e.contains("joint `world_to_base`") && e.contains("floating"),
+        "{e}"
+    );
     let e = import_error(
         &text.replace("<child link=\"link_4\"/>", "<child link=\"link_44\"/>"),
         "base_link",
         "tool0",
     );
-    assert!(e.contains("joint `joint_4`") && e.contains("`link_44` is not defined"), "{e}");
+    assert!(
+        e.contains("joint `joint_4`") && e.contains("`link_44` is not defined"),
+        "{e}"
+    );
 }
 
 #[test]
@@ -584,7 +632,9 @@ fn the_commands_fail_with_the_file_in_the_message() {
     assert!(!out.status.success());
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(
-        stderr.contains("arm6.urdf") && stderr.contains("finger_right_joint") && stderr.contains("mimic"),
+        stderr.contains("arm6.urdf")
+            && stderr.contains("finger_right_joint")
+            && stderr.contains("mimic"),
         "{stderr}"
     );
     let puma = Path::new(env!("CARGO_MANIFEST_DIR")).join("../configs/robots/puma560.toml");
@@ -598,5 +648,8 @@ fn the_commands_fail_with_the_file_in_the_message() {
     ]);
     assert!(!out.status.success());
     let stderr = String::from_utf8_lossy(&out.stderr);
-    assert!(stderr.contains("puma560.toml") && stderr.contains("not imported"), "{stderr}");
+    assert!(
+        stderr.contains("puma560.toml") && stderr.contains("not imported"),
+        "{stderr}"
+    );
 }

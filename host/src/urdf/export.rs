@@ -210,7 +210,9 @@ pub fn export(
             let expected = origin * motion;
             let got = link_transform(chain, *index, q);
             let dp = (expected.translation.vector - got.translation.vector).norm();
-            let dr = expected.rotation.angle_to(&got.rotation);
+            let dr = (expected.rotation.to_rotation_matrix().matrix()
+                - got.rotation.to_rotation_matrix().matrix())
+            .amax();
             if dp > 1e-9 || dr > 1e-9 {
                 bail!(
                     "{model_file}: link `{}` no longer moves about the axis of URDF joint `{}` (the alignment steps were changed): its motion cannot be written as a URDF origin",
@@ -286,7 +288,9 @@ mod tests {
             let rot = Rotation3::from_euler_angles(r, p, y);
             let [r2, p2, y2] = rpy(&rot);
             let back = Rotation3::from_euler_angles(r2, p2, y2);
-            assert!(rot.angle_to(&back) < 1e-12, "{r} {p} {y} → {r2} {p2} {y2}");
+            // Matrix elements, not `angle_to` (an acos, itself only good to about 1e-8 here).
+            let diff = (rot.matrix() - back.matrix()).amax();
+            assert!(diff < 1e-14, "{r} {p} {y} → {r2} {p2} {y2}: {diff}");
         }
     }
 }

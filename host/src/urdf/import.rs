@@ -381,7 +381,10 @@ fn minimal(model: &RobotModelFile) -> Vec<String> {
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
     let mut jacobian = DMatrix::zeros(3 * POSES, names.len());
     for p in 0..POSES {
-        let q: Vec<f64> = limits.iter().map(|&(lo, hi)| rng.random_range(lo..hi)).collect();
+        let q: Vec<f64> = limits
+            .iter()
+            .map(|&(lo, hi)| rng.random_range(lo..hi))
+            .collect();
         let (_, j) = chain.parameter_jacobian(&q, &[]);
         for (col, &i) in order.iter().enumerate() {
             jacobian
@@ -454,4 +457,59 @@ pub fn import(urdf: &Urdf, base: &str, tip: &str, rule: ErrorRule) -> anyhow::Re
         model,
         dropped,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const ARM: &str = r#"<robot name="r">
+  <link name="a"/><link name="b"/><link name="c"/>
+  <joint name="j.1" type="continuous">
+    <parent link="a"/><child link="b"/><axis xyz="0 0 1"/>
+  </joint>
+  <joint name="j 2" type="prismatic">
+    <origin xyz="0.1 0 0" rpy="0 0.5 0"/>
+    <parent link="b"/><child link="c"/><axis xyz="0 1 1"/>
+    <limit lower="-0.1" upper="0.2"/>
+  </joint>
+</robot>"#;
+
+    #[test]
+    fn a_tilted_axis_is_turned_onto_z_and_back_and_names_become_link_names() {
+        let urdf = Urdf::parse(ARM, "r.urdf").unwrap();
+        let chain = urdf.chain("a", "c").unwrap();
+        let drafts = links(&urdf, &chain).unwrap();
+        assert_eq!(drafts[0].name, "j_1");
+        assert_eq!(drafts[1].name, "j_2");
+        // Continuous: ±180°; the first moving joint has no candidates (the base covers it).
+        assert_eq!(drafts[0].motion.map(|m| m.2), Some((-180.0, 180.0)));
+        assert!(drafts[0].steps.iter().all(|s| !s.full && !s.offsets));
+        let names: Vec<&str> = drafts[1].steps.iter().map(|s| s.name).collect();
+        assert_eq!(
+            names,
+            [
+                "Tx",
+                "Ty",
+                "Tz",
+                "yaw",
+                "pitch",
+                "roll",
+                "axis_Rz",
+                "axis_Ry",
+                "dRx",
+                "dRy",
+                "d",
+                "axis_Ry_back",
+                "axis_Rz_back"
+            ]
+        );
+        let value = |n: &str| drafts[1].steps.iter().find(|s| s.name == n).unwrap().value;
+        assert!((value("axis_Rz") - 90.0).abs() < 1e-12);
+        assert!((value("axis_Ry") - 45.0).abs() < 1e-12);
+        assert_eq!(value("Tx"), 100.0);
+        assert_eq!(drafts[1].motion.map(|m| m.2), Some((-100.0, 200.0)));
+        let imported = import(&urdf, "a", "c", ErrorRule::Full).unwrap();
+        assert!(imported.toml.contains("URDF joint `j 2` (prismatic)"));
+    }
 }
