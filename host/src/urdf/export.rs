@@ -68,8 +68,11 @@ fn link_transform(chain: &Chain, index: usize, q: f64) -> Isometry3<f64> {
     one.forward(&q, &[])
 }
 
+/// Three numbers (m or rad) as a URDF attribute value. Rounding noise below 1e-15 (1e-12 mm,
+/// far below any measurement) is written as 0 rather than as a long run of zeros or `-0`.
 fn three(v: [f64; 3]) -> String {
-    format!("{} {} {}", v[0], v[1], v[2])
+    let [a, b, c] = v.map(|x| if x.abs() < 1e-15 { 0.0 } else { x });
+    format!("{a} {b} {c}")
 }
 
 /// The checks that `model` is `robcal import urdf`'s model of this URDF (possibly with
