@@ -7,7 +7,9 @@ pub mod check;
 pub mod compensate;
 pub mod controller_model;
 pub mod evaluate;
+pub mod export;
 pub mod identify;
+pub mod import;
 pub mod plugins;
 pub mod predict;
 pub mod run;
@@ -51,6 +53,10 @@ pub enum Command {
     Analyze(analyze::AnalyzeArgs),
     /// List the plugin libraries found, their versions and components, and failures.
     Plugins(plugins::Args),
+    /// Build a robot model from another format (`robcal import urdf FILE --base LINK --tip LINK`).
+    Import(import::ImportArgs),
+    /// Write a calibrated robot model into another format (`robcal export urdf …`).
+    Export(export::ExportArgs),
 }
 
 /// A subcommand's arguments plus the plugin folders to search.
@@ -118,6 +124,8 @@ fn dispatch(command: &Command) -> anyhow::Result<std::process::ExitCode> {
         Command::Predict(args) => predict::run(args),
         Command::Analyze(args) => analyze::run(args),
         Command::Plugins(args) => plugins::run(args),
+        Command::Import(args) => import::run(args),
+        Command::Export(args) => export::run(args),
     }
 }
 

@@ -21,8 +21,6 @@ pub use acquire::check_limits;
 pub use observer::{Observer, Silent, Stage};
 pub use resolve::load_model;
 
-use robcal_sdk::Compensator;
-
 use crate::components::ComponentSource;
 use crate::job::Job;
 use crate::report::{CalibrationSummary, JobInfo, Report};
@@ -79,23 +77,24 @@ pub fn run_job_observed(
     observer.stage_finished(Stage::Calibrate);
 
     let validation = match &mut r.compensators {
-        Some((linear, iterated)) => {
+        Some(compensators) => {
             let targets = plan
                 .validation
                 .iter()
                 .map(|v| v.targets.len())
                 .sum::<usize>();
-            let sends = if iterated.is_some() { 3 } else { 2 };
+            let sends = if compensators.iterated.is_some() {
+                3
+            } else {
+                2
+            };
             observer.stage_started(Stage::Validate, sends * targets);
             let results = validate::validate(
                 &mut r.cell,
                 model,
                 plan,
                 &calibrated,
-                linear.as_mut(),
-                iterated
-                    .as_mut()
-                    .map(|c| c.as_mut() as &mut dyn Compensator),
+                compensators,
                 observer,
             )?;
             observer.stage_finished(Stage::Validate);

@@ -4,12 +4,13 @@
 use std::path::PathBuf;
 
 use anyhow::Context;
+use robcal_sdk::Solver;
 use robcal_sdk::model::RobotModelFile;
-use robcal_sdk::{Compensator, Solver};
 use sha2::{Digest, Sha256};
 
 use super::RunOptions;
 use super::acquire::Cell;
+use super::validate::Compensators;
 use crate::components::ComponentSource;
 use crate::io::journal::{Journal, JournalHeader};
 use crate::job::Job;
@@ -31,9 +32,8 @@ pub struct Resolved {
     pub cell: Cell,
     /// The solver.
     pub solver: Box<dyn Solver>,
-    /// The linearised and (when the job iterates) the iterated compensator, when the job
-    /// validates.
-    pub compensators: Option<(Box<dyn Compensator>, Option<Box<dyn Compensator>>)>,
+    /// The compensators, when the job validates.
+    pub compensators: Option<Compensators>,
 }
 
 /// Builds the model from the job's robot-model component.
@@ -106,7 +106,10 @@ pub fn resolve(
             } else {
                 None
             };
-            Some((create(false)?, iterated))
+            Some(Compensators {
+                linear: create(false)?,
+                iterated,
+            })
         }
         _ => None,
     };
