@@ -10,7 +10,7 @@ use robcal_sdk::kinematics::{JointKind, fixed_xyz_from_rotation};
 use robcal_sdk::{CompensationRequest, Compensator};
 
 use crate::io::targets::POSE_COLUMNS;
-use crate::io::units::joints_from_file;
+use crate::io::units::model_joints_from_file;
 use crate::io::{read_robot, read_targets};
 
 /// Exit code when every row was read but some targets could not be compensated.
@@ -88,9 +88,7 @@ pub fn run(args: &CompensateArgs, compensator: &mut dyn Compensator) -> anyhow::
                     values.len()
                 );
             }
-            nominal
-                .mapping()
-                .to_model(&joints_from_file(values, &joint_kinds))
+            model_joints_from_file(&nominal, values)
         }
     };
     let request = CompensationRequest {

@@ -6,7 +6,7 @@ use robcal_sdk::kinematics::rotation_from_fixed_xyz;
 use robcal_sdk::model::RobotModelFile;
 
 use crate::io::MeasurementSet;
-use crate::io::units::joints_from_file;
+use crate::io::units::model_joints_from_file;
 
 /// One point of an identification: model joints and what was measured.
 #[derive(Debug, Clone, PartialEq)]
@@ -28,9 +28,8 @@ impl Observation {
         position: Point3<f64>,
         orientation_deg: Option<[f64; 3]>,
     ) -> Observation {
-        let kinds = model.chain().joint_kinds();
         Observation {
-            joints: model.mapping().to_model(&joints_from_file(joints, &kinds)),
+            joints: model_joints_from_file(model, joints),
             position,
             orientation: orientation_deg.map(|[a, b, c]| {
                 rotation_from_fixed_xyz(a.to_radians(), b.to_radians(), c.to_radians())

@@ -2,6 +2,7 @@
 //! prismatic ones.
 
 use robcal_sdk::kinematics::JointKind;
+use robcal_sdk::model::RobotModelFile;
 
 /// Joint values as written in files (deg / mm) to internal units (rad / mm).
 pub fn joints_from_file(values: &[f64], kinds: &[JointKind]) -> Vec<f64> {
@@ -13,6 +14,15 @@ pub fn joints_from_file(values: &[f64], kinds: &[JointKind]) -> Vec<f64> {
             JointKind::Prismatic => *v,
         })
         .collect()
+}
+
+/// A controller's joint values as written in files (deg / mm) to the model's joints (rad / mm),
+/// through the model's controller → model mapping.
+pub fn model_joints_from_file(model: &RobotModelFile, controller: &[f64]) -> Vec<f64> {
+    let kinds = model.chain().joint_kinds();
+    model
+        .mapping()
+        .to_model(&joints_from_file(controller, &kinds))
 }
 
 /// The file unit of a joint: `deg` for a revolute joint, `mm` for a prismatic one.
