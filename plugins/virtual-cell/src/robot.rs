@@ -1,4 +1,5 @@
 //! The simulated robot: what the real arm does, as opposed to what its nominal model says.
+//! How settings describe one is [`crate::settings`]' business ([`SimulatedRobot::from_settings`]).
 
 use nalgebra::Isometry3;
 use rand::{Rng, SeedableRng};
@@ -9,7 +10,6 @@ use robcal_sdk::model::RobotModelFile;
 use robcal_sdk::{Error, Result};
 
 use crate::compliance::GravityCompliance;
-use crate::settings::ControllerSettings;
 
 /// Standard deviations of the true geometric errors, by kind of error parameter.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -89,17 +89,6 @@ impl SimulatedRobot {
             base,
             compliance,
         })
-    }
-
-    /// The robot the settings describe: their model, seeded errors (plus explicit values),
-    /// base placement and compliance. See [`ControllerSettings`] for the defaults.
-    pub fn from_settings(settings: &ControllerSettings) -> Result<SimulatedRobot> {
-        let nominal = settings.robot_model()?;
-        let delta = settings.true_errors(nominal.chain())?;
-        let compliance = settings
-            .compliance
-            .to_model(nominal.chain().joint_count())?;
-        SimulatedRobot::new(nominal, delta, settings.base.isometry(), compliance)
     }
 
     /// The nominal model (what the calibration starts from).

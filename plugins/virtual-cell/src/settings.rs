@@ -34,7 +34,7 @@ use robcal_sdk::{Error, Result};
 use serde::Deserialize;
 
 use crate::compliance::{GravityCompliance, JointCompliance, MassSite, PointMass};
-use crate::robot::{ErrorSigma, draw_errors};
+use crate::robot::{ErrorSigma, SimulatedRobot, draw_errors};
 
 /// The virtual controller's settings, which also describe the simulated cell it creates.
 #[derive(Debug, Clone, PartialEq, Deserialize)]
@@ -399,5 +399,18 @@ impl ControllerSettings {
             })
             .collect();
         Ok(marked.with_delta(&delta))
+    }
+}
+
+impl SimulatedRobot {
+    /// The robot the settings describe: their model, seeded errors (plus explicit values),
+    /// base placement and compliance. See [`ControllerSettings`] for the defaults.
+    pub fn from_settings(settings: &ControllerSettings) -> Result<SimulatedRobot> {
+        let nominal = settings.robot_model()?;
+        let delta = settings.true_errors(nominal.chain())?;
+        let compliance = settings
+            .compliance
+            .to_model(nominal.chain().joint_count())?;
+        SimulatedRobot::new(nominal, delta, settings.base.isometry(), compliance)
     }
 }
