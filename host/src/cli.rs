@@ -99,7 +99,7 @@ fn dispatch(command: &Command) -> anyhow::Result<std::process::ExitCode> {
         }
         Command::Compensate(w) => {
             let registry = PluginRegistry::discover(&w.plugin_dirs)?;
-            let mut compensator = registry.create_compensator(
+            let mut compensator = registry.create::<dyn robcal_sdk::Compensator>(
                 &w.args.compensator,
                 &w.args.args.settings_toml(),
                 "command line",

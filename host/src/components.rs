@@ -1,47 +1,41 @@
 //! Where a job's components come from: normally the plugin registry, in tests possibly
 //! components built in-process. The pipeline only sees this trait.
 
-use robcal_sdk::{
-    Compensator, ComponentKind, MeasurementDevice, RobotController, RobotModel, Solver,
-};
+use anyhow::Context;
+use robcal_sdk::ComponentKind;
+use robcal_sdk::abi::{Component, Kind};
 
 /// Builds named components from their settings (TOML text). `context` names the file the
 /// settings came from, for error messages.
 pub trait ComponentSource {
-    /// A robot model.
-    fn robot_model(
+    /// Component `name` of `kind`, type-erased; [`create`](#method.create) gives it its type.
+    fn create_component(
         &self,
+        kind: ComponentKind,
         name: &str,
         settings: &str,
         context: &str,
-    ) -> anyhow::Result<Box<dyn RobotModel>>;
-    /// A controller link.
-    fn controller(
-        &self,
-        name: &str,
-        settings: &str,
-        context: &str,
-    ) -> anyhow::Result<Box<dyn RobotController>>;
-    /// A measuring device.
-    fn device(
-        &self,
-        name: &str,
-        settings: &str,
-        context: &str,
-    ) -> anyhow::Result<Box<dyn MeasurementDevice>>;
-    /// A solver.
-    fn solver(&self, name: &str, settings: &str, context: &str) -> anyhow::Result<Box<dyn Solver>>;
-    /// A compensator.
-    fn compensator(
-        &self,
-        name: &str,
-        settings: &str,
-        context: &str,
-    ) -> anyhow::Result<Box<dyn Compensator>>;
+    ) -> anyhow::Result<Component>;
+
     /// Where a component comes from, for reports: library name, library version and the SDK
     /// version it was built against. `None` when unknown (e.g. built in-process).
     fn provenance(&self, _kind: ComponentKind, _name: &str) -> Option<Provenance> {
         None
+    }
+}
+
+impl dyn ComponentSource + '_ {
+    /// Component `name` of kind `K`: `create::<dyn RobotController>(name, settings, context)`
+    /// gives a `Box<dyn RobotController>`.
+    pub fn create<K: Kind + ?Sized>(
+        &self,
+        name: &str,
+        settings: &str,
+        context: &str,
+    ) -> anyhow::Result<Box<K>> {
+        self.create_component(K::KIND, name, settings, context)?
+            .into_kind::<K>()
+            .with_context(|| format!("{context}: {} `{name}`", K::KIND))
     }
 }
 
@@ -57,41 +51,16 @@ pub struct Provenance {
 }
 
 impl ComponentSource for crate::plugins::PluginRegistry {
-    fn robot_model(
+    fn create_component(
         &self,
+        kind: ComponentKind,
         name: &str,
         settings: &str,
         context: &str,
-    ) -> anyhow::Result<Box<dyn RobotModel>> {
-        Ok(self.create_robot_model(name, settings, context)?)
+    ) -> anyhow::Result<Component> {
+        Ok(self.create_component(kind, name, settings, context)?)
     }
-    fn controller(
-        &self,
-        name: &str,
-        settings: &str,
-        context: &str,
-    ) -> anyhow::Result<Box<dyn RobotController>> {
-        Ok(self.create_controller(name, settings, context)?)
-    }
-    fn device(
-        &self,
-        name: &str,
-        settings: &str,
-        context: &str,
-    ) -> anyhow::Result<Box<dyn MeasurementDevice>> {
-        Ok(self.create_device(name, settings, context)?)
-    }
-    fn solver(&self, name: &str, settings: &str, context: &str) -> anyhow::Result<Box<dyn Solver>> {
-        Ok(self.create_solver(name, settings, context)?)
-    }
-    fn compensator(
-        &self,
-        name: &str,
-        settings: &str,
-        context: &str,
-    ) -> anyhow::Result<Box<dyn Compensator>> {
-        Ok(self.create_compensator(name, settings, context)?)
-    }
+
     fn provenance(&self, kind: ComponentKind, name: &str) -> Option<Provenance> {
         let (_, library) = self.find(kind, name).ok()?;
         let m = library.manifest();

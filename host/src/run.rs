@@ -179,7 +179,11 @@ fn plan_hash(plan: &Plan) -> String {
 /// Builds the model from the job's robot-model component.
 pub fn load_model(job: &Job, components: &dyn ComponentSource) -> anyhow::Result<RobotModelFile> {
     let ctx = job.path.display().to_string();
-    let component = components.robot_model(&job.robot.plugin, &job.robot.settings_text(), &ctx)?;
+    let component = components.create::<dyn robcal_sdk::RobotModel>(
+        &job.robot.plugin,
+        &job.robot.settings_text(),
+        &ctx,
+    )?;
     let text = component
         .description()
         .map_err(|e| anyhow::anyhow!("robot model `{}`: {e}", job.robot.plugin))?;
@@ -237,12 +241,12 @@ pub fn run_job(
     };
     let controller_settings = with_trace(controller_settings, controller_trace.as_deref());
     let device_settings = with_trace(device_settings, device_trace.as_deref());
-    let controller = components.controller(
+    let controller = components.create::<dyn robcal_sdk::RobotController>(
         &job.controller.plugin,
         &toml::to_string(&controller_settings)?,
         &ctx,
     )?;
-    let device = components.device(
+    let device = components.create::<dyn robcal_sdk::MeasurementDevice>(
         &job.device.plugin,
         &toml::to_string(&device_settings)?,
         &ctx,
@@ -286,7 +290,11 @@ pub fn run_job(
     write_measurements(&output.join("held-out.csv"), &by_role(Role::HeldOut))?;
 
     // Identification and evaluation per region, then over all calibration points.
-    let mut solver = components.solver(&job.solver.plugin, &job.solver.settings_text(), &ctx)?;
+    let mut solver = components.create::<dyn robcal_sdk::Solver>(
+        &job.solver.plugin,
+        &job.solver.settings_text(),
+        &ctx,
+    )?;
     let controller_model = match &job.controller_model {
         Some(section) => Some(controller_model_step(
             &model,
@@ -361,13 +369,13 @@ pub fn run_job(
     // Validation: targets sent uncompensated and compensated, and measured.
     let mut validation = Vec::new();
     if let (Some(section), Some(comp)) = (&job.validation, &job.compensator) {
-        let mut linear = components.compensator(
+        let mut linear = components.create::<dyn robcal_sdk::Compensator>(
             &comp.plugin,
             &with_key(&comp.settings, "iterate", false),
             &ctx,
         )?;
         let mut iterated = if section.iterate {
-            Some(components.compensator(
+            Some(components.create::<dyn robcal_sdk::Compensator>(
                 &comp.plugin,
                 &with_key(&comp.settings, "iterate", true),
                 &ctx,

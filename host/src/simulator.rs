@@ -1,88 +1,55 @@
-//! Serial simulators of a job (`[simulator]`): a simulated controller and measuring device
-//! served on pseudo-terminals with the real wire protocols, so the job's serial client
-//! components (`irb2000-arap`, `romer`) run exactly as they would on a real cell.
+//! Simulators of a job (`[simulator.NAME]`): components of kind `simulator`, shipped by a
+//! plugin with its client components, that serve a controller's or a device's real protocol on
+//! an endpoint (a pseudo-terminal path, or `host:port`), so the job's client components run
+//! exactly as they would on a real cell.
 //!
 //! ```toml
-//! [simulator.arap]                   # an IRB2000 S3 controller speaking ARAP over ADLP10
-//! plugin = "virtual-controller"      # the controller component behind it (any plugin's)
+//! [simulator.arap]                   # starts simulator component `arap` (the section's name)
+//! simulator = "arap"                 # optional: the simulator component, when not NAME
+//! plugin = "virtual-controller"      # the rest of the table is the simulator's settings
 //! settings = { cell = "main", seed = 1 }
-//! server = { faults = { corrupt_probability = 0.01 } }  # ArapServerSettings: link, arap, faults, trace_file
-//!
-//! [simulator.romer]                  # a ROMER arm sending ASCII point records
-//! plugin = "virtual-arm"             # the measuring-device component behind it
-//! settings = { cell = "main" }
-//! server = { }                       # RomerServerSettings: format, faults, button_period_ms, trace_file
 //!
 //! [controller.settings.port]
-//! path = "${simulator.arap}"         # replaced by the simulator's pseudo-terminal path
+//! path = "${simulator.arap}"         # replaced by the simulator's endpoint
 //! ```
 //!
-//! The host builds the simulated components through the plugin registry (the ABI), like any
-//! other component, and runs the protocol servers of `robcal-irb2000-link` and
-//! `robcal-romer-link` on its own threads. `${simulator.arap}` and `${simulator.romer}` are
-//! replaced in every string of the `[controller]` and `[device]` settings.
+//! The host knows no protocol: it creates each simulator through the plugin registry, in the
+//! order of the section names, and replaces `${simulator.NAME}` in every string of the
+//! `[controller]` and `[device]` settings with that simulator's endpoint. The simulators stop
+//! when [`Simulators`] is dropped.
 
-use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, Ordering};
-use std::thread::JoinHandle;
+use std::collections::BTreeMap;
 
 use anyhow::{Context, bail};
-use nalgebra::Isometry3;
-use robcal_irb2000_link::arap::{
-    ArapProfile, ArapServer, ArapServerSettings, ControllerBackend, ErrorCode, StatusReport,
-    error_codes,
-};
-use robcal_romer_link::{RomerBackend, RomerServer, RomerServerSettings};
-use robcal_sdk::{Measurement, MeasurementDevice, RobotController};
-use robcal_serial_link::{ByteStream, FaultSettings, ReceiveFaultStream, SerialStream, TTYPort};
+use robcal_sdk::Simulator;
 use serde::Deserialize;
 
 use crate::components::ComponentSource;
 
-/// `[simulator]`: the simulators a job starts before it opens its controller and device.
+/// `[simulator]`: the simulators a job starts before it opens its controller and device, by
+/// section name; each table is the simulator's settings (plus the host's `simulator` key).
 #[derive(Debug, Clone, Deserialize, Default)]
-#[serde(deny_unknown_fields)]
-pub struct SimulatorSection {
-    /// An IRB2000 controller simulator (ARAP over ADLP10); its path is `${simulator.arap}`.
-    pub arap: Option<SimulatedPort>,
-    /// A ROMER arm simulator (ASCII point records); its path is `${simulator.romer}`.
-    pub romer: Option<SimulatedPort>,
-}
+#[serde(transparent)]
+pub struct SimulatorSection(pub BTreeMap<String, toml::Table>);
 
-/// One simulator: the component it serves and the protocol server's settings.
-#[derive(Debug, Clone, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct SimulatedPort {
-    /// The simulated component's name (a controller for `arap`, a device for `romer`).
-    pub plugin: String,
-    /// The simulated component's own settings.
-    #[serde(default)]
-    pub settings: toml::Table,
-    /// The protocol server's settings: profiles (must match the client's), faults on what
-    /// the simulator sends, trace.
-    #[serde(default)]
-    pub server: toml::Table,
-    /// Faults on what the simulator receives (the client's direction): `seed`,
-    /// `corrupt_probability`, `drop_probability` (see `robcal_serial_link::ReceiveFaultStream`).
-    #[serde(default)]
-    pub receive_faults: FaultSettings,
+/// One running simulator.
+struct Running {
+    /// `simulator.NAME`, as `${simulator.NAME}` names it.
+    placeholder: String,
+    endpoint: String,
+    simulator: Box<dyn Simulator>,
 }
 
 /// The running simulators of a job; they stop when this is dropped.
 pub struct Simulators {
-    /// `(placeholder name, pty path)`, e.g. `("simulator.arap", "/dev/pts/4")`.
-    paths: Vec<(&'static str, String)>,
-    stop: Arc<AtomicBool>,
-    threads: Vec<(&'static str, JoinHandle<robcal_sdk::Result<()>>)>,
-    /// The slave ends stay open so a terminal does not hang up between client opens.
-    _slaves: Vec<TTYPort>,
+    running: Vec<Running>,
 }
 
 impl std::fmt::Debug for Simulators {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("Simulators")
-            .field("paths", &self.paths)
-            .finish_non_exhaustive()
+        f.debug_map()
+            .entries(self.running.iter().map(|s| (&s.placeholder, &s.endpoint)))
+            .finish()
     }
 }
 
@@ -90,73 +57,52 @@ impl Simulators {
     /// No simulators: settings pass through unchanged.
     pub fn none() -> Simulators {
         Simulators {
-            paths: Vec::new(),
-            stop: Arc::new(AtomicBool::new(false)),
-            threads: Vec::new(),
-            _slaves: Vec::new(),
+            running: Vec::new(),
         }
     }
 
-    /// Builds the simulated components (the ARAP controller first: a simulated device may
-    /// attach to the cell it creates) and starts their servers. `context` names the job file.
+    /// Creates every simulator of `section` through `components`, in the order of their names
+    /// (a simulated device may attach to the cell a simulated controller created before it).
+    /// `context` names the job file.
     pub fn start(
         section: Option<&SimulatorSection>,
         components: &dyn ComponentSource,
         context: &str,
     ) -> anyhow::Result<Simulators> {
         let mut sims = Simulators::none();
-        let Some(section) = section else {
-            return Ok(sims);
-        };
-        if let Some(arap) = &section.arap {
-            let what = "[simulator.arap]";
-            let server = ArapServerSettings::from_toml(&table_text(&arap.server))
-                .map_err(|e| anyhow::anyhow!("{context}: {what} server: {e}"))?;
-            let controller = components
-                .controller(&arap.plugin, &table_text(&arap.settings), context)
-                .with_context(|| format!("{what} plugin `{}`", arap.plugin))?;
-            let backend = ControllerOnLink {
-                inner: controller,
-                profile: server.arap.clone(),
+        for (name, table) in section.map(|s| &s.0).into_iter().flatten() {
+            let what = format!("{context} [simulator.{name}]");
+            let mut settings = table.clone();
+            let component = match settings.remove("simulator") {
+                None => name.clone(),
+                Some(toml::Value::String(component)) => component,
+                Some(other) => bail!(
+                    "{what}: simulator = {other}: expected the name of a simulator component, \
+                     e.g. simulator = \"{name}\""
+                ),
             };
-            let (master, path, slave) = pty(what, &arap.receive_faults)?;
-            let mut server = ArapServer::new(master, &server, backend)
-                .map_err(|e| anyhow::anyhow!("{context}: {what} server: {e}"))?;
-            let stop = sims.stop.clone();
-            sims.threads.push((
-                "ARAP",
-                std::thread::spawn(move || server.serve_until(&stop).map(|_| ())),
-            ));
-            sims.paths.push(("simulator.arap", path));
-            sims._slaves.push(slave);
-        }
-        if let Some(romer) = &section.romer {
-            let what = "[simulator.romer]";
-            let server = RomerServerSettings::from_toml(&table_text(&romer.server))
-                .map_err(|e| anyhow::anyhow!("{context}: {what} server: {e}"))?;
-            let device = components
-                .device(&romer.plugin, &table_text(&romer.settings), context)
-                .with_context(|| format!("{what} plugin `{}`", romer.plugin))?;
-            let (master, path, slave) = pty(what, &romer.receive_faults)?;
-            let mut server = RomerServer::new(master, &server, DeviceOnLink(device))
-                .map_err(|e| anyhow::anyhow!("{context}: {what} server: {e}"))?;
-            let stop = sims.stop.clone();
-            sims.threads.push((
-                "ROMER",
-                std::thread::spawn(move || server.serve_until(&stop).map(|_| ())),
-            ));
-            sims.paths.push(("simulator.romer", path));
-            sims._slaves.push(slave);
+            let text = toml::to_string(&settings)
+                .with_context(|| format!("{what}: cannot write its settings"))?;
+            let simulator = components.create::<dyn Simulator>(&component, &text, &what)?;
+            let endpoint = simulator
+                .endpoint()
+                .with_context(|| format!("{what}: simulator `{component}` has no endpoint"))?;
+            tracing::debug!(simulator = %component, %endpoint, "simulator started");
+            sims.running.push(Running {
+                placeholder: format!("simulator.{name}"),
+                endpoint,
+                simulator,
+            });
         }
         Ok(sims)
     }
 
-    /// The pseudo-terminal path of a simulator (`"simulator.arap"`, `"simulator.romer"`).
-    pub fn path(&self, name: &str) -> Option<&str> {
-        self.paths
+    /// The endpoint of a simulator by its placeholder name (`"simulator.arap"`).
+    pub fn endpoint(&self, placeholder: &str) -> Option<&str> {
+        self.running
             .iter()
-            .find(|(n, _)| *n == name)
-            .map(|(_, p)| p.as_str())
+            .find(|s| s.placeholder == placeholder)
+            .map(|s| s.endpoint.as_str())
     }
 
     /// `table` with every `${simulator.…}` in its strings replaced by the simulator's path.
@@ -193,19 +139,19 @@ impl Simulators {
         while let Some(start) = rest.find("${") {
             let Some(len) = rest[start..].find('}') else {
                 bail!(
-                    "{what}: `{s}` has an unterminated `${{`; expected `${{simulator.arap}}` or `${{simulator.romer}}`"
+                    "{what}: `{s}` has an unterminated `${{`; expected `${{simulator.NAME}}` for a [simulator.NAME] section"
                 );
             };
             let name = &rest[start + 2..start + len];
-            let Some(path) = self.path(name) else {
+            let Some(path) = self.endpoint(name) else {
                 bail!(
-                    "{what}: `${{{name}}}` names no running simulator; expected one of {} (from a [simulator.arap] or [simulator.romer] section)",
-                    if self.paths.is_empty() {
+                    "{what}: `${{{name}}}` names no running simulator; expected one of {} (one per [simulator.NAME] section)",
+                    if self.running.is_empty() {
                         "none: the job has no [simulator]".to_string()
                     } else {
-                        self.paths
+                        self.running
                             .iter()
-                            .map(|(n, _)| format!("`${{{n}}}`"))
+                            .map(|s| format!("`${{{}}}`", s.placeholder))
                             .collect::<Vec<_>>()
                             .join(", ")
                     }
@@ -219,19 +165,18 @@ impl Simulators {
         Ok(out)
     }
 
-    /// Stops the servers and reports the first error one of them ended with.
+    /// Stops the simulators and reports the first error one of them ended with.
     pub fn stop(mut self) -> anyhow::Result<()> {
         self.shutdown()
     }
 
     fn shutdown(&mut self) -> anyhow::Result<()> {
-        self.stop.store(true, Ordering::Relaxed);
         let mut outcome = Ok(());
-        for (name, thread) in self.threads.drain(..) {
-            let result = match thread.join() {
-                Ok(r) => r.map_err(|e| anyhow::anyhow!("{name} simulator: {e}")),
-                Err(_) => Err(anyhow::anyhow!("{name} simulator thread panicked")),
-            };
+        for mut s in self.running.drain(..) {
+            let result = s
+                .simulator
+                .stop()
+                .with_context(|| format!("[{}] on {}", s.placeholder, s.endpoint));
             if outcome.is_ok() {
                 outcome = result;
             }
@@ -248,110 +193,28 @@ impl Drop for Simulators {
     }
 }
 
-fn table_text(t: &toml::Table) -> String {
-    toml::to_string(t).unwrap_or_default()
-}
-
-/// A pseudo-terminal pair `(server end, client path, slave kept open)`, the server end
-/// spoiling what it receives when `receive_faults` say so.
-fn pty(
-    what: &str,
-    receive_faults: &FaultSettings,
-) -> anyhow::Result<(Box<dyn ByteStream>, String, TTYPort)> {
-    receive_faults
-        .validate()
-        .map_err(|e| anyhow::anyhow!("{what} receive_faults: {e}"))?;
-    let (master, path, slave) = SerialStream::pty_pair()
-        .with_context(|| format!("{what}: cannot open a pseudo-terminal"))?;
-    let master: Box<dyn ByteStream> = if receive_faults.is_none() {
-        Box::new(master)
-    } else {
-        Box::new(ReceiveFaultStream::new(master, receive_faults))
-    };
-    Ok((master, path, slave))
-}
-
-/// A controller component as the backend of the ARAP server.
-struct ControllerOnLink {
-    inner: Box<dyn RobotController>,
-    profile: ArapProfile,
-}
-
-impl ControllerOnLink {
-    /// The ARAP code for a failed request: the component's status names why (its first
-    /// error), the profile's error table gives that name's code.
-    fn refusal(&mut self) -> ErrorCode {
-        let code = match self.inner.status() {
-            Ok(status) => status
-                .errors
-                .first()
-                .map(|name| {
-                    self.profile
-                        .error_code(name)
-                        .unwrap_or(error_codes::BAD_MESSAGE)
-                })
-                .unwrap_or(error_codes::NOT_READY),
-            Err(_) => error_codes::NOT_READY,
-        };
-        ErrorCode(code)
-    }
-}
-
-impl ControllerBackend for ControllerOnLink {
-    fn joints(&mut self) -> Result<Vec<f64>, ErrorCode> {
-        self.inner.joints().map_err(|_| self.refusal())
-    }
-
-    fn tcp(&mut self) -> Result<Isometry3<f64>, ErrorCode> {
-        self.inner.tcp().map_err(|_| self.refusal())
-    }
-
-    fn move_joints(&mut self, target: &[f64]) -> Result<(), ErrorCode> {
-        self.inner.move_joints(target).map_err(|_| self.refusal())
-    }
-
-    fn move_linear(&mut self, target: &Isometry3<f64>) -> Result<(), ErrorCode> {
-        self.inner.move_linear(target).map_err(|_| self.refusal())
-    }
-
-    fn status(&mut self) -> StatusReport {
-        match self.inner.status() {
-            Ok(s) => StatusReport {
-                ready: s.ready,
-                errors: s
-                    .errors
-                    .iter()
-                    .map(|n| {
-                        self.profile
-                            .error_code(n)
-                            .unwrap_or(error_codes::BAD_MESSAGE)
-                    })
-                    .collect(),
-            },
-            Err(_) => StatusReport {
-                ready: false,
-                errors: vec![error_codes::NOT_READY],
-            },
-        }
-    }
-}
-
-/// A measuring-device component as the backend of the ROMER server.
-struct DeviceOnLink(Box<dyn MeasurementDevice>);
-
-impl RomerBackend for DeviceOnLink {
-    fn measure(&mut self) -> robcal_sdk::Result<Measurement> {
-        self.0.measure()
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
 
+    /// A simulator that only has an endpoint.
+    struct Fixed(&'static str);
+    impl Simulator for Fixed {
+        fn endpoint(&self) -> robcal_sdk::Result<String> {
+            Ok(self.0.into())
+        }
+        fn stop(&mut self) -> robcal_sdk::Result<()> {
+            Ok(())
+        }
+    }
+
     fn with_paths() -> Simulators {
         let mut s = Simulators::none();
-        s.paths.push(("simulator.arap", "/dev/pts/7".into()));
+        s.running.push(Running {
+            placeholder: "simulator.arap".into(),
+            endpoint: "/dev/pts/7".into(),
+            simulator: Box::new(Fixed("/dev/pts/7")),
+        });
         s
     }
 

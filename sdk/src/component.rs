@@ -25,16 +25,19 @@ pub enum ComponentKind {
     Solver,
     /// A target compensator ([`Compensator`]).
     Compensator,
+    /// A simulator serving a device's or controller's protocol ([`Simulator`]).
+    Simulator,
 }
 
 impl ComponentKind {
     /// Every kind, in a fixed order.
-    pub const ALL: [ComponentKind; 5] = [
+    pub const ALL: [ComponentKind; 6] = [
         ComponentKind::RobotModel,
         ComponentKind::RobotController,
         ComponentKind::MeasurementDevice,
         ComponentKind::Solver,
         ComponentKind::Compensator,
+        ComponentKind::Simulator,
     ];
 
     /// The name used in job files and listings (`robot-model`, `controller`, …).
@@ -45,6 +48,7 @@ impl ComponentKind {
             ComponentKind::MeasurementDevice => "device",
             ComponentKind::Solver => "solver",
             ComponentKind::Compensator => "compensator",
+            ComponentKind::Simulator => "simulator",
         }
     }
 }
@@ -228,4 +232,15 @@ pub trait Compensator: Send {
         &mut self,
         request: &CompensationRequest,
     ) -> Result<Vec<Result<CompensatedTarget>>>;
+}
+
+/// A simulator of a controller or measuring device, shipped with the plugin of its client: it
+/// serves the real wire protocol on an endpoint so the client component runs exactly as it
+/// would on a real cell. Dropping it stops it.
+pub trait Simulator: Send {
+    /// Where a client reaches it: a pseudo-terminal path (`/dev/pts/4`) for a serial device,
+    /// `host:port` for a network one. Jobs substitute it for `${simulator.NAME}`.
+    fn endpoint(&self) -> Result<String>;
+    /// Stops the server and returns the first error it ended with (`Ok` once stopped).
+    fn stop(&mut self) -> Result<()>;
 }

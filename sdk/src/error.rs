@@ -26,5 +26,39 @@ pub enum Error {
     Other(String),
 }
 
+impl Error {
+    /// The same error with `what` (where it happened) before its message: the kind is kept,
+    /// so it still crosses the ABI as the same variant.
+    pub fn context(self, what: impl std::fmt::Display) -> Error {
+        let prefix = |m: String| format!("{what}: {m}");
+        match self {
+            Error::Config(m) => Error::Config(prefix(m)),
+            Error::Invalid(m) => Error::Invalid(prefix(m)),
+            Error::Device(m) => Error::Device(prefix(m)),
+            Error::Numerical(m) => Error::Numerical(prefix(m)),
+            Error::Panic(m) => Error::Panic(prefix(m)),
+            Error::Other(m) => Error::Other(prefix(m)),
+        }
+    }
+}
+
 /// Result with the SDK's [`Error`].
 pub type Result<T, E = Error> = std::result::Result<T, E>;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn context_prefixes_the_message_and_keeps_the_kind() {
+        let e = Error::Config("faults.seed: expected an integer".into()).context("ARAP simulator");
+        assert_eq!(
+            e,
+            Error::Config("ARAP simulator: faults.seed: expected an integer".into())
+        );
+        assert_eq!(
+            e.to_string(),
+            "invalid configuration: ARAP simulator: faults.seed: expected an integer"
+        );
+    }
+}

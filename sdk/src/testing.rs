@@ -13,18 +13,17 @@
 //! #[test]
 //! fn measures_through_the_abi() {
 //!     let plugin = robcal_sdk::testing::InProcess::<RobcalPlugin>::new().unwrap();
-//!     let mut device = plugin.device("sim-tracker", "offset = [1.0, 0.0, 0.0]").unwrap();
+//!     let mut device = plugin
+//!         .create::<dyn MeasurementDevice>("sim-tracker", "offset = [1.0, 0.0, 0.0]")
+//!         .unwrap();
 //!     let m = device.measure().unwrap();
 //! }
 //! ```
 
 use std::marker::PhantomData;
 
-use crate::abi::{Component, ExportedPlugin, Manifest, PluginLibrary};
-use crate::{
-    Compensator, ComponentKind, Error, MeasurementDevice, Result, RobotController, RobotModel,
-    Solver,
-};
+use crate::abi::{Component, ExportedPlugin, Kind, Manifest, PluginLibrary};
+use crate::{ComponentKind, Result};
 
 /// A plugin library linked into the test binary, reached through its ABI entry points.
 #[derive(Debug)]
@@ -47,57 +46,19 @@ impl<P: ExportedPlugin> InProcess<P> {
         self.library.manifest()
     }
 
-    /// Creates a component of any kind from the TOML text of its settings table.
-    pub fn create(
+    /// Creates component `name` of kind `K` (`dyn MeasurementDevice`, …) from the TOML text of
+    /// its settings table.
+    pub fn create<K: Kind + ?Sized>(&self, name: &str, settings_toml: &str) -> Result<Box<K>> {
+        self.library.create(name, settings_toml)
+    }
+
+    /// Creates a component of any kind, type-erased.
+    pub fn create_component(
         &self,
         kind: ComponentKind,
         name: &str,
         settings_toml: &str,
     ) -> Result<Component> {
-        self.library.create(kind, name, settings_toml)
+        self.library.create_component(kind, name, settings_toml)
     }
-
-    /// Creates robot model `name`.
-    pub fn robot_model(&self, name: &str, settings_toml: &str) -> Result<Box<dyn RobotModel>> {
-        match self.create(ComponentKind::RobotModel, name, settings_toml)? {
-            Component::RobotModel(c) => Ok(c),
-            other => Err(wrong_kind(ComponentKind::RobotModel, &other)),
-        }
-    }
-
-    /// Creates controller `name`.
-    pub fn controller(&self, name: &str, settings_toml: &str) -> Result<Box<dyn RobotController>> {
-        match self.create(ComponentKind::RobotController, name, settings_toml)? {
-            Component::RobotController(c) => Ok(c),
-            other => Err(wrong_kind(ComponentKind::RobotController, &other)),
-        }
-    }
-
-    /// Creates measuring device `name`.
-    pub fn device(&self, name: &str, settings_toml: &str) -> Result<Box<dyn MeasurementDevice>> {
-        match self.create(ComponentKind::MeasurementDevice, name, settings_toml)? {
-            Component::MeasurementDevice(c) => Ok(c),
-            other => Err(wrong_kind(ComponentKind::MeasurementDevice, &other)),
-        }
-    }
-
-    /// Creates solver `name`.
-    pub fn solver(&self, name: &str, settings_toml: &str) -> Result<Box<dyn Solver>> {
-        match self.create(ComponentKind::Solver, name, settings_toml)? {
-            Component::Solver(c) => Ok(c),
-            other => Err(wrong_kind(ComponentKind::Solver, &other)),
-        }
-    }
-
-    /// Creates compensator `name`.
-    pub fn compensator(&self, name: &str, settings_toml: &str) -> Result<Box<dyn Compensator>> {
-        match self.create(ComponentKind::Compensator, name, settings_toml)? {
-            Component::Compensator(c) => Ok(c),
-            other => Err(wrong_kind(ComponentKind::Compensator, &other)),
-        }
-    }
-}
-
-fn wrong_kind(expected: ComponentKind, got: &Component) -> Error {
-    Error::Invalid(format!("expected a {expected}, got a {}", got.kind()))
 }

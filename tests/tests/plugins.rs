@@ -32,14 +32,14 @@ fn expect_err<T>(result: std::result::Result<T, PluginError>) -> PluginError {
 fn two_libraries_with_devices_give_two_distinct_components() {
     let registry = registry();
     let mut vendor = registry
-        .create_device(
+        .create::<dyn MeasurementDevice>(
             "sim-tracker",
             "position = [950.0, 0.0, 1585.0]\noffset = [0.5, -0.25, 0.0]",
             "test job",
         )
         .unwrap();
     let mut second = registry
-        .create_device("second-tracker", "", "test job")
+        .create::<dyn MeasurementDevice>("second-tracker", "", "test job")
         .unwrap();
     let a = vendor.measure().unwrap();
     let b = second.measure().unwrap();
@@ -66,7 +66,7 @@ fn two_libraries_with_devices_give_two_distinct_components() {
 #[test]
 fn the_same_component_name_in_two_libraries_is_an_error_naming_both() {
     let registry = registry();
-    let err = expect_err(registry.create_device("shared-name", "", "test job"));
+    let err = expect_err(registry.create::<dyn MeasurementDevice>("shared-name", "", "test job"));
     let PluginError::DuplicateComponent { paths, .. } = &err else {
         panic!("expected a duplicate error, got {err:?}")
     };
@@ -92,7 +92,7 @@ fn the_same_component_name_in_two_libraries_is_an_error_naming_both() {
 #[test]
 fn a_panicking_plugin_method_is_an_error_and_the_host_keeps_running() {
     let registry = registry();
-    let mut device = registry.create_device("panicking", "", "test job").unwrap();
+    let mut device = registry.create::<dyn MeasurementDevice>("panicking", "", "test job").unwrap();
     let err = device.measure().unwrap_err();
     let Error::Panic(message) = &err else {
         panic!("expected Error::Panic, got {err:?}")
@@ -107,11 +107,11 @@ fn a_panicking_plugin_method_is_an_error_and_the_host_keeps_running() {
     // Still alive: the same library and another one keep working.
     assert!(matches!(device.measure(), Err(Error::Panic(_))));
     let mut picky = registry
-        .create_device("picky", "port = \"/dev/ttyUSB0\"", "test job")
+        .create::<dyn MeasurementDevice>("picky", "port = \"/dev/ttyUSB0\"", "test job")
         .unwrap();
     assert_eq!(picky.measure().unwrap().uncertainty, 1.0);
     let mut second = registry
-        .create_device("second-tracker", "", "test job")
+        .create::<dyn MeasurementDevice>("second-tracker", "", "test job")
         .unwrap();
     assert!(second.measure().is_ok());
 }
@@ -119,7 +119,7 @@ fn a_panicking_plugin_method_is_an_error_and_the_host_keeps_running() {
 #[test]
 fn rejected_settings_reach_the_user_prefixed_with_the_job_file() {
     let registry = registry();
-    let err = expect_err(registry.create_device("picky", "baud = 9600", "jobs/cell.toml [device]"));
+    let err = expect_err(registry.create::<dyn MeasurementDevice>("picky", "baud = 9600", "jobs/cell.toml [device]"));
     let message = err.to_string();
     assert!(
         message.starts_with("jobs/cell.toml [device]: device `picky` (plugin "),
@@ -154,7 +154,7 @@ fn a_plugin_built_against_a_changed_sdk_layout_is_refused() {
     assert!(message.contains("incompatible ABI layout"), "{message}");
     assert!(message.contains("FfiPose: too many fields"), "{message}");
     // Its component is not offered, and the error points at the failures.
-    let err = expect_err(registry.create_device("skewed-layout", "", "test job"));
+    let err = expect_err(registry.create::<dyn MeasurementDevice>("skewed-layout", "", "test job"));
     assert!(
         matches!(err, PluginError::UnknownComponent { failed, .. } if failed >= 2),
         "{err:?}"
@@ -260,7 +260,7 @@ fn the_same_library_found_twice_is_not_a_duplicate() {
     assert!(registry.duplicates().is_empty());
     assert!(
         registry
-            .create_device("sim-tracker", "position = [0.0, 0.0, 0.0]", "t")
+            .create::<dyn MeasurementDevice>("sim-tracker", "position = [0.0, 0.0, 0.0]", "t")
             .is_ok()
     );
 }
@@ -326,13 +326,13 @@ mod in_process {
     #[test]
     fn an_adapter_round_trip_behaves_like_the_component() {
         let plugin = InProcess::<RobcalPlugin>::new().unwrap();
-        let mut through_abi = plugin.device("counter", "10").unwrap();
+        let mut through_abi = plugin.create::<dyn MeasurementDevice>("counter", "10").unwrap();
         let mut direct = Counter(10.0);
         for _ in 0..3 {
             assert_eq!(through_abi.measure().unwrap(), direct.measure().unwrap());
         }
         assert_eq!(plugin.manifest().library, "robcal-tests");
-        let err = match plugin.device("counter", "ten") {
+        let err = match plugin.create::<dyn MeasurementDevice>("counter", "ten") {
             Ok(_) => panic!("`ten` is not a number"),
             Err(e) => e,
         };

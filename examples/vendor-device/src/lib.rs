@@ -82,7 +82,7 @@ mod tests {
     fn measures_position_plus_offset_through_the_abi() {
         let plugin = InProcess::<RobcalPlugin>::new().unwrap();
         let mut tracker = plugin
-            .device(
+            .create::<dyn MeasurementDevice>(
                 "sim-tracker",
                 "position = [950.0, 0.0, 1585.0]\noffset = [0.5, -0.25, 0.1]",
             )
@@ -103,7 +103,7 @@ mod tests {
     #[test]
     fn bad_settings_say_which_field() {
         let plugin = InProcess::<RobcalPlugin>::new().unwrap();
-        let err = match plugin.device("sim-tracker", "position = [1.0, 2.0]") {
+        let err = match plugin.create::<dyn MeasurementDevice>("sim-tracker", "position = [1.0, 2.0]") {
             Ok(_) => panic!("two coordinates must be rejected"),
             Err(e) => e.to_string(),
         };

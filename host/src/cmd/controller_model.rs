@@ -123,7 +123,7 @@ pub fn run(
         Some(p) => p.clone(),
         None => TABLE2_PARAMETERS.iter().map(|s| s.to_string()).collect(),
     };
-    let mut solver = components.solver(&args.solver, "", "--solver")?;
+    let mut solver = components.create::<dyn robcal_sdk::Solver>(&args.solver, "", "--solver")?;
     let (result, verdicts) = identify_controller_model(&model, &obs, &params, solver.as_mut())?;
     println!(
         "controller model of `{}` from {} poses (base held at its nominal value)",

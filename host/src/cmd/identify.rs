@@ -122,7 +122,11 @@ pub fn run(args: &IdentifyArgs, components: &dyn ComponentSource) -> anyhow::Res
     let model = load_robot(&args.robot)?;
     let set = MeasurementSet::read(&args.data, model.chain().joint_count())?;
     let obs = observations(&model, &set);
-    let mut solver = components.solver(&args.solver, &args.solver_settings, "--solver-settings")?;
+    let mut solver = components.create::<dyn robcal_sdk::Solver>(
+        &args.solver,
+        &args.solver_settings,
+        "--solver-settings",
+    )?;
     let (fit_model, seed_base) = match &args.refit {
         Some(what) => {
             let names = refit_parameters(&model, what)?;

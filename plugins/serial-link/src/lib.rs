@@ -10,14 +10,18 @@
 //! - [`fault`]: seeded fault injection for simulators (corrupted bytes, dropped frames, late
 //!   answers, silence, disconnection) on what an end sends; [`receive_fault`]: corrupted bytes
 //!   and dropped frames on what it receives (the far end's direction).
+//! - [`pty`]: [`PtyServer`], a simulator's protocol server on a pseudo-terminal, on its own
+//!   thread.
 
 pub mod fault;
+pub mod pty;
 pub mod receive_fault;
 pub mod settings;
 pub mod stream;
 pub mod trace;
 
 pub use fault::{FaultSettings, FaultyStream, RequestFate, RequestFaults};
+pub use pty::PtyServer;
 pub use receive_fault::ReceiveFaultStream;
 pub use settings::{FlowControl, Parity, PortSettings};
 pub use stream::{ByteStream, SerialStream};

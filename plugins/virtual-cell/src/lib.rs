@@ -14,8 +14,9 @@
 //! - [`synthetic`] and [`joint_sets`]: measurement rows without a cell, joint
 //!   sets (random, cubes by IK), for tests and benchmarks.
 //!
-//! The [`serial`] module makes the controller and the arm the backends of the
-//! ARAP and ROMER simulators, to drive the real serial client plugins over pseudo-terminals.
+//! The [`serial`] module serves the controller and the arm on pseudo-terminals with the real
+//! wire protocols: the simulators `arap` ([`ArapSimulator`]) and `romer` ([`RomerSimulator`]),
+//! which drive the real serial client plugins against the simulated cell.
 //!
 //! The controller creates a named simulated [`Cell`]; devices attach to it by that name (see
 //! [`CellHandle`]). Every random draw is seeded: the same settings reproduce a run exactly.
@@ -38,6 +39,7 @@ pub use cell::{Cell, CellHandle, MoveRefusal};
 pub use compliance::{GravityCompliance, JointCompliance, MassSite, PointMass};
 pub use controller::VirtualController;
 pub use robot::{ErrorSigma, SimulatedRobot, draw_errors};
+pub use serial::{ArapSimulator, RomerSimulator};
 pub use settings::ControllerSettings;
 
 /// The IRB2000 model (Table 1) the simulated robot is built on unless settings name another
@@ -68,4 +70,8 @@ robcal_sdk::export_plugin! {
         => VirtualController::from_settings,
     device "virtual-arm": "Simulated measuring arm (ROMER-class, 0.087 mm) attached to a virtual cell"
         => VirtualArm::from_settings,
+    simulator "arap": "IRB2000 controller simulator (ARAP over ADLP10) of a virtual controller, on a pseudo-terminal"
+        => ArapSimulator::from_settings,
+    simulator "romer": "ROMER arm simulator (ASCII point records) of a virtual arm, on a pseudo-terminal"
+        => RomerSimulator::from_settings,
 }

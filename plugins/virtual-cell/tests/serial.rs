@@ -3,19 +3,52 @@
 
 use robcal_irb2000_link::arap::ArapController;
 use robcal_romer_link::RomerArm;
-use robcal_sdk::{MeasurementDevice, RobotController};
-use robcal_virtual_cell::serial::PtySimulators;
-use robcal_virtual_cell::{ArmSettings, CellHandle, VirtualArm};
+use robcal_sdk::testing::InProcess;
+use robcal_sdk::{MeasurementDevice, Result, RobotController, Simulator};
+use robcal_virtual_cell::{ArmSettings, CellHandle, RobcalPlugin, VirtualArm};
 
-/// Fast link timing for tests, the same on both ends.
+/// Fast link timing for tests, the same on both ends (the client's table).
 const FAST_LINK: &str = "[link]\nchar_timeout_ms = 30\nack_timeout_ms = 100\nretries = 6\n";
+/// The same timing in a simulator's settings.
+const FAST_SERVER_LINK: &str =
+    "[server.link]\nchar_timeout_ms = 30\nack_timeout_ms = 100\nretries = 6\n";
+
+/// Simulator `name` of the plugin, through its ABI entry points as the host creates it.
+fn simulator(name: &str, settings: &str) -> Result<Box<dyn Simulator>> {
+    InProcess::<RobcalPlugin>::new()?.create::<dyn Simulator>(name, settings)
+}
+
+/// The ARAP and ROMER simulators serving cell `cell`.
+struct Simulators {
+    arap: Box<dyn Simulator>,
+    romer: Box<dyn Simulator>,
+}
+
+impl Simulators {
+    fn arap_path(&self) -> String {
+        self.arap.endpoint().unwrap()
+    }
+
+    fn romer_path(&self) -> String {
+        self.romer.endpoint().unwrap()
+    }
+
+    fn stop(mut self) -> Result<()> {
+        self.arap.stop()?;
+        self.romer.stop()
+    }
+}
 
 fn deg(v: &[f64]) -> Vec<f64> {
     v.iter().map(|d| d.to_radians()).collect()
 }
 
-fn start(name: &str) -> PtySimulators {
-    PtySimulators::start(&format!("cell = \"{name}\""), "", FAST_LINK, "").unwrap()
+fn start(name: &str) -> Simulators {
+    let cell = format!("[settings]\ncell = \"{name}\"\n");
+    Simulators {
+        arap: simulator("arap", &format!("{cell}{FAST_SERVER_LINK}")).unwrap(),
+        romer: simulator("romer", &cell).unwrap(),
+    }
 }
 
 fn arap_client(path: &str) -> ArapController {
@@ -32,7 +65,7 @@ fn arap_client(path: &str) -> ArapController {
 fn the_arap_client_drives_the_virtual_controller() {
     let sim = start("serial-arap");
     let cell = CellHandle::attach("serial-arap", "test").unwrap();
-    let mut client = arap_client(sim.arap_path());
+    let mut client = arap_client(&sim.arap_path());
     let target = deg(&[12.3456, 20.0, 15.0, -30.0, 50.0, 10.0]);
     client.move_joints(&target).unwrap();
     let joints = client.joints().unwrap();
@@ -106,9 +139,22 @@ fn the_romer_client_reads_the_virtual_arm() {
 
 #[test]
 fn bad_simulator_settings_are_errors() {
-    let err = PtySimulators::start("cell = \"serial-bad\"\nsed = 1", "", "", "").unwrap_err();
+    let err = simulator("arap", "[settings]\ncell = \"serial-bad\"\nsed = 1").err().expect("refused");
     assert!(err.to_string().contains("sed"), "{err}");
-    let err = PtySimulators::start("cell = \"serial-bad\"", "", "[link]\nretries = \"x\"", "")
-        .unwrap_err();
+    let err = simulator(
+        "arap",
+        "[settings]\ncell = \"serial-bad\"\n[server.link]\nretries = \"x\"",
+    )
+    .err().expect("refused");
     assert!(err.to_string().contains("retries"), "{err}");
+    let err = simulator("romer", "plugin = \"romer\"").err().expect("refused");
+    assert!(err.to_string().contains("`virtual-arm` only"), "{err}");
+    let err = simulator(
+        "arap",
+        "[settings]\ncell = \"serial-bad\"\n[receive_faults]\ncorrupt_probability = 1.5",
+    ).err().expect("refused");
+    assert!(
+        err.to_string().contains("receive_faults") && err.to_string().contains("1.5"),
+        "{err}"
+    );
 }

@@ -4,8 +4,11 @@
 //! - [`Exported`] wraps a plain component (or the host's [`Problem`]) so it can be handed across
 //!   the ABI; every call runs inside `catch_unwind`, and a panic comes back as
 //!   [`Error::Panic`] naming the component and the method.
-//! - The `Imported*` types wrap a trait object received across the ABI and implement the plain
-//!   trait again, so code on the other side never sees abi_stable types.
+//! - [`Imported`] wraps a trait object received across the ABI and implements the plain trait
+//!   again, so code on the other side never sees abi_stable types.
+//!
+//! The methods are written once per trait here; which kind goes with which object is
+//! [`super::kind`]'s table.
 
 use std::mem::ManuallyDrop;
 use std::panic::{AssertUnwindSafe, catch_unwind};
@@ -21,12 +24,13 @@ use super::{
     FfiBound, FfiCompensatedTarget, FfiCompensationRequest, FfiCompensator, FfiCompensator_TO,
     FfiControllerStatus, FfiEvaluation, FfiMeasurement, FfiMeasurementDevice,
     FfiMeasurementDevice_TO, FfiPose, FfiProblem, FfiProblem_TO, FfiRobotController,
-    FfiRobotController_TO, FfiRobotModel, FfiRobotModel_TO, FfiSolution, FfiSolver, FfiSolver_TO,
-    PluginError,
+    FfiRobotController_TO, FfiRobotModel, FfiRobotModel_TO, FfiSimulator, FfiSimulator_TO,
+    FfiSolution, FfiSolver, FfiSolver_TO, PluginError,
 };
 use crate::{
     CompensatedTarget, CompensationRequest, Compensator, ControllerStatus, Error, Evaluation,
-    Measurement, MeasurementDevice, Problem, Result, RobotController, RobotModel, Solution, Solver,
+    Measurement, MeasurementDevice, Problem, Result, RobotController, RobotModel, Simulator,
+    Solution, Solver,
 };
 
 /// The text of a panic payload (`&str` or `String` payloads; others are named as such).
@@ -174,6 +178,18 @@ impl FfiCompensator for Exported<dyn Compensator> {
     }
 }
 
+impl FfiSimulator for Exported<dyn Simulator> {
+    fn endpoint(&self) -> RResult<RString, PluginError> {
+        ffi(guard(&self.label, "endpoint", || {
+            self.inner.endpoint().map(RString::from)
+        }))
+    }
+    fn stop(&mut self) -> RResult<(), PluginError> {
+        let Exported { label, inner } = self;
+        ffi(guard(label, "stop", || inner.stop()))
+    }
+}
+
 /// The host's problem as handed to a plugin's solver. Names, start and bounds are read once,
 /// before the solve, so that only `evaluate` runs host code during the solve.
 struct ExportedProblem<'a> {
@@ -233,39 +249,35 @@ impl Problem for ImportedProblem<'_, '_> {
     }
 }
 
-/// A robot model received across the ABI.
-pub struct ImportedRobotModel {
+/// A component received across the ABI (`obj`, its `#[sabi_trait]` object), behind the plain
+/// trait of its kind.
+pub struct Imported<O> {
     label: String,
-    obj: FfiRobotModel_TO<'static, RBox<()>>,
+    obj: O,
 }
 
-impl ImportedRobotModel {
+impl<O> Imported<O> {
+    /// Wraps `obj`; `label` names it in error messages (kind, name and library).
+    pub fn new(label: &str, obj: O) -> Self {
+        Imported {
+            label: label.to_owned(),
+            obj,
+        }
+    }
+
     /// The component's label: kind, name and library.
     pub fn label(&self) -> &str {
         &self.label
     }
 }
 
-impl RobotModel for ImportedRobotModel {
+impl RobotModel for Imported<FfiRobotModel_TO<'static, RBox<()>>> {
     fn description(&self) -> Result<String> {
         plain(self.obj.description()).map(RString::into_string)
     }
 }
 
-/// A controller received across the ABI.
-pub struct ImportedRobotController {
-    label: String,
-    obj: FfiRobotController_TO<'static, RBox<()>>,
-}
-
-impl ImportedRobotController {
-    /// The component's label: kind, name and library.
-    pub fn label(&self) -> &str {
-        &self.label
-    }
-}
-
-impl RobotController for ImportedRobotController {
+impl RobotController for Imported<FfiRobotController_TO<'static, RBox<()>>> {
     fn joints(&mut self) -> Result<Vec<f64>> {
         plain(self.obj.joints()).map(RVec::into_vec)
     }
@@ -285,20 +297,7 @@ impl RobotController for ImportedRobotController {
     }
 }
 
-/// A measuring device received across the ABI.
-pub struct ImportedMeasurementDevice {
-    label: String,
-    obj: FfiMeasurementDevice_TO<'static, RBox<()>>,
-}
-
-impl ImportedMeasurementDevice {
-    /// The component's label: kind, name and library.
-    pub fn label(&self) -> &str {
-        &self.label
-    }
-}
-
-impl MeasurementDevice for ImportedMeasurementDevice {
+impl MeasurementDevice for Imported<FfiMeasurementDevice_TO<'static, RBox<()>>> {
     fn measure(&mut self) -> Result<Measurement> {
         plain(self.obj.measure())?
             .to_measurement()
@@ -306,20 +305,7 @@ impl MeasurementDevice for ImportedMeasurementDevice {
     }
 }
 
-/// A solver received across the ABI.
-pub struct ImportedSolver {
-    label: String,
-    obj: FfiSolver_TO<'static, RBox<()>>,
-}
-
-impl ImportedSolver {
-    /// The component's label: kind, name and library.
-    pub fn label(&self) -> &str {
-        &self.label
-    }
-}
-
-impl Solver for ImportedSolver {
+impl Solver for Imported<FfiSolver_TO<'static, RBox<()>>> {
     fn solve(&mut self, problem: &mut dyn Problem) -> Result<Solution> {
         let (names, initial, bounds) = guard("the host's problem", "setup", || {
             let names: RVec<RString> = problem
@@ -347,20 +333,7 @@ impl Solver for ImportedSolver {
     }
 }
 
-/// A compensator received across the ABI.
-pub struct ImportedCompensator {
-    label: String,
-    obj: FfiCompensator_TO<'static, RBox<()>>,
-}
-
-impl ImportedCompensator {
-    /// The component's label: kind, name and library.
-    pub fn label(&self) -> &str {
-        &self.label
-    }
-}
-
-impl Compensator for ImportedCompensator {
+impl Compensator for Imported<FfiCompensator_TO<'static, RBox<()>>> {
     fn compensate(
         &mut self,
         request: &CompensationRequest,
@@ -374,82 +347,11 @@ impl Compensator for ImportedCompensator {
     }
 }
 
-/// A component of any kind, in plain Rust.
-pub enum Component {
-    /// A robot model.
-    RobotModel(Box<dyn RobotModel>),
-    /// A controller link.
-    RobotController(Box<dyn RobotController>),
-    /// A measuring device.
-    MeasurementDevice(Box<dyn MeasurementDevice>),
-    /// A solver.
-    Solver(Box<dyn Solver>),
-    /// A compensator.
-    Compensator(Box<dyn Compensator>),
-}
-
-impl std::fmt::Debug for Component {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        write!(f, "Component::{:?}", self.kind())
+impl Simulator for Imported<FfiSimulator_TO<'static, RBox<()>>> {
+    fn endpoint(&self) -> Result<String> {
+        plain(self.obj.endpoint()).map(RString::into_string)
     }
-}
-
-impl Component {
-    /// Its kind.
-    pub fn kind(&self) -> crate::ComponentKind {
-        use crate::ComponentKind as K;
-        match self {
-            Component::RobotModel(_) => K::RobotModel,
-            Component::RobotController(_) => K::RobotController,
-            Component::MeasurementDevice(_) => K::MeasurementDevice,
-            Component::Solver(_) => K::Solver,
-            Component::Compensator(_) => K::Compensator,
-        }
-    }
-
-    /// Wraps it for the ABI; `label` names it in panic messages.
-    pub fn export(self, label: &str) -> super::FfiComponent {
-        use super::FfiComponent as F;
-        match self {
-            Component::RobotModel(c) => F::RobotModel(FfiRobotModel_TO::from_value(
-                Exported::new(label, c),
-                TD_Opaque,
-            )),
-            Component::RobotController(c) => F::RobotController(FfiRobotController_TO::from_value(
-                Exported::new(label, c),
-                TD_Opaque,
-            )),
-            Component::MeasurementDevice(c) => F::MeasurementDevice(
-                FfiMeasurementDevice_TO::from_value(Exported::new(label, c), TD_Opaque),
-            ),
-            Component::Solver(c) => {
-                F::Solver(FfiSolver_TO::from_value(Exported::new(label, c), TD_Opaque))
-            }
-            Component::Compensator(c) => F::Compensator(FfiCompensator_TO::from_value(
-                Exported::new(label, c),
-                TD_Opaque,
-            )),
-        }
-    }
-
-    /// Unwraps a component received across the ABI into the plain traits.
-    pub fn import(component: super::FfiComponent, label: &str) -> Component {
-        use super::FfiComponent as F;
-        let label = label.to_owned();
-        match component {
-            F::RobotModel(obj) => {
-                Component::RobotModel(Box::new(ImportedRobotModel { label, obj }))
-            }
-            F::RobotController(obj) => {
-                Component::RobotController(Box::new(ImportedRobotController { label, obj }))
-            }
-            F::MeasurementDevice(obj) => {
-                Component::MeasurementDevice(Box::new(ImportedMeasurementDevice { label, obj }))
-            }
-            F::Solver(obj) => Component::Solver(Box::new(ImportedSolver { label, obj })),
-            F::Compensator(obj) => {
-                Component::Compensator(Box::new(ImportedCompensator { label, obj }))
-            }
-        }
+    fn stop(&mut self) -> Result<()> {
+        plain(self.obj.stop())
     }
 }

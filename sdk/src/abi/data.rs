@@ -10,50 +10,12 @@ use abi_stable::{
 };
 use nalgebra::{DMatrix, Isometry3, Point3, Quaternion, Translation3, UnitQuaternion};
 
+use super::FfiComponentKind;
+
 use crate::{
-    CompensatedTarget, CompensationRequest, ComponentKind, ControllerStatus, Error, Evaluation,
+    CompensatedTarget, CompensationRequest, ControllerStatus, Error, Evaluation,
     Iteration, Measurement, Result, Solution, StopReason,
 };
-
-/// [`ComponentKind`] in FFI-safe form.
-#[repr(u8)]
-#[derive(StableAbi, Debug, Clone, Copy, PartialEq, Eq)]
-pub enum FfiComponentKind {
-    /// [`ComponentKind::RobotModel`].
-    RobotModel,
-    /// [`ComponentKind::RobotController`].
-    RobotController,
-    /// [`ComponentKind::MeasurementDevice`].
-    MeasurementDevice,
-    /// [`ComponentKind::Solver`].
-    Solver,
-    /// [`ComponentKind::Compensator`].
-    Compensator,
-}
-
-impl From<ComponentKind> for FfiComponentKind {
-    fn from(kind: ComponentKind) -> Self {
-        match kind {
-            ComponentKind::RobotModel => FfiComponentKind::RobotModel,
-            ComponentKind::RobotController => FfiComponentKind::RobotController,
-            ComponentKind::MeasurementDevice => FfiComponentKind::MeasurementDevice,
-            ComponentKind::Solver => FfiComponentKind::Solver,
-            ComponentKind::Compensator => FfiComponentKind::Compensator,
-        }
-    }
-}
-
-impl From<FfiComponentKind> for ComponentKind {
-    fn from(kind: FfiComponentKind) -> Self {
-        match kind {
-            FfiComponentKind::RobotModel => ComponentKind::RobotModel,
-            FfiComponentKind::RobotController => ComponentKind::RobotController,
-            FfiComponentKind::MeasurementDevice => ComponentKind::MeasurementDevice,
-            FfiComponentKind::Solver => ComponentKind::Solver,
-            FfiComponentKind::Compensator => ComponentKind::Compensator,
-        }
-    }
-}
 
 /// A rigid pose: position (mm) and unit quaternion `[w, x, y, z]`.
 #[repr(C)]

@@ -8,7 +8,7 @@ use abi_stable::{
 };
 
 use super::{
-    Component, FfiComponent, FfiComponentInfo, FfiComponentKind, FfiManifest, PluginError,
+    FfiComponent, FfiComponentInfo, FfiComponentKind, FfiManifest, PluginError,
     PluginModule, PluginModuleRef, guard,
 };
 use crate::{ComponentKind, Error, Result};
@@ -22,8 +22,9 @@ pub struct ComponentEntry {
     pub name: &'static str,
     /// One-line description, shown by `robcal plugins`.
     pub description: &'static str,
-    /// Builds the component from the text of its TOML settings table.
-    pub build: fn(settings_toml: &str) -> Result<Component>,
+    /// Builds the component from the text of its TOML settings table and wraps it for the
+    /// ABI; `label` names it in panic messages.
+    pub build: fn(settings_toml: &str, label: &str) -> Result<FfiComponent>,
 }
 
 /// What a library exports: its name, version and constructors.
@@ -110,8 +111,7 @@ extern "C" fn create_entry<P: ExportedPlugin + ?Sized>(
                 ))
             })?;
         let label = format!("{kind} `{name}` ({} {})", table.library, table.version);
-        let component = guard(&label, "create", || (entry.build)(settings_toml.as_str()))?;
-        Ok(component.export(&label))
+        guard(&label, "create", || (entry.build)(settings_toml.as_str(), &label))
     }))
 }
 
@@ -134,7 +134,7 @@ pub extern "C" fn root_module_loader<P: ExportedPlugin>() -> RootModuleResult {
 /// ```
 ///
 /// Each line is `KIND "NAME": "DESCRIPTION" => CONSTRUCTOR`, where `KIND` is one of
-/// `robot_model`, `controller`, `device`, `solver`, `compensator`, and `CONSTRUCTOR` is any
+/// `robot_model`, `controller`, `device`, `solver`, `compensator`, `simulator`, and `CONSTRUCTOR` is any
 /// function or non-capturing closure `fn(&str) -> robcal_sdk::Result<T>` taking the TOML text of
 /// the component's settings table, with `T` implementing the matching trait. The library
 /// version is the crate's `CARGO_PKG_VERSION`.
@@ -185,25 +185,28 @@ macro_rules! __export_plugin_table {
 #[doc(hidden)]
 #[macro_export]
 macro_rules! __export_plugin_entry {
-    (@entry $variant:ident, $name:literal, $description:literal, $build:expr) => {
+    (@entry $object:ty, $name:literal, $description:literal, $build:expr) => {
         $crate::abi::ComponentEntry {
-            kind: $crate::ComponentKind::$variant,
+            kind: <$object as $crate::abi::Kind>::KIND,
             name: $name,
             description: $description,
-            build: |settings: &str| {
-                ($build)(settings).map(|c| $crate::abi::Component::$variant(::std::boxed::Box::new(c)))
+            build: |settings: &str, label: &str| {
+                ($build)(settings).map(|c| {
+                    <$object as $crate::abi::Kind>::export(::std::boxed::Box::new(c), label)
+                })
             },
         }
     };
-    (robot_model, $($rest:tt)*) => { $crate::__export_plugin_entry!(@entry RobotModel, $($rest)*) };
-    (controller, $($rest:tt)*) => { $crate::__export_plugin_entry!(@entry RobotController, $($rest)*) };
-    (device, $($rest:tt)*) => { $crate::__export_plugin_entry!(@entry MeasurementDevice, $($rest)*) };
-    (solver, $($rest:tt)*) => { $crate::__export_plugin_entry!(@entry Solver, $($rest)*) };
-    (compensator, $($rest:tt)*) => { $crate::__export_plugin_entry!(@entry Compensator, $($rest)*) };
+    (robot_model, $($rest:tt)*) => { $crate::__export_plugin_entry!(@entry dyn $crate::RobotModel, $($rest)*) };
+    (controller, $($rest:tt)*) => { $crate::__export_plugin_entry!(@entry dyn $crate::RobotController, $($rest)*) };
+    (device, $($rest:tt)*) => { $crate::__export_plugin_entry!(@entry dyn $crate::MeasurementDevice, $($rest)*) };
+    (solver, $($rest:tt)*) => { $crate::__export_plugin_entry!(@entry dyn $crate::Solver, $($rest)*) };
+    (compensator, $($rest:tt)*) => { $crate::__export_plugin_entry!(@entry dyn $crate::Compensator, $($rest)*) };
+    (simulator, $($rest:tt)*) => { $crate::__export_plugin_entry!(@entry dyn $crate::Simulator, $($rest)*) };
     ($other:ident, $($rest:tt)*) => {
         compile_error!(concat!(
             "unknown component kind `", stringify!($other),
-            "`; expected robot_model, controller, device, solver or compensator"
+            "`; expected robot_model, controller, device, solver, compensator or simulator"
         ))
     };
 }

@@ -19,22 +19,21 @@ mod adapters;
 mod data;
 mod error;
 mod export;
+mod kind;
 pub mod traits;
 
 use abi_stable::{
     StableAbi,
     library::RootModule,
     sabi_types::VersionStrings,
-    std_types::{RBox, RResult, RStr},
+    std_types::{RResult, RStr},
 };
 
-pub use adapters::{
-    Component, Exported, ImportedCompensator, ImportedMeasurementDevice, ImportedRobotController,
-    ImportedRobotModel, ImportedSolver, guard, panic_message,
-};
+pub use adapters::{Exported, Imported, guard, panic_message};
 pub use data::*;
 pub use error::{ErrorKind, PluginError};
 pub use export::{ComponentEntry, ExportedPlugin, PluginTable};
+pub use kind::{Component, FfiComponent, FfiComponentKind, Kind};
 pub use traits::*;
 
 use crate::{ComponentKind, Error, Result};
@@ -44,22 +43,6 @@ use crate::{ComponentKind, Error, Result};
 pub mod __private {
     pub use super::export::root_module_loader;
     pub use abi_stable::library::{CheckTypeLayout, LibHeader, ROOT_MODULE_LOADER_NAME};
-}
-
-/// A component of a library, in FFI-safe form: one variant per kind.
-#[repr(u8)]
-#[derive(StableAbi)]
-pub enum FfiComponent {
-    /// A robot model.
-    RobotModel(FfiRobotModel_TO<'static, RBox<()>>),
-    /// A controller link.
-    RobotController(FfiRobotController_TO<'static, RBox<()>>),
-    /// A measuring device.
-    MeasurementDevice(FfiMeasurementDevice_TO<'static, RBox<()>>),
-    /// A solver.
-    Solver(FfiSolver_TO<'static, RBox<()>>),
-    /// A compensator.
-    Compensator(FfiCompensator_TO<'static, RBox<()>>),
 }
 
 /// The root module of a plugin library.
@@ -160,7 +143,7 @@ impl PluginLibrary {
     }
 
     /// Builds component `name` of `kind` from `settings_toml` (the text of its TOML table).
-    pub fn create(
+    pub fn create_component(
         &self,
         kind: ComponentKind,
         name: &str,
@@ -174,14 +157,19 @@ impl PluginLibrary {
             "{kind} `{name}` ({} {})",
             self.manifest.library, self.manifest.version
         );
-        let component = Component::import(component, &label);
         if component.kind() != kind {
             return Err(Error::Invalid(format!(
                 "{label}: asked for a {kind}, the library returned a {}",
                 component.kind()
             )));
         }
-        Ok(component)
+        Ok(component.into_component(&label))
+    }
+
+    /// Builds component `name` of kind `K` (`dyn RobotController`, …) from `settings_toml`.
+    pub fn create<K: Kind + ?Sized>(&self, name: &str, settings_toml: &str) -> Result<Box<K>> {
+        self.create_component(K::KIND, name, settings_toml)?
+            .into_kind()
     }
 }
 

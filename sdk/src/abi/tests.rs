@@ -7,7 +7,7 @@ use crate::testing::InProcess;
 use crate::{
     CompensatedTarget, CompensationRequest, Compensator, ComponentKind, ControllerStatus, Error,
     Evaluation, Iteration, Measurement, MeasurementDevice, Problem, Result, RobotController,
-    RobotModel, Solution, Solver, StopReason,
+    RobotModel, Simulator, Solution, Solver, StopReason,
 };
 
 struct Tracker {
@@ -158,6 +158,21 @@ impl Compensator for Shift {
     }
 }
 
+/// A simulator whose server "ended" with an error, reported once by `stop`; dropping it
+/// records that it was stopped.
+struct Echo {
+    endpoint: String,
+    failure: Option<Error>,
+}
+impl Simulator for Echo {
+    fn endpoint(&self) -> Result<String> {
+        Ok(self.endpoint.clone())
+    }
+    fn stop(&mut self) -> Result<()> {
+        self.failure.take().map_or(Ok(()), Err)
+    }
+}
+
 crate::export_plugin! {
     name: "abi-selftest",
     device "tracker": "Tracker with a settable offset" => Tracker::from_settings,
@@ -168,6 +183,10 @@ crate::export_plugin! {
     robot_model "model": "Fixed description" => |_: &str| Ok(Model),
     solver "one-step": "One Gauss–Newton step" => |_: &str| Ok(OneStep),
     compensator "shift": "Moves targets 0.5 mm in x" => |_: &str| Ok(Shift),
+    simulator "echo": "Serves nothing, on the endpoint its settings name" => |s: &str| Ok(Echo {
+        endpoint: s.trim().to_owned(),
+        failure: Some(Error::Device("the line went dead".into())),
+    }),
 }
 
 fn expect_err<T>(result: Result<T>) -> Error {
@@ -203,7 +222,8 @@ fn manifest_lists_name_versions_and_components() {
         .iter()
         .map(|c| (c.kind, c.name.as_str()))
         .collect();
-    assert_eq!(names.len(), 8);
+    assert_eq!(names.len(), 9);
+    assert!(names.contains(&(ComponentKind::Simulator, "echo")));
     assert!(names.contains(&(ComponentKind::Solver, "one-step")));
     assert_eq!(
         m.components[0].description,
@@ -213,7 +233,7 @@ fn manifest_lists_name_versions_and_components() {
 
 #[test]
 fn device_round_trips_position_orientation_and_uncertainty() {
-    let mut device = plugin().device("tracker", "offset = 1.25").unwrap();
+    let mut device = plugin().create::<dyn MeasurementDevice>("tracker", "offset = 1.25").unwrap();
     let m = device.measure().unwrap();
     let direct = Tracker { offset: 1.25 }.measure().unwrap();
     assert_eq!(m.position, direct.position);
@@ -228,12 +248,12 @@ fn device_round_trips_position_orientation_and_uncertainty() {
 
 #[test]
 fn rejected_settings_keep_the_plugins_message() {
-    let err = expect_err(plugin().device("tracker", "offset = \"far\""));
+    let err = expect_err(plugin().create::<dyn MeasurementDevice>("tracker", "offset = \"far\""));
     assert_eq!(
         err,
         Error::Config("settings: `offset` (mm, a float) is missing".into())
     );
-    let err = expect_err(plugin().device("tracker", "offset = ["));
+    let err = expect_err(plugin().create::<dyn MeasurementDevice>("tracker", "offset = ["));
     assert!(
         matches!(&err, Error::Config(m) if m.starts_with("settings: ")),
         "{err}"
@@ -242,7 +262,7 @@ fn rejected_settings_keep_the_plugins_message() {
 
 #[test]
 fn unknown_component_names_what_the_library_offers() {
-    let err = expect_err(plugin().device("nope", "")).to_string();
+    let err = expect_err(plugin().create::<dyn MeasurementDevice>("nope", "")).to_string();
     assert!(err.contains("no device named `nope`"), "{err}");
     assert!(err.contains("device `tracker`"), "{err}");
 }
@@ -250,7 +270,7 @@ fn unknown_component_names_what_the_library_offers() {
 #[test]
 fn panics_become_errors_naming_component_and_method() {
     let plugin = plugin();
-    let mut device = plugin.device("broken", "").unwrap();
+    let mut device = plugin.create::<dyn MeasurementDevice>("broken", "").unwrap();
     let err = device.measure().unwrap_err();
     let Error::Panic(message) = &err else {
         panic!("expected a panic error, got {err:?}")
@@ -263,13 +283,13 @@ fn panics_become_errors_naming_component_and_method() {
     assert!(device.measure().is_err());
     assert!(
         plugin
-            .device("tracker", "offset = 0.0")
+            .create::<dyn MeasurementDevice>("tracker", "offset = 0.0")
             .unwrap()
             .measure()
             .is_ok()
     );
 
-    let err = expect_err(plugin.device("panics-on-create", ""));
+    let err = expect_err(plugin.create::<dyn MeasurementDevice>("panics-on-create", ""));
     assert!(
         matches!(&err, Error::Panic(m) if m.contains("`create`") && m.contains("no settings for you")),
         "{err:?}"
@@ -278,7 +298,7 @@ fn panics_become_errors_naming_component_and_method() {
 
 #[test]
 fn controller_round_trips_every_method() {
-    let mut ctl = plugin().controller("ctl", "").unwrap();
+    let mut ctl = plugin().create::<dyn RobotController>("ctl", "").unwrap();
     ctl.move_joints(&[1.0, 2.0, 3.0, 4.0, 5.0, 6.0]).unwrap();
     assert_eq!(ctl.joints().unwrap(), vec![1.0, 2.0, 3.0, 4.0, 5.0, 6.0]);
     let err = ctl.move_joints(&[1.0]).unwrap_err();
@@ -300,7 +320,7 @@ fn controller_round_trips_every_method() {
 
 #[test]
 fn robot_model_round_trips_its_description() {
-    let model = plugin().robot_model("model", "").unwrap();
+    let model = plugin().create::<dyn RobotModel>("model", "").unwrap();
     assert_eq!(model.description().unwrap(), "name = \"test\"\n");
 }
 
@@ -336,7 +356,7 @@ impl Problem for Linear {
 
 #[test]
 fn solver_gets_the_hosts_problem_and_returns_the_solution() {
-    let mut solver = plugin().solver("one-step", "").unwrap();
+    let mut solver = plugin().create::<dyn Solver>("one-step", "").unwrap();
     let mut problem = Linear {
         evaluations: 0,
         panic_on_evaluate: false,
@@ -352,7 +372,7 @@ fn solver_gets_the_hosts_problem_and_returns_the_solution() {
 
 #[test]
 fn a_panicking_host_problem_becomes_an_error_in_the_solver() {
-    let mut solver = plugin().solver("one-step", "").unwrap();
+    let mut solver = plugin().create::<dyn Solver>("one-step", "").unwrap();
     let mut problem = Linear {
         evaluations: 0,
         panic_on_evaluate: true,
@@ -366,7 +386,7 @@ fn a_panicking_host_problem_becomes_an_error_in_the_solver() {
 
 #[test]
 fn compensator_takes_the_batch_and_keeps_per_target_errors() {
-    let mut compensator = plugin().compensator("shift", "").unwrap();
+    let mut compensator = plugin().create::<dyn Compensator>("shift", "").unwrap();
     let request = CompensationRequest {
         nominal: "a".into(),
         calibrated: "b".into(),
@@ -390,8 +410,38 @@ fn compensator_takes_the_batch_and_keeps_per_target_errors() {
 
 #[test]
 fn a_panic_while_dropping_a_component_does_not_abort() {
-    let device = plugin().device("panics-on-drop", "").unwrap();
+    let device = plugin().create::<dyn MeasurementDevice>("panics-on-drop", "").unwrap();
     drop(device);
     // Reaching this line is the test: an unwinding panic in the `extern "C"` destructor
     // would have aborted the test process.
+}
+
+#[test]
+fn simulator_reports_its_endpoint_and_the_error_its_server_ended_with() {
+    let mut sim = plugin()
+        .create::<dyn Simulator>("echo", "localhost:5020")
+        .unwrap();
+    assert_eq!(sim.endpoint().unwrap(), "localhost:5020");
+    assert_eq!(
+        sim.stop(),
+        Err(Error::Device("the line went dead".into()))
+    );
+    assert_eq!(sim.stop(), Ok(()));
+}
+
+#[test]
+fn a_component_of_the_wrong_kind_is_an_error_naming_both_kinds() {
+    let plugin = plugin();
+    let component = plugin
+        .create_component(ComponentKind::Simulator, "echo", "pty")
+        .unwrap();
+    assert_eq!(component.kind(), ComponentKind::Simulator);
+    let err = expect_err(component.into_kind::<dyn MeasurementDevice>());
+    assert_eq!(
+        err,
+        Error::Invalid("expected a device, got a simulator".into())
+    );
+    // Asking for a kind the name does not have is refused by the library.
+    let err = expect_err(plugin.create::<dyn Simulator>("tracker", "")).to_string();
+    assert!(err.contains("has no simulator named `tracker`"), "{err}");
 }

@@ -81,3 +81,12 @@ pub trait FfiCompensator: Send {
         request: &FfiCompensationRequest,
     ) -> RResult<RVec<RResult<FfiCompensatedTarget, PluginError>>, PluginError>;
 }
+
+/// [`crate::Simulator`] across the ABI.
+#[sabi_trait]
+pub trait FfiSimulator: Send {
+    /// Where a client reaches it (a pseudo-terminal path, `host:port`).
+    fn endpoint(&self) -> RResult<RString, PluginError>;
+    /// Stops the server; the first error it ended with.
+    fn stop(&mut self) -> RResult<(), PluginError>;
+}

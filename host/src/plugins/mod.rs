@@ -1,0 +1,29 @@
+//! Plugin discovery and loading.
+//!
+//! A plugin is a dynamic library whose file name is the platform's library prefix and suffix
+//! around a name starting with `robcal_` (`librobcal_*.so` on Linux). The convention keeps the
+//! proc-macro libraries that cargo leaves in `deps/` out of the search.
+//!
+//! Search order ([`search_dirs`]): the directory of the running executable, its `deps/` folder,
+//! the extra directories a caller passes (a job's `plugin_dirs`, `--plugin-dir`), then each
+//! entry of `ROBCAL_PLUGIN_PATH` (colon-separated). Each library is loaded as its own module
+//! with `lib_header_from_path(path)?.init_root_module()`, never with abi_stable's cached
+//! loaders, which return the first module of a type for every later library. Libraries are
+//! never unloaded.
+//!
+//! The same file found twice (a hard link in `deps/` and next to the executable, a symlink, a
+//! byte-identical copy) counts once. Two different libraries offering the same (kind, name) are
+//! an error naming both paths, raised when that component is requested.
+
+mod error;
+mod load;
+mod registry;
+mod search;
+
+pub use error::PluginError;
+pub use load::load_library;
+pub use registry::{Duplicate, LibraryEntry, LibraryState, PluginRegistry};
+pub use search::{DirOrigin, SearchDir, is_plugin_file_name, plugin_files, search_dirs};
+
+/// Environment variable with extra plugin directories, separated like `PATH`.
+pub const PLUGIN_PATH_ENV: &str = "ROBCAL_PLUGIN_PATH";
