@@ -51,13 +51,17 @@ fn bench(c: &mut Criterion) {
     group.measurement_time(Duration::from_secs(5));
     let (model, small) = observations(27);
     for solver in ["lm", "clarabel"] {
-        let mut s = registry.create::<dyn Solver>(solver, "", "bench").unwrap();
+        let mut s = registry
+            .create::<dyn robcal_sdk::Solver>(solver, "", "bench")
+            .unwrap();
         group.bench_function(format!("{solver}/27-poses"), |b| {
             b.iter(|| black_box(calibrate(&model, &small, s.as_mut(), &options).unwrap()))
         });
     }
     let (model, large) = observations(10_000);
-    let mut s = registry.create::<dyn Solver>("lm", "", "bench").unwrap();
+    let mut s = registry
+        .create::<dyn robcal_sdk::Solver>("lm", "", "bench")
+        .unwrap();
     group.bench_function("lm/10000-poses", |b| {
         b.iter(|| black_box(calibrate(&model, &large, s.as_mut(), &options).unwrap()))
     });

@@ -18,7 +18,7 @@ fn irb2000() -> RobotModelFile {
 
 fn solver(name: &str, settings: &str) -> Box<dyn Solver> {
     robcal_tests::registry()
-        .create::<dyn Solver>(name, settings, "test")
+        .create::<dyn robcal_sdk::Solver>(name, settings, "test")
         .unwrap()
 }
 

@@ -92,7 +92,9 @@ fn the_same_component_name_in_two_libraries_is_an_error_naming_both() {
 #[test]
 fn a_panicking_plugin_method_is_an_error_and_the_host_keeps_running() {
     let registry = registry();
-    let mut device = registry.create::<dyn MeasurementDevice>("panicking", "", "test job").unwrap();
+    let mut device = registry
+        .create::<dyn MeasurementDevice>("panicking", "", "test job")
+        .unwrap();
     let err = device.measure().unwrap_err();
     let Error::Panic(message) = &err else {
         panic!("expected Error::Panic, got {err:?}")
@@ -116,11 +118,28 @@ fn a_panicking_plugin_method_is_an_error_and_the_host_keeps_running() {
     assert!(second.measure().is_ok());
 }
 
+/// An error and its sources, as the CLI prints them (`{:#}` of anyhow): joined with `: `.
+fn chain(err: &dyn std::error::Error) -> String {
+    let mut message = err.to_string();
+    let mut source = err.source();
+    while let Some(s) = source {
+        message.push_str(&format!(": {s}"));
+        source = s.source();
+    }
+    message
+}
+
 #[test]
 fn rejected_settings_reach_the_user_prefixed_with_the_job_file() {
     let registry = registry();
-    let err = expect_err(registry.create::<dyn MeasurementDevice>("picky", "baud = 9600", "jobs/cell.toml [device]"));
-    let message = err.to_string();
+    let err = expect_err(registry.create::<dyn MeasurementDevice>(
+        "picky",
+        "baud = 9600",
+        "jobs/cell.toml [device]",
+    ));
+    let message = chain(&err);
+    // The plugin's message is the error's source, so the whole chain names it once.
+    assert_eq!(message.matches("`port` is missing").count(), 1, "{message}");
     assert!(
         message.starts_with("jobs/cell.toml [device]: device `picky` (plugin "),
         "{message}"
@@ -326,7 +345,9 @@ mod in_process {
     #[test]
     fn an_adapter_round_trip_behaves_like_the_component() {
         let plugin = InProcess::<RobcalPlugin>::new().unwrap();
-        let mut through_abi = plugin.create::<dyn MeasurementDevice>("counter", "10").unwrap();
+        let mut through_abi = plugin
+            .create::<dyn MeasurementDevice>("counter", "10")
+            .unwrap();
         let mut direct = Counter(10.0);
         for _ in 0..3 {
             assert_eq!(through_abi.measure().unwrap(), direct.measure().unwrap());

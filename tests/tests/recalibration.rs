@@ -20,7 +20,7 @@ fn irb2000() -> RobotModelFile {
 
 fn lm() -> Box<dyn robcal_sdk::Solver> {
     robcal_tests::registry()
-        .create::<dyn Solver>("lm", "", "test")
+        .create::<dyn robcal_sdk::Solver>("lm", "", "test")
         .unwrap()
 }
 
@@ -32,7 +32,7 @@ fn controller_poses(offsets: &str, cell: &str) -> Vec<Observation> {
         "cell = \"{cell}\"\nseed = 3\ntcp_resolution = 0.125\ncontroller_offsets = {{ {offsets} }}\n"
     );
     let mut controller: Box<dyn RobotController> = registry
-        .create::<dyn RobotController>("virtual-controller", &settings, "test")
+        .create::<dyn robcal_sdk::RobotController>("virtual-controller", &settings, "test")
         .unwrap();
     let model = irb2000();
     let mut poses = random_joints(model.chain(), 400, 11);

@@ -400,3 +400,32 @@ fn silent_device_fails_the_run_naming_the_port() {
     );
     assert_eq!(journal_points(&output).len(), 5);
 }
+
+/// A port that cannot be opened is reported once, with the job file, the component and the
+/// plugin's reason (the plugin's error is the source of the host's, not repeated in it).
+#[test]
+fn a_device_port_that_cannot_be_opened_is_reported_once() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut job = small_serial_job();
+    set(
+        &mut job,
+        &["device", "settings", "port"],
+        "path",
+        "/dev/robcal-no-such-port",
+    );
+    let path = write_job(dir.path(), &job);
+    let out = run(&path, &dir.path().join("out"), &[]);
+    assert!(!out.status.success(), "a missing port must fail the run");
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(
+        stderr
+            .matches("cannot open serial port /dev/robcal-no-such-port")
+            .count(),
+        1,
+        "{stderr}"
+    );
+    assert!(
+        stderr.contains("device `romer` (plugin ") && stderr.contains("job.toml"),
+        "{stderr}"
+    );
+}

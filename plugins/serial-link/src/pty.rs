@@ -46,7 +46,9 @@ impl PtyServer {
             .validate()
             .map_err(|e| e.context(format_args!("{name} simulator: receive_faults")))?;
         let (master, path, slave) = SerialStream::pty_pair().map_err(|e| {
-            Error::Device(format!("{name} simulator: cannot open a pseudo-terminal: {e}"))
+            Error::Device(format!(
+                "{name} simulator: cannot open a pseudo-terminal: {e}"
+            ))
         })?;
         let stream: Box<dyn ByteStream> = if receive_faults.is_none() {
             Box::new(master)

@@ -139,20 +139,27 @@ fn the_romer_client_reads_the_virtual_arm() {
 
 #[test]
 fn bad_simulator_settings_are_errors() {
-    let err = simulator("arap", "[settings]\ncell = \"serial-bad\"\nsed = 1").err().expect("refused");
+    let err = simulator("arap", "[settings]\ncell = \"serial-bad\"\nsed = 1")
+        .err()
+        .expect("refused");
     assert!(err.to_string().contains("sed"), "{err}");
     let err = simulator(
         "arap",
         "[settings]\ncell = \"serial-bad\"\n[server.link]\nretries = \"x\"",
     )
-    .err().expect("refused");
+    .err()
+    .expect("refused");
     assert!(err.to_string().contains("retries"), "{err}");
-    let err = simulator("romer", "plugin = \"romer\"").err().expect("refused");
+    let err = simulator("romer", "plugin = \"romer\"")
+        .err()
+        .expect("refused");
     assert!(err.to_string().contains("`virtual-arm` only"), "{err}");
     let err = simulator(
         "arap",
         "[settings]\ncell = \"serial-bad\"\n[receive_faults]\ncorrupt_probability = 1.5",
-    ).err().expect("refused");
+    )
+    .err()
+    .expect("refused");
     assert!(
         err.to_string().contains("receive_faults") && err.to_string().contains("1.5"),
         "{err}"

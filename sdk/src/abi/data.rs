@@ -13,8 +13,8 @@ use nalgebra::{DMatrix, Isometry3, Point3, Quaternion, Translation3, UnitQuatern
 use super::FfiComponentKind;
 
 use crate::{
-    CompensatedTarget, CompensationRequest, ControllerStatus, Error, Evaluation,
-    Iteration, Measurement, Result, Solution, StopReason,
+    CompensatedTarget, CompensationRequest, ControllerStatus, Error, Evaluation, Iteration,
+    Measurement, Result, Solution, StopReason,
 };
 
 /// A rigid pose: position (mm) and unit quaternion `[w, x, y, z]`.

@@ -8,8 +8,8 @@ use abi_stable::{
 };
 
 use super::{
-    FfiComponent, FfiComponentInfo, FfiComponentKind, FfiManifest, PluginError,
-    PluginModule, PluginModuleRef, guard,
+    FfiComponent, FfiComponentInfo, FfiComponentKind, FfiManifest, PluginError, PluginModule,
+    PluginModuleRef, guard,
 };
 use crate::{ComponentKind, Error, Result};
 
@@ -111,7 +111,9 @@ extern "C" fn create_entry<P: ExportedPlugin + ?Sized>(
                 ))
             })?;
         let label = format!("{kind} `{name}` ({} {})", table.library, table.version);
-        guard(&label, "create", || (entry.build)(settings_toml.as_str(), &label))
+        guard(&label, "create", || {
+            (entry.build)(settings_toml.as_str(), &label)
+        })
     }))
 }
 

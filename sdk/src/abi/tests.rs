@@ -233,7 +233,9 @@ fn manifest_lists_name_versions_and_components() {
 
 #[test]
 fn device_round_trips_position_orientation_and_uncertainty() {
-    let mut device = plugin().create::<dyn MeasurementDevice>("tracker", "offset = 1.25").unwrap();
+    let mut device = plugin()
+        .create::<dyn MeasurementDevice>("tracker", "offset = 1.25")
+        .unwrap();
     let m = device.measure().unwrap();
     let direct = Tracker { offset: 1.25 }.measure().unwrap();
     assert_eq!(m.position, direct.position);
@@ -270,7 +272,9 @@ fn unknown_component_names_what_the_library_offers() {
 #[test]
 fn panics_become_errors_naming_component_and_method() {
     let plugin = plugin();
-    let mut device = plugin.create::<dyn MeasurementDevice>("broken", "").unwrap();
+    let mut device = plugin
+        .create::<dyn MeasurementDevice>("broken", "")
+        .unwrap();
     let err = device.measure().unwrap_err();
     let Error::Panic(message) = &err else {
         panic!("expected a panic error, got {err:?}")
@@ -410,7 +414,9 @@ fn compensator_takes_the_batch_and_keeps_per_target_errors() {
 
 #[test]
 fn a_panic_while_dropping_a_component_does_not_abort() {
-    let device = plugin().create::<dyn MeasurementDevice>("panics-on-drop", "").unwrap();
+    let device = plugin()
+        .create::<dyn MeasurementDevice>("panics-on-drop", "")
+        .unwrap();
     drop(device);
     // Reaching this line is the test: an unwinding panic in the `extern "C"` destructor
     // would have aborted the test process.
@@ -422,10 +428,7 @@ fn simulator_reports_its_endpoint_and_the_error_its_server_ended_with() {
         .create::<dyn Simulator>("echo", "localhost:5020")
         .unwrap();
     assert_eq!(sim.endpoint().unwrap(), "localhost:5020");
-    assert_eq!(
-        sim.stop(),
-        Err(Error::Device("the line went dead".into()))
-    );
+    assert_eq!(sim.stop(), Err(Error::Device("the line went dead".into())));
     assert_eq!(sim.stop(), Ok(()));
 }
 
