@@ -2,11 +2,13 @@
 
 use nalgebra::{DMatrix, DVector};
 
-use robcal_sdk::solver::{StepMeasures, cost_reduction, scaled_gradient};
+use robcal_sdk::solver::{
+    StepMeasures, cost_reduction, predicted_reduction, scaled_gradient, stalled,
+};
 use robcal_sdk::{Error, Iteration, Problem, Result, Solution, Solver, StopReason};
 
 use crate::bounds::BoxBounds;
-use crate::settings::Settings;
+use crate::settings::{COMPONENT, Settings};
 use crate::subproblem::TrustRegionSubproblem;
 
 /// Smallest ratio ρ = actual / predicted reduction for which a step is accepted.
@@ -142,6 +144,7 @@ impl Solver for BoundedGaussNewton {
                 "residuals or Jacobian not finite at the initial point".into(),
             ));
         };
+        let initial_cost = lin.cost;
         let mut scale = vec![0.0; n];
         update_scale(&mut scale, &lin.column_norms);
         let mut radius = s.initial_radius;
@@ -172,13 +175,8 @@ impl Solver for BoundedGaussNewton {
                 );
                 let step = DVector::from_iterator(n, trial_x.iter().zip(&x).map(|(a, b)| a - b));
                 // Predicted decrease of ½‖r + JΔx‖² (the μ term only regularises the step).
-                let predicted = -(lin.gradient.dot(&step) + 0.5 * step.dot(&(&lin.normal * &step)));
-                let scaled_norm = step
-                    .iter()
-                    .zip(&scale)
-                    .map(|(v, d)| (v * d).powi(2))
-                    .sum::<f64>()
-                    .sqrt();
+                let predicted = predicted_reduction(&lin.normal, &lin.gradient, &step);
+                let scaled_norm = robcal_sdk::solver::scaled_norm(&scale, step.as_slice());
 
                 let trial = linearise(problem, &trial_x)?;
                 let reduction = trial.as_ref().map_or(f64::NEG_INFINITY, |t| {
@@ -199,11 +197,18 @@ impl Solver for BoundedGaussNewton {
                 let measures = StepMeasures {
                     cost_before: lin.cost,
                     reduction,
+                    predicted,
                     accepted,
-                    step_norm: step.norm(),
-                    x_norm: DVector::from_column_slice(&x).norm(),
+                    damping_limited: scaled_norm >= 0.99 * used_radius,
+                    scaled_step_norm: scaled_norm,
+                    scaled_x_norm: robcal_sdk::solver::scaled_norm(&scale, &x),
+                    initial_cost,
                     iteration: index,
                 };
+                // A radius below the rounding of x cannot produce a different point.
+                if !accepted && radius <= f64::EPSILON * measures.scaled_x_norm {
+                    return Err(stalled(COMPONENT, index, lin.cost, trial.is_some()));
+                }
                 if let (true, Some(t)) = (accepted, trial) {
                     x = trial_x;
                     lin = t;

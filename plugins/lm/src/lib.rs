@@ -1,26 +1,31 @@
-//! Levenberg–Marquardt solver (Eq. 6 of Ginani & Motta).
+//! Levenberg–Marquardt solver (Eq. 6 of Ginani & Motta, with scaled damping by default).
 //!
 //! Minimises ½‖r(x)‖² for a [`robcal_sdk::Problem`]: each iteration solves the damped normal
-//! equations Δx = −(JᵀJ + μD)⁻¹ Jᵀr, with D = I (the paper's form) or D = diag(JᵀJ)
-//! (Marquardt's scaling), and adapts μ by the formation law of Eq. 6: μ₀ = 0.001, μ ← μ·λ when
-//! the step does not lower ‖r‖ (step rejected, x kept), μ ← μ/λ when it does (step accepted),
-//! 2.5 < λ < 10. Settings come as TOML text, see [`LmSettings`].
+//! equations (JᵀJ + μD²) Δx = −Jᵀr and keeps the trial point when it lowers ‖r‖ (the test of
+//! Eq. 6). D² is the running maximum of diag(JᵀJ) by default (Moré's scaling, as in MINPACK),
+//! so μ is dimensionless and the damping does not depend on the parameters' units; μ adapts by
+//! Nielsen's gain-ratio law. The paper's form — D = I, μ₀ = 0.001, μ ← μ·λ on a rejected and
+//! μ ← μ/λ on an accepted step, 2.5 < λ < 10 — is `scaling = "identity"`, `damping = "eq6"`.
+//! The solve stops on MINPACK's tests on the scaled gradient, the scaled step and the cost
+//! change, see [`robcal_sdk::solver::stopping`], whose [`is_converged`](robcal_sdk::StopReason::is_converged) tells a converged stop from a failed one. Settings
+//! come as TOML text, see [`LmSettings`].
 //!
 //! Parameter statistics for reports (standard errors, identifiability) are shared with the other
 //! solvers and live in [`robcal_sdk::solver`].
 
 mod damping;
+mod scale;
 mod settings;
 mod solver;
 mod step;
 
-pub use damping::{Damping, MU_MAX, MU_MIN};
+pub use damping::{Damping, DampingLaw, MU_MAX, MU_MIN};
 pub use settings::{LAMBDA_RANGE, LmSettings, Scaling};
 pub use solver::{IterationObserver, LevenbergMarquardt};
 pub use step::LinearSolve;
 
 robcal_sdk::export_plugin! {
     name: "lm",
-    solver "lm": "Levenberg–Marquardt with the μ law of Eq. 6 (Ginani & Motta)"
+    solver "lm": "Levenberg–Marquardt, scaled damping (Eq. 6 of Ginani & Motta as an option)"
         => LevenbergMarquardt::from_settings,
 }

@@ -3,7 +3,7 @@
 use robcal_sdk::solver::{StoppingCriteria, parse_settings, require_open_interval};
 use robcal_sdk::{Error, Result};
 
-use crate::damping::{MU_MAX, MU_MIN};
+use crate::damping::{DampingLaw, MU_MAX, MU_MIN};
 use serde::Deserialize;
 
 /// Name used for this component in error messages.
@@ -12,46 +12,60 @@ pub(crate) const COMPONENT: &str = "solver lm";
 /// The open interval λ must lie in (Eq. 6).
 pub const LAMBDA_RANGE: (f64, f64) = (2.5, 10.0);
 
-/// The damping matrix D in JᵀJ + μD.
+/// The damping matrix D² in JᵀJ + μD², which also scales the step-size test ‖DΔx‖ ≤ xtol·‖Dx‖.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Scaling {
-    /// D = I, the paper's form. μ then carries the units of JᵀJ.
-    #[default]
+    /// D² = I, the paper's form. μ then carries the units of JᵀJ, and a step mixes mm and rad
+    /// as they come: a step that is right for the lengths can be far too long for the angles.
     Identity,
-    /// D = diag(JᵀJ) (Marquardt): invariant to the parameters' units (mm vs rad). Diagonal
-    /// entries below 10⁻¹² of the largest are raised to it so that D stays positive.
+    /// D² = diag(JᵀJ) at the current point (Marquardt): invariant to the parameters' units.
     Marquardt,
+    /// D² = the running maximum of diag(JᵀJ) over the accepted points (Moré, as MINPACK's
+    /// `lmder`): unit-invariant like Marquardt's, and a column that shrinks on the way keeps its
+    /// damping, so the damping cannot collapse along it.
+    #[default]
+    More,
 }
 
 /// Settings of [`crate::LevenbergMarquardt`], the keys of its TOML table. Every key is optional.
 ///
 /// ```toml
-/// lambda = 5.0              # μ factor, 2.5 < λ < 10
-/// mu0 = 0.001               # initial μ
-/// scaling = "identity"      # or "marquardt"
-/// max_iterations = 100
-/// cost_tolerance = 1e-12    # relative cost decrease on an accepted step
-/// step_tolerance = 1e-10    # ‖Δx‖ relative to ‖x‖
-/// gradient_tolerance = 1e-10 # largest cosine between r and a Jacobian column
+/// scaling = "more"           # D²: "more" (default), "marquardt" or "identity"
+/// damping = "nielsen"        # μ law: "nielsen" (default) or "eq6"
+/// lambda = 5.0               # μ factor of the Eq. 6 law, 2.5 < λ < 10
+/// mu0 = 0.001                # initial μ (units of D²: dimensionless unless "identity")
+/// max_iterations = 200
+/// cost_tolerance = 1e-12     # ftol: relative actual and predicted cost decrease
+/// step_tolerance = 1e-10     # xtol: ‖DΔx‖ relative to ‖Dx‖
+/// gradient_tolerance = 1e-10 # gtol: largest cosine between r and a Jacobian column
 /// ```
 /// A tolerance of 0 switches its test off. See [`robcal_sdk::solver::stopping`].
+///
+/// The paper's method (Eq. 6: D = I, μ₀ = 0.001, μ multiplied or divided by λ) is
+/// `scaling = "identity"` with `damping = "eq6"`. It is not the default because with mm and
+/// rad in one parameter vector μ·I damps the angles far less than the lengths: a tool offset
+/// 200 mm off nominal then takes more than 100 iterations, and the step-size test ends exact
+/// fits early (10⁻⁴ mm instead of 10⁻⁹ mm).
 #[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct LmSettings {
-    /// Factor λ by which μ grows after a rejected and shrinks after an accepted step.
+    /// Damping matrix D².
+    pub scaling: Scaling,
+    /// How μ adapts to the steps.
+    pub damping: DampingLaw,
+    /// Factor λ by which the Eq. 6 law grows μ after a rejected and shrinks it after an accepted
+    /// step (unused by the Nielsen law).
     pub lambda: f64,
     /// Initial damping μ₀ (Eq. 6: 0.001), within [[`MU_MIN`], [`MU_MAX`]].
     pub mu0: f64,
-    /// Damping matrix D.
-    pub scaling: Scaling,
     /// Iteration limit (each computed step counts, accepted or not).
     pub max_iterations: usize,
-    /// Relative cost-change tolerance.
+    /// Relative cost-change tolerance (`ftol`).
     pub cost_tolerance: f64,
-    /// Relative step-size tolerance.
+    /// Relative scaled step-size tolerance (`xtol`).
     pub step_tolerance: f64,
-    /// Scaled-gradient tolerance.
+    /// Scaled-gradient tolerance (`gtol`).
     pub gradient_tolerance: f64,
 }
 
@@ -59,9 +73,10 @@ impl Default for LmSettings {
     fn default() -> Self {
         let stop = StoppingCriteria::default();
         LmSettings {
+            scaling: Scaling::default(),
+            damping: DampingLaw::default(),
             lambda: 5.0,
             mu0: 0.001,
-            scaling: Scaling::Identity,
             max_iterations: stop.max_iterations,
             cost_tolerance: stop.cost_tolerance,
             step_tolerance: stop.step_tolerance,

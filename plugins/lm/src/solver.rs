@@ -1,10 +1,13 @@
 //! The Levenberg–Marquardt iteration.
 
 use nalgebra::{DMatrix, DVector};
-use robcal_sdk::solver::{StepMeasures, cost_reduction, scaled_gradient};
+use robcal_sdk::solver::{
+    StepMeasures, cost_reduction, predicted_reduction, scaled_gradient, scaled_norm, stalled,
+};
 use robcal_sdk::{Error, Evaluation, Iteration, Problem, Result, Solution, Solver, StopReason};
 
 use crate::damping::Damping;
+use crate::scale::Scale;
 use crate::settings::{COMPONENT, LmSettings};
 use crate::step::damped_step;
 
@@ -153,7 +156,6 @@ impl Solver for LevenbergMarquardt {
         }
         check_bounds(&bounds, &names)?;
         let stopping = self.settings.stopping();
-        let scaling = self.settings.scaling;
 
         let mut x = DVector::from_vec(x0);
         project(&mut x, &bounds);
@@ -164,11 +166,17 @@ impl Solver for LevenbergMarquardt {
             )));
         }
         let mut point = Point::new(x, first);
-        let mut damping = Damping::new(self.settings.mu0, self.settings.lambda);
+        let initial_cost = point.cost;
+        let mut damping = Damping::new(
+            self.settings.mu0,
+            self.settings.damping,
+            self.settings.lambda,
+        );
         let mut history = Vec::new();
         // Normal matrix and gradient at the current point; kept across rejected steps.
         let mut jtj = point.jacobian.tr_mul(&point.jacobian);
         let mut g = point.jacobian.tr_mul(&point.r);
+        let mut scale = Scale::new(self.settings.scaling, &jtj);
 
         let stop = loop {
             let free = free_parameters(&point.x, &g, &bounds);
@@ -177,25 +185,41 @@ impl Solver for LevenbergMarquardt {
                 break StopReason::Gradient;
             }
             let mu = damping.mu();
-            let (step, method) = damped_step(&jtj, &g_free, mu, scaling, &free)?;
+            let (step, method) = damped_step(&jtj, &g_free, mu, scale.squared(), &free)?;
             let mut trial_x = &point.x + &step;
             project(&mut trial_x, &bounds);
-            let step_norm = (&trial_x - &point.x).norm();
+            // The step actually taken (projection may shorten it) and what the model predicts.
+            let step = &trial_x - &point.x;
+            let predicted = predicted_reduction(&jtj, &g, &step);
+            let curvature = step.dot(&(&jtj * &step));
+            let damping_term: f64 = step
+                .iter()
+                .zip(scale.squared())
+                .map(|(s, d2)| mu * d2 * s * s)
+                .sum();
+            let d = scale.diagonal();
+            let scaled_step_norm = scaled_norm(&d, step.as_slice());
+            let scaled_x_norm = scaled_norm(&d, point.x.as_slice());
             let trial = evaluate(problem, &trial_x)?;
             // A trial point where the model breaks down (NaN) counts as "no decrease".
-            let trial = is_finite(&trial).then(|| Point::new(trial_x, trial));
+            let trial_finite = is_finite(&trial);
+            let trial = trial_finite.then(|| Point::new(trial_x, trial));
             // Eq. 6's test ‖r(x + Δx)‖ < ‖r(x)‖, computed without cancellation.
             let reduction = trial
                 .as_ref()
                 .map_or(f64::NEG_INFINITY, |t| cost_reduction(&point.r, &t.r));
             let accepted = reduction > 0.0;
             let cost_before = point.cost;
-            let x_norm = point.x.norm();
             if accepted {
                 point = trial.expect("accepted implies a finite trial point");
                 jtj = point.jacobian.tr_mul(&point.jacobian);
                 g = point.jacobian.tr_mul(&point.r);
-                damping.accepted();
+                scale.update(&jtj);
+                // ρ = actual / predicted; a projected step may predict no decrease: neutral ρ.
+                let ratio = if predicted > 0.0 { reduction / predicted } else { 0.5 };
+                damping.accepted(ratio);
+            } else if damping.at_max() {
+                return Err(stalled(COMPONENT, history.len() + 1, point.cost, trial_finite));
             } else {
                 damping.rejected();
             }
@@ -210,7 +234,7 @@ impl Solver for LevenbergMarquardt {
                 cost = iteration.cost,
                 mu,
                 accepted,
-                step_norm,
+                scaled_step_norm,
                 ?method,
                 "lm iteration"
             );
@@ -221,9 +245,12 @@ impl Solver for LevenbergMarquardt {
             let measures = StepMeasures {
                 cost_before,
                 reduction,
+                predicted,
                 accepted,
-                step_norm,
-                x_norm,
+                damping_limited: damping_term > curvature,
+                scaled_step_norm,
+                scaled_x_norm,
+                initial_cost,
                 iteration: history.len(),
             };
             if let Some(reason) = stopping.after_step(&measures) {

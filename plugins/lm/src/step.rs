@@ -3,8 +3,6 @@
 use nalgebra::{Cholesky, DMatrix, DVector, SVD};
 use robcal_sdk::{Error, Result};
 
-use crate::settings::Scaling;
-
 /// Cholesky is trusted while (min Lᵢᵢ / max Lᵢᵢ)², a lower bound on 1/cond(A), stays above
 /// this. Below it A is numerically singular (e.g. dependent columns with μ near its floor) and
 /// a Cholesky solve would put rounding noise into the null direction, so the SVD takes over.
@@ -13,10 +11,6 @@ const CHOLESKY_RCOND_MIN: f64 = 1e-12;
 /// Singular values of A below this fraction of the largest are dropped by the SVD solve,
 /// which then gives the minimum-norm step (no motion along dependent directions).
 const SVD_RCOND: f64 = 1e-12;
-
-/// Floor of Marquardt's D relative to its largest entry, so that a column of zeros still gets
-/// damped.
-const MARQUARDT_FLOOR: f64 = 1e-12;
 
 /// Which factorisation produced a step.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -28,12 +22,12 @@ pub enum LinearSolve {
 }
 
 /// The step Δx (length n; zero on the parameters not in `free`) for the normal matrix `jtj`
-/// = JᵀJ, gradient `g` = Jᵀr and damping `mu`.
+/// = JᵀJ, gradient `g` = Jᵀr, damping `mu` and the diagonal `d2` of D² (positive).
 pub(crate) fn damped_step(
     jtj: &DMatrix<f64>,
     g: &DVector<f64>,
     mu: f64,
-    scaling: Scaling,
+    d2: &[f64],
     free: &[bool],
 ) -> Result<(DVector<f64>, LinearSolve)> {
     let n = g.len();
@@ -45,23 +39,8 @@ pub(crate) fn damped_step(
     }
     let mut a = DMatrix::from_fn(k, k, |i, j| jtj[(index[i], index[j])]);
     let rhs = DVector::from_fn(k, |i, _| -g[index[i]]);
-    match scaling {
-        Scaling::Identity => {
-            for i in 0..k {
-                a[(i, i)] += mu;
-            }
-        }
-        Scaling::Marquardt => {
-            let largest = (0..k).map(|i| a[(i, i)]).fold(0.0, f64::max);
-            let floor = if largest > 0.0 {
-                MARQUARDT_FLOOR * largest
-            } else {
-                1.0
-            };
-            for i in 0..k {
-                a[(i, i)] += mu * a[(i, i)].max(floor);
-            }
-        }
+    for (i, &p) in index.iter().enumerate() {
+        a[(i, i)] += mu * d2[p];
     }
     if a.iter().chain(rhs.iter()).any(|v| !v.is_finite()) {
         return Err(Error::Numerical(
@@ -110,7 +89,7 @@ mod tests {
             &j.tr_mul(&j),
             &j.tr_mul(&r),
             1e-12,
-            Scaling::Identity,
+            &[1.0, 1.0],
             &[true, true],
         )
         .unwrap();
@@ -124,7 +103,7 @@ mod tests {
     fn fixed_parameters_do_not_move() {
         let jtj = DMatrix::identity(3, 3);
         let g = DVector::from_vec(vec![1.0, 2.0, 3.0]);
-        let (dx, _) = damped_step(&jtj, &g, 0.0, Scaling::Marquardt, &[true, false, true]).unwrap();
+        let (dx, _) = damped_step(&jtj, &g, 0.0, &[1.0; 3], &[true, false, true]).unwrap();
         assert_eq!(dx[1], 0.0);
         assert!((dx[0] + 1.0).abs() < 1e-15 && (dx[2] + 3.0).abs() < 1e-15);
     }

@@ -9,4 +9,7 @@ pub mod stopping;
 
 pub use covariance::{DEFAULT_RANK_TOLERANCE, IDENTIFIABILITY_TOLERANCE, ParameterStatistics};
 pub use settings::{parse_settings, require_open_interval, require_positive};
-pub use stopping::{StepMeasures, StoppingCriteria, cost_reduction, scaled_gradient};
+pub use stopping::{
+    Convergence, StepMeasures, StoppingCriteria, cost_reduction, predicted_reduction,
+    scaled_gradient, scaled_norm, stalled,
+};
