@@ -414,7 +414,12 @@ fn rosenbrock_valley_is_followed_to_the_minimum() {
     let solution = solver.solve(&mut problem).unwrap();
     assert!(solution.cost < 1e-16, "cost {}", solution.cost);
     assert_close(&solution.x, &DVector::from_vec(vec![1.0, 1.0]), 1e-7);
-    assert_eq!(solution.stop, StopReason::Gradient);
+    // An exact fit: the gradient test or the zero-residual cost test (cost ≤ ε²·cost₀).
+    assert!(
+        matches!(solution.stop, StopReason::Gradient | StopReason::CostChange),
+        "{:?}",
+        solution.stop
+    );
 }
 
 #[test]

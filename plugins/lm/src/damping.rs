@@ -5,7 +5,7 @@ use serde::Deserialize;
 /// Smallest μ a law will produce. Repeated accepted steps shrink μ; without a floor it would
 /// underflow to 0 and a rank-deficient JᵀJ (parameters that enter only as a sum, like `B.Tz`
 /// and `1.Tz`) would become singular.
-pub const MU_MIN: f64 = 1e-12;
+pub const MU_MIN: f64 = 1e-20;
 
 /// Largest μ a law will produce. A step rejected with this μ means the solve has stalled: with
 /// the scaled damping the step is then 10⁻¹² of a gradient step in the scaled parameters.

@@ -35,7 +35,7 @@ pub enum Scaling {
 /// damping = "nielsen"        # μ law: "nielsen" (default) or "eq6"
 /// lambda = 5.0               # μ factor of the Eq. 6 law, 2.5 < λ < 10
 /// mu0 = 0.001                # initial μ (units of D²: dimensionless unless "identity")
-/// max_iterations = 200
+/// max_iterations = 500
 /// cost_tolerance = 1e-12     # ftol: relative actual and predicted cost decrease
 /// step_tolerance = 1e-10     # xtol: ‖DΔx‖ relative to ‖Dx‖
 /// gradient_tolerance = 1e-10 # gtol: largest cosine between r and a Jacobian column

@@ -216,10 +216,19 @@ impl Solver for LevenbergMarquardt {
                 g = point.jacobian.tr_mul(&point.r);
                 scale.update(&jtj);
                 // ρ = actual / predicted; a projected step may predict no decrease: neutral ρ.
-                let ratio = if predicted > 0.0 { reduction / predicted } else { 0.5 };
+                let ratio = if predicted > 0.0 {
+                    reduction / predicted
+                } else {
+                    0.5
+                };
                 damping.accepted(ratio);
             } else if damping.at_max() {
-                return Err(stalled(COMPONENT, history.len() + 1, point.cost, trial_finite));
+                return Err(stalled(
+                    COMPONENT,
+                    history.len() + 1,
+                    point.cost,
+                    trial_finite,
+                ));
             } else {
                 damping.rejected();
             }

@@ -1,6 +1,6 @@
 //! Settings parsing: defaults, the λ interval, unknown keys and wrong types.
 
-use robcal_lm::{LevenbergMarquardt, LmSettings, Scaling};
+use robcal_lm::{DampingLaw, LevenbergMarquardt, LmSettings, Scaling};
 
 fn error(text: &str) -> String {
     LevenbergMarquardt::from_settings(text)
@@ -9,11 +9,22 @@ fn error(text: &str) -> String {
 }
 
 #[test]
-fn empty_text_gives_the_papers_defaults() {
+fn empty_text_gives_the_scaled_defaults() {
     let lm = LevenbergMarquardt::from_settings("").unwrap();
     assert_eq!(*lm.settings(), LmSettings::default());
     assert_eq!(lm.settings().mu0, 0.001);
+    assert_eq!(lm.settings().scaling, Scaling::More);
+    assert_eq!(lm.settings().damping, DampingLaw::Nielsen);
+}
+
+#[test]
+fn the_papers_law_is_a_setting() {
+    let lm =
+        LevenbergMarquardt::from_settings("scaling = \"identity\"\ndamping = \"eq6\"").unwrap();
     assert_eq!(lm.settings().scaling, Scaling::Identity);
+    assert_eq!(lm.settings().damping, DampingLaw::Eq6);
+    let msg = error("damping = \"paper\"");
+    assert!(msg.contains("damping") && msg.contains("eq6"), "{msg}");
 }
 
 #[test]
@@ -59,9 +70,9 @@ fn unknown_keys_and_wrong_types_are_named() {
         msg.contains("scaling") && msg.contains("marquardt"),
         "{msg}"
     );
-    for bad in ["-1.0", "0.0", "1e-13", "1e13"] {
+    for bad in ["-1.0", "0.0", "1e-21", "1e13"] {
         let msg = error(&format!("mu0 = {bad}"));
-        assert!(msg.contains("`mu0`") && msg.contains("1e-12"), "{msg}");
+        assert!(msg.contains("`mu0`") && msg.contains("1e-20"), "{msg}");
     }
     let msg = error("step_tolerance = -1e-3");
     assert!(msg.contains("`step_tolerance`"), "{msg}");

@@ -148,8 +148,10 @@ fn damping_follows_the_formation_law() {
     for lambda in [3.0, 5.0, 9.5] {
         let seen = Arc::new(Mutex::new(Vec::<Iteration>::new()));
         let sink = Arc::clone(&seen);
-        let mut solver = lm(&format!("lambda = {lambda}\nmax_iterations = 500"))
-            .with_observer(move |it| sink.lock().unwrap().push(it.clone()));
+        let mut solver = lm(&format!(
+            "damping = \"eq6\"\nscaling = \"identity\"\nlambda = {lambda}\nmax_iterations = 500"
+        ))
+        .with_observer(move |it| sink.lock().unwrap().push(it.clone()));
         // Beyond |x| ≈ 1.39 the Gauss–Newton step on atan overshoots: steps are rejected
         // until μ has grown enough, then accepted.
         let mut problem = arctan(vec![4.0, 2.5]);

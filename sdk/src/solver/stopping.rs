@@ -113,7 +113,7 @@ pub struct StoppingCriteria {
 impl Default for StoppingCriteria {
     fn default() -> Self {
         StoppingCriteria {
-            max_iterations: 200,
+            max_iterations: 500,
             cost_tolerance: 1e-12,
             step_tolerance: 1e-10,
             gradient_tolerance: 1e-10,
@@ -188,8 +188,7 @@ impl StoppingCriteria {
             }
         }
         if step.accepted
-            && step.cost_before - step.reduction
-                <= f64::EPSILON * f64::EPSILON * step.initial_cost
+            && step.cost_before - step.reduction <= f64::EPSILON * f64::EPSILON * step.initial_cost
         {
             return Some(StopReason::CostChange);
         }
@@ -218,7 +217,11 @@ pub fn cost_reduction(r_old: &DVector<f64>, r_new: &DVector<f64>) -> f64 {
 
 /// The reduction of ½‖r + JΔx‖² against ½‖r‖² for a step, from the normal matrix JᵀJ and the
 /// gradient g = Jᵀr: −(gᵀΔx + ½ ΔxᵀJᵀJΔx).
-pub fn predicted_reduction(normal: &DMatrix<f64>, gradient: &DVector<f64>, step: &DVector<f64>) -> f64 {
+pub fn predicted_reduction(
+    normal: &DMatrix<f64>,
+    gradient: &DVector<f64>,
+    step: &DVector<f64>,
+) -> f64 {
     -(gradient.dot(step) + 0.5 * step.dot(&(normal * step)))
 }
 
@@ -326,7 +329,11 @@ mod tests {
 
     #[test]
     fn only_the_iteration_limit_is_a_failure() {
-        for reason in [StopReason::Gradient, StopReason::CostChange, StopReason::StepSize] {
+        for reason in [
+            StopReason::Gradient,
+            StopReason::CostChange,
+            StopReason::StepSize,
+        ] {
             assert!(reason.is_converged(), "{reason:?}");
         }
         assert!(!StopReason::IterationLimit.is_converged());
@@ -335,7 +342,10 @@ mod tests {
             Convergence::Failed
         );
         let msg = stalled("solver x", 7, 2.5, true).to_string();
-        assert!(msg.contains("solver x") && msg.contains("stalled after 7"), "{msg}");
+        assert!(
+            msg.contains("solver x") && msg.contains("stalled after 7"),
+            "{msg}"
+        );
     }
 
     #[test]
@@ -349,7 +359,10 @@ mod tests {
         // It is the exact decrease of the linear model ½‖r + JΔx‖².
         let model = 0.5 * r.norm_squared() - 0.5 * (&r + &j * &gn).norm_squared();
         assert!((p - model).abs() < 1e-14);
-        assert_eq!(scaled_norm(&[2.0, 1.0], &[3.0, 4.0]), (36.0f64 + 16.0).sqrt());
+        assert_eq!(
+            scaled_norm(&[2.0, 1.0], &[3.0, 4.0]),
+            (36.0f64 + 16.0).sqrt()
+        );
     }
 
     #[test]

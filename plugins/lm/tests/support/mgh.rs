@@ -84,7 +84,13 @@ pub fn all() -> Vec<Mgh> {
             linear_rank_1,
         ),
         Mgh::new("Rosenbrock", 2, &[-1.2, 1.0], &[0.0], rosenbrock),
-        Mgh::new("helical valley", 3, &[-1.0, 0.0, 0.0], &[0.0], helical_valley),
+        Mgh::new(
+            "helical valley",
+            3,
+            &[-1.0, 0.0, 0.0],
+            &[0.0],
+            helical_valley,
+        ),
         Mgh::new(
             "Powell singular",
             4,
@@ -121,7 +127,13 @@ pub fn all() -> Vec<Mgh> {
             meyer,
         ),
         Mgh::new("Watson n=6", 31, &[0.0; 6], &[2.28767005355e-3], watson),
-        Mgh::new("Watson n=9", 31, &[0.0; 9], &[1.3997601381012686e-6], watson),
+        Mgh::new(
+            "Watson n=9",
+            31,
+            &[0.0; 9],
+            &[1.3997601381012686e-6],
+            watson,
+        ),
         Mgh::new("Box 3-D", 10, &[0.0, 10.0, 20.0], &[0.0], box_3d),
         Mgh::new(
             "Jennrich-Sampson",
@@ -184,7 +196,9 @@ fn linear_full_rank(x: &[f64]) -> (Vec<f64>, DMatrix<f64>) {
             if i < n { x[i] + base } else { base }
         })
         .collect();
-    let j = jac(m, n, |i, k| (if i == k { 1.0 } else { 0.0 }) - 2.0 / m as f64);
+    let j = jac(m, n, |i, k| {
+        (if i == k { 1.0 } else { 0.0 }) - 2.0 / m as f64
+    });
     (r, j)
 }
 
@@ -197,7 +211,10 @@ fn linear_rank_1(x: &[f64]) -> (Vec<f64>, DMatrix<f64>) {
 
 fn rosenbrock(x: &[f64]) -> (Vec<f64>, DMatrix<f64>) {
     let r = vec![10.0 * (x[1] - x[0] * x[0]), 1.0 - x[0]];
-    (r, DMatrix::from_row_slice(2, 2, &[-20.0 * x[0], 10.0, -1.0, 0.0]))
+    (
+        r,
+        DMatrix::from_row_slice(2, 2, &[-20.0 * x[0], 10.0, -1.0, 0.0]),
+    )
 }
 
 fn helical_valley(x: &[f64]) -> (Vec<f64>, DMatrix<f64>) {
@@ -253,7 +270,12 @@ fn freudenstein_roth(x: &[f64]) -> (Vec<f64>, DMatrix<f64>) {
     let j = DMatrix::from_row_slice(
         2,
         2,
-        &[1.0, y * (10.0 - 3.0 * y) - 2.0, 1.0, y * (2.0 + 3.0 * y) - 14.0],
+        &[
+            1.0,
+            y * (10.0 - 3.0 * y) - 2.0,
+            1.0,
+            y * (2.0 + 3.0 * y) - 14.0,
+        ],
     );
     (r, j)
 }
@@ -302,8 +324,8 @@ fn kowalik_osborne(x: &[f64]) -> (Vec<f64>, DMatrix<f64>) {
 }
 
 const MEYER_Y: [f64; 16] = [
-    34780.0, 28610.0, 23650.0, 19630.0, 16370.0, 13720.0, 11540.0, 9744.0, 8261.0, 7030.0,
-    6005.0, 5147.0, 4427.0, 3820.0, 3307.0, 2872.0,
+    34780.0, 28610.0, 23650.0, 19630.0, 16370.0, 13720.0, 11540.0, 9744.0, 8261.0, 7030.0, 6005.0,
+    5147.0, 4427.0, 3820.0, 3307.0, 2872.0,
 ];
 
 fn meyer(x: &[f64]) -> (Vec<f64>, DMatrix<f64>) {
@@ -479,8 +501,8 @@ fn wood(x: &[f64]) -> (Vec<f64>, DMatrix<f64>) {
 }
 
 const GAUSSIAN_Y: [f64; 15] = [
-    0.0009, 0.0044, 0.0175, 0.0540, 0.1295, 0.2420, 0.3521, 0.3989, 0.3521, 0.2420, 0.1295,
-    0.0540, 0.0175, 0.0044, 0.0009,
+    0.0009, 0.0044, 0.0175, 0.0540, 0.1295, 0.2420, 0.3521, 0.3989, 0.3521, 0.2420, 0.1295, 0.0540,
+    0.0175, 0.0044, 0.0009,
 ];
 
 fn gaussian(x: &[f64]) -> (Vec<f64>, DMatrix<f64>) {
