@@ -38,7 +38,7 @@ fn every_problem_reaches_a_published_minimum() {
     // Meyer is left out: from the standard start `lm` ends on the step-size test at
     // f ≈ 4.6e3 (published 87.9), creeping along its valley with steps below 1e-10 of ‖Dx‖.
     for mut p in mgh::all().into_iter().filter(|p| p.name != "Meyer") {
-        let mut solver = plugin.solver("lm", "").unwrap();
+        let mut solver = plugin.create::<dyn robcal_sdk::Solver>("lm", "").unwrap();
         let solution = match solver.solve(&mut p) {
             Ok(s) => s,
             Err(e) => {
