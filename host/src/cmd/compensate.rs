@@ -6,7 +6,9 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use anyhow::{Context, bail};
+use nalgebra::Isometry3;
 use robcal_sdk::kinematics::{JointKind, fixed_xyz_from_rotation};
+use robcal_sdk::model::RobotModelFile;
 use robcal_sdk::{CompensationRequest, Compensator};
 
 use crate::io::targets::POSE_COLUMNS;
@@ -22,13 +24,18 @@ pub struct CompensateArgs {
     /// The controller's nominal robot model (TOML).
     #[arg(long, value_name = "FILE")]
     pub nominal: PathBuf,
-    /// The calibrated robot model, in the measuring frame (TOML).
+    /// The calibrated robot model, in the measuring frame (TOML, as `robcal identify` or a job
+    /// writes it, with the `[controller_frame]` its calibration registered).
     #[arg(long, value_name = "FILE")]
     pub calibrated: PathBuf,
-    /// Desired TCP poses in the measuring frame: CSV with header `x,y,z,rx,ry,rz`
-    /// (mm; deg, fixed-axis XYZ R = Rz(rz)·Ry(ry)·Rx(rx)); other columns are ignored.
+    /// Desired TCP poses: CSV with header `x,y,z,rx,ry,rz` (mm; deg, fixed-axis XYZ
+    /// R = Rz(rz)·Ry(ry)·Rx(rx)), in the frame `--frame` names; other columns are ignored.
     #[arg(long, value_name = "FILE")]
     pub targets: PathBuf,
+    /// The frame the targets are given in: `measuring` (the measuring device's) or
+    /// `controller` (the controller's base frame, as an offline program has them).
+    #[arg(long, value_enum, default_value_t = TargetFrame::Measuring)]
+    pub frame: TargetFrame,
     /// Output CSV, one row per target: compensated `x,y,z,rx,ry,rz` in the controller's base
     /// frame, `q1..qN` (the controller's joints, deg or mm, as `robcal predict` reads them),
     /// `predicted_residual_mm`, `correction_mm`, `iterations`, `status`.
@@ -52,11 +59,27 @@ pub struct CompensateArgs {
     pub seed: Option<Vec<f64>>,
 }
 
+/// The frame desired poses are given in.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum TargetFrame {
+    /// The measuring device's frame, the calibrated model's.
+    Measuring,
+    /// The controller's base frame, the nominal model's.
+    Controller,
+}
+
 impl CompensateArgs {
     /// The compensator settings these arguments ask for, as the TOML table handed to the
     /// compensator plugin when it is created (only the keys given on the command line).
-    pub fn settings_toml(&self) -> String {
+    ///
+    /// A calibrated model marked `position_only` adds `correct_orientation = false`: its
+    /// orientations are not calibrated, so only positions are corrected.
+    pub fn settings_toml(&self) -> anyhow::Result<String> {
+        let (_, calibrated) = read_robot(&self.calibrated)?;
         let mut settings = String::new();
+        if calibrated.position_only() {
+            settings.push_str("correct_orientation = false\n");
+        }
         if self.iterate {
             settings.push_str("iterate = true\n");
         }
@@ -64,7 +87,7 @@ impl CompensateArgs {
             // `{:?}` keeps a decimal point, so TOML reads a float even for whole numbers.
             let _ = writeln!(settings, "max_correction_mm = {mm:?}");
         }
-        settings
+        Ok(settings)
     }
 }
 
@@ -74,9 +97,14 @@ impl CompensateArgs {
 /// reason` and marked in the output); unreadable input is an error.
 pub fn run(args: &CompensateArgs, compensator: &mut dyn Compensator) -> anyhow::Result<ExitCode> {
     let (nominal_text, nominal) = read_robot(&args.nominal)?;
-    let (calibrated_text, _) = read_robot(&args.calibrated)?;
+    let (calibrated_text, calibrated) = read_robot(&args.calibrated)?;
+    let frame = calibrated_controller_frame(&args.calibrated, &calibrated)?;
     let joint_kinds = nominal.chain().joint_kinds();
     let targets = read_targets(&args.targets)?;
+    let to_measuring = match args.frame {
+        TargetFrame::Measuring => Isometry3::identity(),
+        TargetFrame::Controller => frame,
+    };
 
     let seed = match &args.seed {
         None => Vec::new(),
@@ -96,9 +124,9 @@ pub fn run(args: &CompensateArgs, compensator: &mut dyn Compensator) -> anyhow::
     let request = CompensationRequest {
         nominal: nominal_text,
         calibrated: calibrated_text,
-        targets: targets.iter().map(|t| t.pose).collect(),
+        targets: targets.iter().map(|t| to_measuring * t.pose).collect(),
         seed,
-        controller_frame: None,
+        controller_frame: Some(frame),
     };
     let results = compensator
         .compensate(&request)
@@ -175,6 +203,26 @@ pub fn run(args: &CompensateArgs, compensator: &mut dyn Compensator) -> anyhow::
     }
 }
 
+/// The calibrated model's `[controller_frame]` (measuring ← controller), which the
+/// compensation needs: the base a calibration fits absorbs link errors the data cannot tell
+/// apart from it, so the calibrated base is not the controller's frame.
+pub fn calibrated_controller_frame(
+    path: &std::path::Path,
+    calibrated: &RobotModelFile,
+) -> anyhow::Result<Isometry3<f64>> {
+    calibrated
+        .controller_frame()
+        .map(|f| f.isometry())
+        .with_context(|| {
+            format!(
+                "{}: the calibrated model has no [controller_frame] (the controller's base frame \
+                 in the measuring frame); write it with `robcal identify --output` or take a \
+                 job's calibrated.toml",
+                path.display()
+            )
+        })
+}
+
 fn mm(value: f64) -> String {
     format!("{value:.6}")
 }
@@ -187,10 +235,9 @@ fn deg(value: f64) -> String {
 mod tests {
     use super::*;
     use crate::test_support::Scratch;
-    use nalgebra::Isometry3;
     use robcal_pose_redefinition::PoseRedefinition;
     use robcal_sdk::kinematics::rotation_from_fixed_xyz;
-    use robcal_sdk::model::RobotModelFile;
+    use robcal_sdk::model::ControllerFrame;
 
     const IRB2000: &str = include_str!("../../../configs/robots/irb2000.toml");
 
@@ -219,7 +266,10 @@ mod tests {
                 _ => 0.0,
             })
             .collect();
-        nominal.with_delta(&delta)
+        // The base placement alone is the controller frame here (nominal base: identity).
+        let calibrated = nominal.with_delta(&delta);
+        let frame = robcal_pose_redefinition::base_transform(calibrated.chain(), "c").unwrap();
+        calibrated.with_controller_frame(Some(ControllerFrame::from_isometry(&frame)))
     }
 
     fn args_for(s: &Scratch, nominal: &str, targets: &str, iterate: bool) -> CompensateArgs {
@@ -228,6 +278,7 @@ mod tests {
             calibrated: s.write("calibrated.toml", &calibrated_model(nominal).to_toml()),
             targets: s.write("targets.csv", targets),
             output: s.0.join("out.csv"),
+            frame: TargetFrame::Measuring,
             iterate,
             max_correction: None,
             seed: None,
@@ -284,7 +335,8 @@ mod tests {
         text.push_str(&(csv_row(&desired[2]) + "\n"));
         let args = args_for(&s, nominal_text, &text, true);
 
-        let mut compensator = PoseRedefinition::from_settings(&args.settings_toml()).unwrap();
+        let mut compensator =
+            PoseRedefinition::from_settings(&args.settings_toml().unwrap()).unwrap();
         let code = run(&args, &mut compensator).unwrap();
         assert_eq!(code, ExitCode::from(EXIT_SOME_TARGETS_FAILED));
 
@@ -329,7 +381,8 @@ mod tests {
         let s = Scratch::new("compensate-bad");
         let text = "x,y,z,rx,ry,rz\n900,0,1500,0,90,0\n900, abc,1500,0,90,0\n900,0,1500,0,90\n";
         let args = args(&s, text, false);
-        let mut compensator = PoseRedefinition::from_settings(&args.settings_toml()).unwrap();
+        let mut compensator =
+            PoseRedefinition::from_settings(&args.settings_toml().unwrap()).unwrap();
         let err = run(&args, &mut compensator).unwrap_err().to_string();
         let file = args.targets.display().to_string();
         assert!(
@@ -353,11 +406,25 @@ mod tests {
     }
 
     #[test]
+    fn a_calibrated_model_without_controller_frame_is_refused() {
+        let s = Scratch::new("compensate-no-frame");
+        let mut a = args(&s, "x,y,z,rx,ry,rz\n900,0,1500,0,90,0\n", false);
+        a.calibrated = s.write("bare.toml", IRB2000);
+        let mut compensator = PoseRedefinition::from_settings("").unwrap();
+        let err = run(&a, &mut compensator).unwrap_err().to_string();
+        assert!(
+            err.contains("bare.toml: the calibrated model has no [controller_frame]"),
+            "{err}"
+        );
+        assert!(!a.output.exists());
+    }
+
+    #[test]
     fn settings_follow_the_flags() {
         let s = Scratch::new("compensate-settings");
         let mut a = args(&s, "x,y,z,rx,ry,rz\n", true);
         a.max_correction = Some(3.0);
-        let settings = PoseRedefinition::from_settings(&a.settings_toml()).unwrap();
+        let settings = PoseRedefinition::from_settings(&a.settings_toml().unwrap()).unwrap();
         assert!(settings.settings().iterate);
         assert_eq!(settings.settings().max_correction_mm, 3.0);
     }

@@ -4,10 +4,12 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use anyhow::Context;
+use robcal_sdk::model::ControllerFrame as ModelControllerFrame;
 
 use crate::components::ComponentSource;
 use crate::identification::{
     Calibration, CalibrationOptions, by_region, calibrate, observations, refit_parameters,
+    registered_controller_frame,
 };
 use crate::io::{MeasurementSet, load_robot, write_text};
 use crate::report::{CalibrationSummary, sha256_hex};
@@ -92,11 +94,14 @@ pub fn run(args: &IdentifyArgs, components: &dyn ComponentSource) -> anyhow::Res
         println!("not separately identifiable: {}", group.join(", "));
     }
     if let Some(out) = &args.output {
-        // Keep the original identify flags so the file can be recalibrated as a whole later.
-        write_text(
-            out,
-            &model.with_fitted_delta(&fitted, &result.delta)?.to_toml(),
-        )?;
+        // Keep the original identify flags so the file can be recalibrated as a whole later;
+        // the controller frame registered here goes with it, for `robcal compensate`.
+        let frame = registered_controller_frame(&fit_model, &result.reference_delta);
+        let calibrated = model
+            .with_fitted_delta(&fitted, &result.delta)?
+            .with_controller_frame(Some(ModelControllerFrame::from_isometry(&frame)))
+            .with_position_only(obs.iter().all(|o| o.orientation.is_none()));
+        write_text(out, &calibrated.to_toml())?;
     }
     if let Some(path) = &args.report {
         let report = IdentifyReport {

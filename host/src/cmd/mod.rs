@@ -110,7 +110,7 @@ fn dispatch(command: &Command) -> anyhow::Result<std::process::ExitCode> {
             let registry = PluginRegistry::discover(&w.plugin_dirs)?;
             let mut compensator = registry.create_compensator(
                 &w.args.compensator,
-                &w.args.args.settings_toml(),
+                &w.args.args.settings_toml()?,
                 "command line",
             )?;
             compensate::run(&w.args.args, compensator.as_mut())

@@ -19,5 +19,5 @@ pub use controller_model::{ControllerModel, ControllerParameter, identify_contro
 pub use observation::{Observation, by_region, observations};
 pub use problem::IdentificationProblem;
 pub use refit::refit_parameters;
-pub use registration::{base_of, seed_base};
+pub use registration::{base_of, registered_controller_frame, seed_base};
 pub use statistics::{ErrorStats, position_errors};

@@ -70,3 +70,22 @@ pub fn base_of(model: &RobotModelFile, delta: &[f64]) -> Isometry3<f64> {
     };
     base.forward(&[], &d)
 }
+
+/// The controller's base frame in the measuring frame (measuring ← controller) that a
+/// calibration of `model` registered: the rigid motion that places the model as given onto the
+/// data (its base at `reference_delta`, the nominal model with only the base registered) composed
+/// with the model's own `[controller_frame]` (identity in a nominal model, where the model's
+/// base frame is the controller's).
+///
+/// This is the transform the compensator needs: the base registered *alone*, not the calibrated
+/// base, which absorbs part of the link errors that the data cannot tell apart from it.
+pub fn registered_controller_frame(
+    model: &RobotModelFile,
+    reference_delta: &[f64],
+) -> Isometry3<f64> {
+    let given = model
+        .controller_frame()
+        .map(|f| f.isometry())
+        .unwrap_or_else(Isometry3::identity);
+    base_of(model, reference_delta) * base_of(model, &[]).inverse() * given
+}

@@ -2,15 +2,16 @@
 //! on its own calibration points (evaluated on its held-out points), then all regions together.
 
 use anyhow::Context;
+use nalgebra::Isometry3;
 use robcal_sdk::Solver;
-use robcal_sdk::model::RobotModelFile;
+use robcal_sdk::model::{ControllerFrame, RobotModelFile};
 
 use super::acquire::Acquisition;
 use super::observer::Observer;
 use crate::identification::controller_model::{controller_observation, controller_parameters};
 use crate::identification::{
     Calibration, CalibrationOptions, ControllerModel, ErrorStats, calibrate,
-    identify_controller_model, position_errors, seed_base,
+    identify_controller_model, position_errors, registered_controller_frame, seed_base,
 };
 use crate::job::Job;
 use crate::plan::{Plan, Role};
@@ -32,6 +33,9 @@ pub struct Calibrated {
     pub calibrated: RobotModelFile,
     /// The controller-model step, when the job has one.
     pub controller_model: Option<ControllerModel>,
+    /// measuring ← controller: the nominal base registered to every calibration point, the
+    /// frame the validation targets are placed in and the calibrated models carry.
+    pub controller_frame: Isometry3<f64>,
 }
 
 /// Calibrates every region and the whole cell.
@@ -64,6 +68,9 @@ pub fn calibrate_regions(
     // measured, and an offline program would place the robot once, not once per region.
     let zeros = vec![0.0; chain.error_parameters().len()];
     let reference = seed_base(chain, &all, &zeros).unwrap_or_else(|| zeros.clone());
+    let controller_frame = registered_controller_frame(model, &reference);
+    let frame = Some(ControllerFrame::from_isometry(&controller_frame));
+    let position_only = all.iter().all(|o| o.orientation.is_none());
     let mut regions = Vec::new();
     let mut region_models = Vec::new();
     for volume in &job.volumes {
@@ -91,7 +98,12 @@ pub fn calibrate_regions(
         };
         observer.region_calibrated(&region);
         regions.push(region);
-        region_models.push(model.with_delta(&result.delta));
+        region_models.push(
+            model
+                .with_delta(&result.delta)
+                .with_controller_frame(frame)
+                .with_position_only(position_only),
+        );
     }
     let overall =
         calibrate(model, &all, solver, &options).context("identification over all regions")?;
@@ -99,9 +111,13 @@ pub fn calibrate_regions(
         reference,
         regions,
         region_models,
-        calibrated: model.with_delta(&overall.delta),
+        calibrated: model
+            .with_delta(&overall.delta)
+            .with_controller_frame(frame)
+            .with_position_only(position_only),
         overall,
         controller_model,
+        controller_frame,
     })
 }
 

@@ -10,7 +10,7 @@ use robcal_sdk::{CompensationRequest, Compensator};
 use super::acquire::Cell;
 use super::calibrate::Calibrated;
 use super::observer::Observer;
-use crate::identification::{ErrorStats, base_of};
+use crate::identification::ErrorStats;
 use crate::plan::{Plan, Role};
 use crate::report::ValidationResult;
 
@@ -26,7 +26,7 @@ pub fn validate(
 ) -> anyhow::Result<Vec<ValidationResult>> {
     // The offline program's targets, placed in the measuring frame with the reference base:
     // sent as they are (nominal IK), the robot misses them by the "before" error.
-    let to_measuring = base_of(model, &calibrated.reference) * base_of(model, &[]).inverse();
+    let to_measuring = calibrated.controller_frame;
     let mut results = Vec::new();
     let mut index = 0;
     for (targets, region_model) in plan.validation.iter().zip(&calibrated.region_models) {

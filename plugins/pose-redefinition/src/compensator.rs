@@ -157,7 +157,11 @@ impl PoseRedefinition {
         let mut residual = f64::NAN;
         let mut angle = f64::NAN;
         for iteration in 1..=max_iterations {
-            let correction = PoseError::between(desired, &landed).correction();
+            let mut error = PoseError::between(desired, &landed);
+            if !settings.correct_orientation {
+                error.rotation = [0.0; 3];
+            }
+            let correction = error.correction();
             compensated = if iteration == 1 {
                 // Eq. 7 as written: the correction multiplies P_d on the right.
                 desired * correction
@@ -176,7 +180,11 @@ impl PoseRedefinition {
             joints = solve(&compensated, &joints, "compensated pose")?;
             landed = models.calibrated.forward(&joints, &[]);
             residual = (landed.translation.vector - desired.translation.vector).norm();
-            angle = landed.rotation.angle_to(&desired.rotation);
+            angle = if settings.correct_orientation {
+                landed.rotation.angle_to(&desired.rotation)
+            } else {
+                0.0
+            };
             if !settings.iterate || (residual <= settings.tolerance_mm && angle <= tolerance_rad) {
                 return Ok(CompensatedTarget {
                     pose: models.frame.to_controller(&compensated),

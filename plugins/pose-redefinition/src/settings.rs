@@ -29,6 +29,10 @@ pub struct PoseRedefinitionSettings {
     pub max_iterations: usize,
     /// Largest position correction accepted (mm); a target needing more is reported as an error.
     pub max_correction_mm: f64,
+    /// Correct orientation as well as position (`false` for a model calibrated from positions
+    /// alone, whose orientation predictions are not calibrated: the target keeps its
+    /// orientation and only its position is corrected).
+    pub correct_orientation: bool,
     /// Inverse kinematics: position tolerance of the nominal IK (mm). Kept well below
     /// `tolerance_mm` because IK error adds straight into the compensated residual.
     pub ik_tolerance_mm: f64,
@@ -46,6 +50,7 @@ impl Default for PoseRedefinitionSettings {
             tolerance_deg: 1e-5,
             max_iterations: 10,
             max_correction_mm: 5.0,
+            correct_orientation: true,
             ik_tolerance_mm: 1e-8,
             ik_tolerance_deg: 1e-8,
             ik_max_iterations: 200,

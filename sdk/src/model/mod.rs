@@ -19,12 +19,15 @@ mod raw;
 mod tests;
 mod write;
 
+use nalgebra::{Isometry3, Translation3};
 use serde::Serialize;
 
 pub use error::ModelError;
 pub use mapping::JointMapping;
 
-use crate::kinematics::{Chain, Joint, JointKind, Link, Step, StepKind};
+use crate::kinematics::{
+    Chain, Joint, JointKind, Link, Step, StepKind, fixed_xyz_from_rotation, rotation_from_fixed_xyz,
+};
 
 /// How a link's steps are written in the file.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
@@ -132,6 +135,38 @@ pub struct LinkSpec {
     pub joint: Option<JointSpec>,
 }
 
+/// The controller's base frame in the measuring frame (`[controller_frame]`): the transform
+/// measuring ← controller that a calibration registered, as written in the file.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct ControllerFrame {
+    /// Origin of the controller's base frame in the measuring frame (mm).
+    pub position: [f64; 3],
+    /// Its orientation, fixed-axis XYZ angles (deg): R = Rz(rz)·Ry(ry)·Rx(rx).
+    pub angles: [f64; 3],
+}
+
+impl ControllerFrame {
+    /// The frame of a transform measuring ← controller (mm).
+    pub fn from_isometry(measuring_from_controller: &Isometry3<f64>) -> ControllerFrame {
+        let p = measuring_from_controller.translation.vector;
+        ControllerFrame {
+            position: [p.x, p.y, p.z],
+            angles: fixed_xyz_from_rotation(&measuring_from_controller.rotation)
+                .map(f64::to_degrees),
+        }
+    }
+
+    /// The transform measuring ← controller (mm).
+    pub fn isometry(&self) -> Isometry3<f64> {
+        let [x, y, z] = self.position;
+        let [rx, ry, rz] = self.angles.map(f64::to_radians);
+        Isometry3::from_parts(
+            Translation3::new(x, y, z),
+            rotation_from_fixed_xyz(rx, ry, rz),
+        )
+    }
+}
+
 /// A parsed robot model file (see the module documentation for the schema).
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct RobotModelFile {
@@ -142,6 +177,10 @@ pub struct RobotModelFile {
     /// Parameters the controller-model identification fits by default (`controller_model`).
     #[serde(default)]
     controller_model: Vec<String>,
+    /// The controller's base frame in the measuring frame, in a calibrated model.
+    controller_frame: Option<ControllerFrame>,
+    /// Whether the model was calibrated from TCP positions alone (`position_only = true`).
+    position_only: bool,
     #[serde(skip)]
     chain: Chain,
 }
@@ -221,6 +260,8 @@ impl RobotModelFile {
             links,
             mapping,
             controller_model: Vec::new(),
+            controller_frame: None,
+            position_only: false,
             chain,
         }
     }
@@ -229,6 +270,8 @@ impl RobotModelFile {
     fn with_links(&self, links: Vec<LinkSpec>) -> RobotModelFile {
         RobotModelFile {
             controller_model: self.controller_model.clone(),
+            controller_frame: self.controller_frame,
+            position_only: self.position_only,
             ..RobotModelFile::from_parts(
                 self.name.clone(),
                 self.description.clone(),
@@ -243,6 +286,35 @@ impl RobotModelFile {
     /// TOML's `controller_model` list; Table 2 for the IRB2000). `None` when the file has none.
     pub fn controller_model(&self) -> Option<&[String]> {
         (!self.controller_model.is_empty()).then_some(self.controller_model.as_slice())
+    }
+
+    /// The controller's base frame in the measuring frame (`[controller_frame]`), which a
+    /// calibration writes into the calibrated model; `None` in a nominal model.
+    pub fn controller_frame(&self) -> Option<&ControllerFrame> {
+        self.controller_frame.as_ref()
+    }
+
+    /// The same model with its `[controller_frame]` set (`None`: removed).
+    pub fn with_controller_frame(&self, frame: Option<ControllerFrame>) -> RobotModelFile {
+        RobotModelFile {
+            controller_frame: frame,
+            ..self.clone()
+        }
+    }
+
+    /// Whether the model was calibrated from TCP positions alone (`position_only = true`): its
+    /// orientation predictions are not calibrated (at one fixed TCP orientation they may be off
+    /// by degrees while positions are right to the noise), so compensation corrects position only.
+    pub fn position_only(&self) -> bool {
+        self.position_only
+    }
+
+    /// The same model marked as calibrated from positions alone, or not.
+    pub fn with_position_only(&self, position_only: bool) -> RobotModelFile {
+        RobotModelFile {
+            position_only,
+            ..self.clone()
+        }
     }
 
     /// The model's name.

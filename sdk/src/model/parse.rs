@@ -7,10 +7,10 @@ use nalgebra::DMatrix;
 use toml::Spanned;
 
 use super::error::Source;
-use super::raw::{RawJoint, RawLink, RawMapping, RawModel};
+use super::raw::{RawControllerFrame, RawJoint, RawLink, RawMapping, RawModel};
 use super::{
-    Convention, JointMapping, JointSpec, LinkSpec, ModelError, RobotModelFile, StepSpec,
-    joint_to_internal,
+    ControllerFrame, Convention, JointMapping, JointSpec, LinkSpec, ModelError, RobotModelFile,
+    StepSpec, joint_to_internal,
 };
 use crate::kinematics::{JointKind, StepKind};
 
@@ -78,10 +78,40 @@ pub(super) fn parse(text: &str, name: &str) -> Result<RobotModelFile, ModelError
         }
         controller_model.push(name.get_ref().clone());
     }
+    let controller_frame = match &raw.controller_frame {
+        Some(f) => Some(parse_controller_frame(&src, f.get_ref())?),
+        None => None,
+    };
     let mut model =
         RobotModelFile::from_parts(raw.name.into_inner(), raw.description, links, mapping);
     model.controller_model = controller_model;
+    model.controller_frame = controller_frame;
+    model.position_only = raw.position_only;
     Ok(model)
+}
+
+/// `[controller_frame]`: `position` (mm) and `angles` (deg, fixed-axis XYZ), three finite
+/// numbers each.
+fn parse_controller_frame(
+    src: &Source<'_>,
+    raw: &RawControllerFrame,
+) -> Result<ControllerFrame, ModelError> {
+    let triple = |v: &Spanned<Vec<f64>>, key: &str, unit: &str| -> Result<[f64; 3], ModelError> {
+        match v.get_ref().as_slice() {
+            &[a, b, c] if [a, b, c].iter().all(|x| x.is_finite()) => Ok([a, b, c]),
+            values => Err(src.error(
+                v.span(),
+                format!(
+                    "controller_frame `{key}` must be three finite numbers [x, y, z] in {unit}, \
+                     found {values:?}"
+                ),
+            )),
+        }
+    };
+    Ok(ControllerFrame {
+        position: triple(&raw.position, "position", "mm")?,
+        angles: triple(&raw.angles, "angles", "deg")?,
+    })
 }
 
 fn parse_convention(src: &Source<'_>, s: &Spanned<String>) -> Result<Convention, ModelError> {

@@ -17,6 +17,18 @@ pub(crate) struct RawModel {
     pub mapping: Option<Spanned<RawMapping>>,
     #[serde(default)]
     pub controller_model: Option<Vec<Spanned<String>>>,
+    #[serde(default)]
+    pub controller_frame: Option<Spanned<RawControllerFrame>>,
+    #[serde(default)]
+    pub position_only: bool,
+}
+
+/// The `[controller_frame]` table: the controller's base frame in the measuring frame.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(crate) struct RawControllerFrame {
+    pub position: Spanned<Vec<f64>>,
+    pub angles: Spanned<Vec<f64>>,
 }
 
 /// One `[[links]]` table; which keys are allowed depends on `convention`.

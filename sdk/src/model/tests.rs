@@ -317,3 +317,51 @@ fn toml_only_robots_jacobians_match_central_differences() {
 fn irb2000_file_jacobians_match_central_differences() {
     crate::kinematics::tests::check_jacobians(irb2000().chain(), 33);
 }
+
+#[test]
+fn controller_frame_round_trips_and_is_absent_from_nominal_models() {
+    assert!(irb2000().controller_frame().is_none());
+    let text = format!(
+        "{IRB2000}\n[controller_frame]\nposition = [2000.0, 300.5, -400.0]\nangles = [0.1, -0.2, 45.0]\n"
+    );
+    let m = RobotModelFile::from_toml(&text, "cal.toml").unwrap();
+    let f = *m.controller_frame().unwrap();
+    assert_eq!(f.position, [2000.0, 300.5, -400.0]);
+    assert_eq!(f.angles, [0.1, -0.2, 45.0]);
+    let back = RobotModelFile::from_toml(&m.to_toml(), "back.toml").unwrap();
+    assert_eq!(back, m);
+    assert!(!m.position_only());
+    let marked = m.with_position_only(true);
+    let back = RobotModelFile::from_toml(&marked.to_toml(), "back.toml").unwrap();
+    assert!(back.position_only());
+    assert_eq!(back, marked);
+    // Carried through a calibration's δ.
+    let zeros = vec![0.0; m.chain().error_parameter_count()];
+    assert_eq!(m.with_delta(&zeros).controller_frame(), Some(&f));
+    // The isometry and back.
+    let iso = f.isometry();
+    assert!((iso.translation.vector - Vector3::new(2000.0, 300.5, -400.0)).norm() < 1e-12);
+    let again = ControllerFrame::from_isometry(&iso);
+    for (a, b) in again.angles.iter().zip(f.angles) {
+        assert!((a - b).abs() < 1e-9, "{a} vs {b}");
+    }
+}
+
+#[test]
+fn controller_frame_of_the_wrong_size_is_positioned() {
+    let text =
+        format!("{IRB2000}\n[controller_frame]\nposition = [1.0, 2.0]\nangles = [0, 0, 0]\n");
+    let err = RobotModelFile::from_toml(&text, "cal.toml")
+        .unwrap_err()
+        .to_string();
+    assert!(err.starts_with("cal.toml:"), "{err}");
+    assert!(
+        err.contains("controller_frame `position` must be three finite numbers"),
+        "{err}"
+    );
+    let text = format!("{IRB2000}\n[controller_frame]\nposition = [1.0, 2.0, 3.0]\n");
+    let err = RobotModelFile::from_toml(&text, "cal.toml")
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("angles"), "{err}");
+}

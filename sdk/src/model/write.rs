@@ -40,6 +40,13 @@ pub(super) fn to_toml(model: &RobotModelFile) -> String {
         let names: Vec<String> = model.controller_model.iter().map(|n| quote(n)).collect();
         let _ = writeln!(w, "controller_model = [{}]", names.join(", "));
     }
+    if model.position_only {
+        let _ = writeln!(
+            w,
+            "# Calibrated from TCP positions alone: orientations are not calibrated."
+        );
+        let _ = writeln!(w, "position_only = true");
+    }
     for link in &model.links {
         let _ = writeln!(w, "\n[[links]]");
         let _ = writeln!(w, "name = {}", quote(&link.name));
@@ -92,6 +99,16 @@ pub(super) fn to_toml(model: &RobotModelFile) -> String {
                 pair(j.limits)
             );
         }
+    }
+    if let Some(f) = &model.controller_frame {
+        let triple = |v: [f64; 3]| format!("[{}, {}, {}]", num(v[0]), num(v[1]), num(v[2]));
+        let _ = writeln!(
+            w,
+            "\n# The controller's base frame in the measuring frame, registered by the calibration."
+        );
+        let _ = writeln!(w, "[controller_frame]");
+        let _ = writeln!(w, "position = {}", triple(f.position));
+        let _ = writeln!(w, "angles = {}", triple(f.angles));
     }
     let m = &model.mapping;
     if !m.is_identity() {

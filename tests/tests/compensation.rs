@@ -1,0 +1,352 @@
+//! `robcal identify` → `robcal compensate` with the real binary and plugins: the calibrated
+//! model carries the controller frame its calibration registered, so the standalone
+//! compensation gives the corrections the job's validation gives, and the compensated joints
+//! put the true (synthetic) robot on the targets.
+
+use std::path::Path;
+use std::process::{Command, Output};
+
+use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
+use robcal_sdk::kinematics::{Chain, fixed_xyz_from_rotation, rotation_from_fixed_xyz};
+use robcal_sdk::model::RobotModelFile;
+use robcal_virtual_cell::robot::ErrorSigma;
+use robcal_virtual_cell::synthetic::{
+    CubeLayout, Scenario, cube_points, joints_for_points, to_csv,
+};
+
+fn robcal(args: &[&str]) -> Output {
+    Command::new(robcal_tests::robcal_bin())
+        .args(args)
+        .current_dir(robcal_tests::workspace_root())
+        .output()
+        .expect("robcal runs")
+}
+
+fn nominal_path() -> String {
+    robcal_tests::workspace_root()
+        .join("configs/robots/irb2000.toml")
+        .display()
+        .to_string()
+}
+
+/// The robot stands 2 m from the measuring device, turned 45° and slightly tilted.
+fn far_base() -> Isometry3<f64> {
+    Isometry3::from_parts(
+        Translation3::new(2000.0, 300.0, -400.0),
+        rotation_from_fixed_xyz(
+            0.2f64.to_radians(),
+            -0.1f64.to_radians(),
+            45f64.to_radians(),
+        ),
+    )
+}
+
+fn tool_down() -> UnitQuaternion<f64> {
+    rotation_from_fixed_xyz(0.0, 90f64.to_radians(), 0.0)
+}
+
+const CENTER: Point3<f64> = Point3::new(1100.0, 0.0, 900.0);
+
+fn pose_row(pose: &Isometry3<f64>) -> String {
+    let p = pose.translation.vector;
+    let r = fixed_xyz_from_rotation(&pose.rotation).map(f64::to_degrees);
+    format!("{},{},{},{},{},{}\n", p.x, p.y, p.z, r[0], r[1], r[2])
+}
+
+/// 200 target positions spread over the calibration cube (robot frame), a fixed LCG.
+fn target_points() -> Vec<Point3<f64>> {
+    let mut s: u64 = 7;
+    let mut next = move || {
+        s = s
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        ((s >> 11) as f64 / (1u64 << 53) as f64) - 0.5
+    };
+    (0..200)
+        .map(|_| CENTER + Vector3::new(next(), next(), next()) * 500.0)
+        .collect()
+}
+
+struct Synthetic {
+    truth: Chain,
+    base: Isometry3<f64>,
+}
+
+/// Calibrates the IRB2000 on 27 points of one TCP orientation of a robot with ≈ 1 mm errors,
+/// by `robcal identify`; returns the truth and the written calibrated model's path.
+fn identify(dir: &Path) -> (Synthetic, String) {
+    let nominal = robcal::io::load_robot(Path::new(&nominal_path())).unwrap();
+    let chain = nominal.chain().clone();
+    let sigma = ErrorSigma {
+        length: 0.5,
+        angle: 0.05f64.to_radians(),
+    };
+    let scenario = Scenario::with_random_errors(chain.clone(), sigma, 5, far_base());
+    let truth = chain.with_delta(&scenario.delta);
+    let opts = robcal_sdk::kinematics::ik::IkOptions::default();
+    let seed = [0.0, 0.0, 0.0, 0.0, 0.5, 0.0];
+    let grid = cube_points(&CENTER, 600.0, CubeLayout::Grid27);
+    let q = joints_for_points(&truth, &grid, &tool_down(), &seed, &opts).unwrap();
+    let rows = scenario.generate(&q).unwrap();
+    let data = dir.join("measurements.csv");
+    std::fs::write(&data, to_csv(&rows, &chain.joint_kinds()).unwrap()).unwrap();
+    let cal = dir.join("cal.toml");
+    let o = robcal(&[
+        "identify",
+        "--robot",
+        &nominal_path(),
+        "--data",
+        data.to_str().unwrap(),
+        "--output",
+        cal.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let text = std::fs::read_to_string(&cal).unwrap();
+    assert!(text.contains("[controller_frame]"), "{text}");
+    (
+        Synthetic {
+            truth,
+            base: far_base(),
+        },
+        cal.display().to_string(),
+    )
+}
+
+/// Runs `robcal compensate --iterate` and returns every row's controller joints (rad).
+fn compensate(dir: &Path, cal: &str, targets: &str, frame: &str) -> Vec<Vec<f64>> {
+    let input = dir.join(format!("targets-{frame}.csv"));
+    std::fs::write(&input, targets).unwrap();
+    let output = dir.join(format!("compensated-{frame}.csv"));
+    let o = robcal(&[
+        "compensate",
+        "--nominal",
+        &nominal_path(),
+        "--calibrated",
+        cal,
+        "--targets",
+        input.to_str().unwrap(),
+        "--frame",
+        frame,
+        "--output",
+        output.to_str().unwrap(),
+        "--iterate",
+    ]);
+    assert!(
+        o.status.success(),
+        "compensate --frame {frame}: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let text = std::fs::read_to_string(&output).unwrap();
+    text.lines()
+        .skip(1)
+        .map(|line| {
+            let fields: Vec<&str> = line.split(',').collect();
+            assert_eq!(fields.last(), Some(&"ok"), "{line}");
+            fields[6..12]
+                .iter()
+                .map(|v| v.parse::<f64>().unwrap().to_radians())
+                .collect()
+        })
+        .collect()
+}
+
+/// Mean distance (mm) from where the true robot lands at `joints` to the desired positions
+/// (measuring frame).
+fn mean_landing_error(s: &Synthetic, joints: &[Vec<f64>], desired: &[Isometry3<f64>]) -> f64 {
+    assert_eq!(joints.len(), desired.len());
+    let total: f64 = joints
+        .iter()
+        .zip(desired)
+        .map(|(q, d)| {
+            let landed = s.base * s.truth.forward(q, &[]);
+            (landed.translation.vector - d.translation.vector).norm()
+        })
+        .sum();
+    total / joints.len() as f64
+}
+
+#[test]
+fn identify_then_compensate_lands_the_true_robot_on_every_target() {
+    let dir = tempfile::tempdir().unwrap();
+    let (synthetic, cal) = identify(dir.path());
+    let in_robot: Vec<Isometry3<f64>> = target_points()
+        .iter()
+        .map(|p| Isometry3::from_parts(Translation3::from(p.coords), tool_down()))
+        .collect();
+    let measuring: Vec<Isometry3<f64>> = in_robot.iter().map(|t| synthetic.base * t).collect();
+
+    // Sent as they are, the targets are missed by the robot's error.
+    let nominal = RobotModelFile::from_toml(
+        &std::fs::read_to_string(nominal_path()).unwrap(),
+        "irb2000.toml",
+    )
+    .unwrap();
+    let opts = robcal_sdk::kinematics::ik::IkOptions::default();
+    let seed = [0.0, 0.0, 0.0, 0.0, 0.5, 0.0];
+    let uncompensated: Vec<Vec<f64>> = in_robot
+        .iter()
+        .map(|t| {
+            robcal_sdk::kinematics::ik::inverse_kinematics(nominal.chain(), t, &seed, &[], &opts)
+                .unwrap()
+        })
+        .collect();
+    let before = mean_landing_error(&synthetic, &uncompensated, &measuring);
+
+    let text: String = std::iter::once("x,y,z,rx,ry,rz\n".to_string())
+        .chain(measuring.iter().map(pose_row))
+        .collect();
+    let joints = compensate(dir.path(), &cal, &text, "measuring");
+    assert_eq!(joints.len(), 200);
+    let after = mean_landing_error(&synthetic, &joints, &measuring);
+    println!("measuring frame: before {before:.3} mm, after {after:.4} mm");
+    assert!(before > 0.5, "the robot is off by {before:.3} mm only");
+    assert!(after <= 0.15, "mean landing error {after:.4} mm");
+
+    // The same targets in the controller's frame, as an offline program holds them: the
+    // controller frame is the one the calibration registered (the nominal base fitted alone),
+    // which differs from the true base by the link errors the data cannot tell apart from it.
+    let calibrated =
+        RobotModelFile::from_toml(&std::fs::read_to_string(&cal).unwrap(), "cal.toml").unwrap();
+    assert!(calibrated.position_only());
+    let frame = calibrated.controller_frame().unwrap().isometry();
+    let in_controller: Vec<Isometry3<f64>> =
+        measuring.iter().map(|t| frame.inverse() * t).collect();
+    let text: String = std::iter::once("x,y,z,rx,ry,rz\n".to_string())
+        .chain(in_controller.iter().map(pose_row))
+        .collect();
+    let joints = compensate(dir.path(), &cal, &text, "controller");
+    let after_controller = mean_landing_error(&synthetic, &joints, &measuring);
+    println!("controller frame: after {after_controller:.4} mm");
+    assert!(
+        after_controller <= 0.15,
+        "mean landing error {after_controller:.4} mm"
+    );
+}
+
+#[test]
+fn a_model_without_controller_frame_is_refused_by_name() {
+    let dir = tempfile::tempdir().unwrap();
+    let targets = dir.path().join("t.csv");
+    std::fs::write(&targets, "x,y,z,rx,ry,rz\n1100,0,900,0,90,0\n").unwrap();
+    let o = robcal(&[
+        "compensate",
+        "--nominal",
+        &nominal_path(),
+        "--calibrated",
+        &nominal_path(),
+        "--targets",
+        targets.to_str().unwrap(),
+        "--output",
+        dir.path().join("out.csv").to_str().unwrap(),
+    ]);
+    assert!(!o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("irb2000.toml: the calibrated model has no [controller_frame]"),
+        "{err}"
+    );
+}
+
+/// The default job's `calibrated.toml` carries the frame its validation used: compensating the
+/// job's own held-out points (the poses the nominal model gives for their joints, placed in the
+/// measuring frame) asks for corrections that undo the error the robot was measured with there.
+#[test]
+fn the_default_jobs_calibrated_model_compensates_its_held_out_points() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("job");
+    let job = robcal_tests::workspace_root().join("configs/jobs/irb2000-virtual.toml");
+    let o = robcal(&[
+        "run",
+        job.to_str().unwrap(),
+        "--quiet",
+        "--output",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let cal_path = out.join("calibrated.toml");
+    let calibrated =
+        RobotModelFile::from_toml(&std::fs::read_to_string(&cal_path).unwrap(), "cal").unwrap();
+    let frame = calibrated
+        .controller_frame()
+        .expect("the job writes the controller frame")
+        .isometry();
+    let nominal = robcal::io::load_robot(Path::new(&nominal_path())).unwrap();
+    let held = robcal::io::MeasurementSet::read(&out.join("held-out.csv"), 6).unwrap();
+    assert!(held.points.len() >= 20);
+    let desired: Vec<Isometry3<f64>> = held
+        .points
+        .iter()
+        .map(|p| {
+            // The file holds the controller's joints in deg; the IRB2000's mapping is identity.
+            let q: Vec<f64> = p.joints.iter().map(|v| v.to_radians()).collect();
+            frame * nominal.chain().forward(&q, &[])
+        })
+        .collect();
+    // One run per point, the nominal IK starting from the point's own joints: the held-out
+    // points are spread over five regions, too far apart for one IK to walk between them.
+    let input = dir.path().join("target.csv");
+    let output = dir.path().join("compensated.csv");
+    let rows: Vec<Vec<String>> = desired
+        .iter()
+        .zip(&held.points)
+        .map(|(d, point)| {
+            std::fs::write(&input, format!("x,y,z,rx,ry,rz\n{}", pose_row(d))).unwrap();
+            let seed: Vec<String> = point.joints.iter().map(f64::to_string).collect();
+            let o = robcal(&[
+                "compensate",
+                "--nominal",
+                &nominal_path(),
+                "--calibrated",
+                cal_path.to_str().unwrap(),
+                "--targets",
+                input.to_str().unwrap(),
+                "--output",
+                output.to_str().unwrap(),
+                "--iterate",
+                // This robot's error reaches 5 mm at some held-out points (the default limit).
+                "--max-correction",
+                "20",
+                "--seed",
+                &seed.join(","),
+            ]);
+            assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+            let text = std::fs::read_to_string(&output).unwrap();
+            text.lines()
+                .nth(1)
+                .unwrap()
+                .split(',')
+                .map(String::from)
+                .collect()
+        })
+        .collect();
+    let mut mismatch = Vec::new();
+    let mut errors = Vec::new();
+    for ((row, point), d) in rows.iter().zip(&held.points).zip(&desired) {
+        assert_eq!(row.last().map(String::as_str), Some("ok"), "{row:?}");
+        let p: Vec<f64> = row[..3].iter().map(|v| v.parse().unwrap()).collect();
+        let sent = frame * Point3::new(p[0], p[1], p[2]);
+        let correction = sent - Point3::from(d.translation.vector);
+        let error = point.position - Point3::from(d.translation.vector);
+        errors.push(error.norm());
+        mismatch.push((correction + error).norm());
+    }
+    let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
+    println!(
+        "{} held-out points: robot error {:.3} mm, correction mismatch mean {:.4} mm, max {:.4}",
+        rows.len(),
+        mean(&errors),
+        mean(&mismatch),
+        mismatch.iter().cloned().fold(0.0, f64::max)
+    );
+    assert!(
+        mean(&errors) > 1.0,
+        "the robot is off by {:.3} mm",
+        mean(&errors)
+    );
+    // The measured error carries the device's noise (0.087 mm RMS), most of this mismatch.
+    assert!(
+        mean(&mismatch) <= 0.1,
+        "mean mismatch {:.4} mm",
+        mean(&mismatch)
+    );
+}
