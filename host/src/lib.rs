@@ -19,3 +19,4 @@ pub mod serial_trace;
 pub mod simulator;
 #[cfg(test)]
 pub(crate) mod test_support;
+pub mod urdf;

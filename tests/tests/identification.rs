@@ -20,7 +20,7 @@ fn irb2000() -> RobotModelFile {
 
 fn solver(name: &str, settings: &str) -> Box<dyn Solver> {
     robcal_tests::registry()
-        .create_solver(name, settings, "test")
+        .create::<dyn robcal_sdk::Solver>(name, settings, "test")
         .unwrap()
 }
 

@@ -43,7 +43,7 @@ pub fn run(
     let set = MeasurementSet::read(&args.data, model.chain().joint_count())?;
     let obs = controller_observations(&model, &set, &args.data.display().to_string())?;
     let params = controller_parameters(&model, args.params.as_deref(), "--params")?;
-    let mut solver = components.solver(&args.solver, "", "--solver")?;
+    let mut solver = components.create::<dyn robcal_sdk::Solver>(&args.solver, "", "--solver")?;
     let result = identify_controller_model(&model, &obs, &params, solver.as_mut())?;
     println!(
         "controller model of `{}` from {} poses (base held at its nominal value)",

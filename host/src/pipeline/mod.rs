@@ -21,8 +21,6 @@ pub use acquire::check_limits;
 pub use observer::{Observer, Silent, Stage};
 pub use resolve::load_model;
 
-use robcal_sdk::Compensator;
-
 use crate::components::ComponentSource;
 use crate::job::Job;
 use crate::report::{CalibrationSummary, JobInfo, Report};
@@ -64,54 +62,39 @@ pub fn run_job_observed(
     observer: &mut dyn Observer,
 ) -> anyhow::Result<RunOutcome> {
     observer.stage_started(Stage::Resolve, 0);
-    let resolved = resolve::resolve(job, components, options)?;
+    let mut r = resolve::resolve(job, components, options)?;
     observer.stage_finished(Stage::Resolve);
-    let resolve::Resolved {
-        model,
-        plan,
-        output,
-        journal,
-        simulators,
-        controller,
-        device,
-        mut solver,
-        compensators,
-    } = resolved;
-    let mut cell = acquire::Cell {
-        controller,
-        device,
-        model: &model,
-        journal,
-    };
+    let (model, plan) = (&r.model, &r.plan);
 
     observer.stage_started(Stage::Acquire, plan.points.len());
-    let acquisition = acquire::acquire(&mut cell, &plan, observer)?;
-    outputs::write_measurement_files(&output, &plan, &acquisition)?;
+    let acquisition = acquire::acquire(&mut r.cell, plan, observer)?;
+    outputs::write_measurement_files(&r.output, plan, &acquisition)?;
     observer.stage_finished(Stage::Acquire);
 
     observer.stage_started(Stage::Calibrate, 0);
     let calibrated =
-        calibrate::calibrate_regions(job, &model, &plan, &acquisition, solver.as_mut(), observer)?;
+        calibrate::calibrate_regions(job, model, plan, &acquisition, r.solver.as_mut(), observer)?;
     observer.stage_finished(Stage::Calibrate);
 
-    let validation = match compensators {
-        Some((mut linear, mut iterated)) => {
+    let validation = match &mut r.compensators {
+        Some(compensators) => {
             let targets = plan
                 .validation
                 .iter()
                 .map(|v| v.targets.len())
                 .sum::<usize>();
-            let sends = if iterated.is_some() { 3 } else { 2 };
+            let sends = if compensators.iterated.is_some() {
+                3
+            } else {
+                2
+            };
             observer.stage_started(Stage::Validate, sends * targets);
             let results = validate::validate(
-                &mut cell,
-                &model,
-                &plan,
+                &mut r.cell,
+                model,
+                plan,
                 &calibrated,
-                linear.as_mut(),
-                iterated
-                    .as_mut()
-                    .map(|c| c.as_mut() as &mut dyn Compensator),
+                compensators,
                 observer,
             )?;
             observer.stage_finished(Stage::Validate);
@@ -119,18 +102,18 @@ pub fn run_job_observed(
         }
         None => Vec::new(),
     };
-    drop(cell);
-    drop(simulators);
-
     observer.stage_started(Stage::Write, 0);
     let report = Report {
-        job: JobInfo::new(job, &model, components)?,
+        job: JobInfo::new(job, model, components)?,
         regions: calibrated.regions.clone(),
         calibration: CalibrationSummary::from(&calibrated.overall),
         validation,
         controller_model: outputs::controller_model_result(&calibrated),
     };
-    outputs::write_outputs(&output, job, &calibrated, &report)?;
+    outputs::write_outputs(&r.output, job, &calibrated, &report)?;
     observer.stage_finished(Stage::Write);
-    Ok(RunOutcome { report, output })
+    Ok(RunOutcome {
+        report,
+        output: r.output,
+    })
 }

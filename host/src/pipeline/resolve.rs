@@ -5,10 +5,12 @@ use std::path::PathBuf;
 
 use anyhow::Context;
 use robcal_sdk::model::RobotModelFile;
-use robcal_sdk::{Compensator, MeasurementDevice, RobotController, Solver};
+use robcal_sdk::{Compensator, MeasurementDevice, RobotController, RobotModel, Solver};
 use sha2::{Digest, Sha256};
 
 use super::RunOptions;
+use super::acquire::Cell;
+use super::validate::Compensators;
 use crate::components::ComponentSource;
 use crate::io::journal::{Journal, JournalHeader};
 use crate::job::Job;
@@ -24,26 +26,22 @@ pub struct Resolved {
     pub plan: Plan,
     /// The output folder (created).
     pub output: PathBuf,
-    /// The journal, new or resumed.
-    pub journal: Journal,
     /// The running simulators; they stop when this is dropped.
     pub simulators: Simulators,
-    /// The controller link.
-    pub controller: Box<dyn RobotController>,
-    /// The measuring device.
-    pub device: Box<dyn MeasurementDevice>,
+    /// Controller, device and journal.
+    pub cell: Cell,
     /// The solver.
     pub solver: Box<dyn Solver>,
-    /// The linearised and (when the job iterates) the iterated compensator, when the job
-    /// validates.
-    pub compensators: Option<(Box<dyn Compensator>, Option<Box<dyn Compensator>>)>,
+    /// The compensators, when the job validates.
+    pub compensators: Option<Compensators>,
 }
 
 /// Builds the model from the job's robot-model component.
 pub fn load_model(job: &Job, components: &dyn ComponentSource) -> anyhow::Result<RobotModelFile> {
     let ctx = job.path.display().to_string();
     let what = format!("robot model `{}`", job.robot.plugin);
-    let component = components.robot_model(&job.robot.plugin, &job.robot.settings_text(), &ctx)?;
+    let component =
+        components.create::<dyn RobotModel>(&job.robot.plugin, &job.robot.settings_text(), &ctx)?;
     let text = component.description().context(what.clone())?;
     Ok(RobotModelFile::from_toml(&text, &what)?)
 }
@@ -84,21 +82,22 @@ pub fn resolve(
     };
     let controller_settings = with_trace(controller_settings, controller_trace.as_deref());
     let device_settings = with_trace(device_settings, device_trace.as_deref());
-    let controller = components.controller(
+    let controller = components.create::<dyn RobotController>(
         &job.controller.plugin,
         &toml::to_string(&controller_settings)?,
         &ctx,
     )?;
-    let device = components.device(
+    let device = components.create::<dyn MeasurementDevice>(
         &job.device.plugin,
         &toml::to_string(&device_settings)?,
         &ctx,
     )?;
-    let solver = components.solver(&job.solver.plugin, &job.solver.settings_text(), &ctx)?;
+    let solver =
+        components.create::<dyn Solver>(&job.solver.plugin, &job.solver.settings_text(), &ctx)?;
     let compensators = match (&job.validation, &job.compensator) {
         (Some(section), Some(comp)) => {
             let create = |iterate: bool| {
-                components.compensator(
+                components.create::<dyn Compensator>(
                     &comp.plugin,
                     &with_key(&comp.settings, "iterate", iterate),
                     &ctx,
@@ -109,18 +108,24 @@ pub fn resolve(
             } else {
                 None
             };
-            Some((create(false)?, iterated))
+            Some(Compensators {
+                linear: create(false)?,
+                iterated,
+            })
         }
         _ => None,
     };
     Ok(Resolved {
+        cell: Cell {
+            controller,
+            device,
+            model: model.clone(),
+            journal,
+        },
         model,
         plan,
         output,
-        journal,
         simulators,
-        controller,
-        device,
         solver,
         compensators,
     })

@@ -14,14 +14,21 @@ use crate::identification::ErrorStats;
 use crate::plan::{Plan, Role};
 use crate::report::ValidationResult;
 
-/// Validates every region with its own calibrated model; `iterated` is run when given.
+/// The compensators validation sends targets through.
+pub struct Compensators {
+    /// The linearised pose redefinition.
+    pub linear: Box<dyn Compensator>,
+    /// The iterated one, when the job asks for it.
+    pub iterated: Option<Box<dyn Compensator>>,
+}
+
+/// Validates every region with its own calibrated model.
 pub fn validate(
-    cell: &mut Cell<'_>,
+    cell: &mut Cell,
     model: &RobotModelFile,
     plan: &Plan,
     calibrated: &Calibrated,
-    linear: &mut dyn Compensator,
-    mut iterated: Option<&mut dyn Compensator>,
+    compensators: &mut Compensators,
     observer: &mut dyn Observer,
 ) -> anyhow::Result<Vec<ValidationResult>> {
     // The offline program's targets, placed in the measuring frame with the reference base:
@@ -63,11 +70,12 @@ pub fn validate(
             Role::ValidationNominal,
             &nominal_ik(model, &targets.targets, &seed)?,
         )?;
-        let (joints, compensated_predicted) = compensated_joints(linear, &request, region)?;
+        let (joints, compensated_predicted) =
+            compensated_joints(compensators.linear.as_mut(), &request, region)?;
         let compensated = measure(Role::ValidationCompensated, &joints)?;
-        let (iterated_stats, iterated_predicted) = match iterated.as_deref_mut() {
+        let (iterated_stats, iterated_predicted) = match compensators.iterated.as_mut() {
             Some(c) => {
-                let (joints, predicted) = compensated_joints(c, &request, region)?;
+                let (joints, predicted) = compensated_joints(c.as_mut(), &request, region)?;
                 let measured = measure(Role::ValidationIterated, &joints)?;
                 (
                     Some(ErrorStats::of(&measured)),

@@ -315,13 +315,16 @@ fn the_plugin_exports_the_device() {
     let cell = cell(exact());
     let plugin = robcal_sdk::testing::InProcess::<RobcalPlugin>::new().unwrap();
     let mut device = plugin
-        .device("leica-emscon", &client(cell.server.endpoint(), ""))
+        .create::<dyn robcal_sdk::MeasurementDevice>(
+            "leica-emscon",
+            &client(cell.server.endpoint(), ""),
+        )
         .unwrap();
     cell.pose.store(1, Ordering::SeqCst);
     let m = device.measure().unwrap();
     assert!((m.position - Point3::from(in_tracker(1).translation.vector)).norm() < 1e-9);
     let e = plugin
-        .device("leica-emscon", "port = 700")
+        .create::<dyn robcal_sdk::MeasurementDevice>("leica-emscon", "port = 700")
         .err()
         .unwrap()
         .to_string();
