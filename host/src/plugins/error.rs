@@ -67,9 +67,17 @@ pub enum PluginError {
     },
     /// No loaded library offers the component.
     #[error(
-        "no {kind} named `{name}` in the loaded plugins (available {kind}s: {available}){}",
+        "no {kind} named `{name}` in the loaded plugins (available {kind}s: {available}){}{}",
         if *failed == 0 { String::new() } else {
             format!("; {failed} plugin file(s) failed to load, `robcal plugins` shows why")
+        },
+        match searched {
+            Some(dirs) => format!(
+                "; no plugin library was found in {dirs}: install the plugins there, name their \
+                 folder in {} or pass --plugin-dir",
+                super::PLUGIN_PATH_ENV
+            ),
+            None => String::new(),
         }
     )]
     UnknownComponent {
@@ -81,6 +89,9 @@ pub enum PluginError {
         available: String,
         /// How many plugin files failed to load (one of them may have offered it).
         failed: usize,
+        /// When no plugin library was found at all: the directories searched, with their
+        /// origins.
+        searched: Option<String>,
     },
     /// More than one library offers the component.
     #[error(

@@ -8,7 +8,7 @@ use robcal_sdk::ComponentKind;
 use robcal_sdk::abi::{Component, ComponentInfo, Kind, Manifest, PluginLibrary};
 use sha2::{Digest, Sha256};
 
-use super::search::{newest_build_copies, plugin_files, search_dirs};
+use super::search::{SearchDir, newest_build_copies, plugin_files, search_dirs};
 use super::{PluginError, load_library};
 
 /// What became of one plugin file.
@@ -57,6 +57,8 @@ pub struct Duplicate {
 pub struct PluginRegistry {
     libraries: Vec<LibraryEntry>,
     components: BTreeMap<(ComponentKind, String), Vec<usize>>,
+    /// The directories [`PluginRegistry::discover`] searched (empty for [`PluginRegistry::load`]).
+    searched: Vec<SearchDir>,
 }
 
 /// Identity of a file for deduplication: the same inode is the same file.
@@ -90,8 +92,11 @@ impl PluginRegistry {
     /// Fails only when an explicitly given directory is missing; a library that fails to load
     /// is kept in [`Self::libraries`] with its reason.
     pub fn discover(extra_dirs: &[PathBuf]) -> Result<Self, PluginError> {
-        let files = plugin_files(&search_dirs(extra_dirs))?;
-        Ok(Self::load(newest_build_copies(files)))
+        let dirs = search_dirs(extra_dirs);
+        let files = plugin_files(&dirs)?;
+        let mut registry = Self::load(newest_build_copies(files));
+        registry.searched = dirs;
+        Ok(registry)
     }
 
     /// Loads the given plugin files (in order), skipping repeats of the same library.
@@ -239,6 +244,13 @@ impl PluginRegistry {
                         .iter()
                         .filter(|e| matches!(e.state, LibraryState::Failed(_)))
                         .count(),
+                    searched: (self.libraries.is_empty() && !self.searched.is_empty()).then(|| {
+                        self.searched
+                            .iter()
+                            .map(|d| format!("{} ({})", d.path.display(), d.origin))
+                            .collect::<Vec<_>>()
+                            .join(", ")
+                    }),
                 })
             }
             [one] => Ok(*one),

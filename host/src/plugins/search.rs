@@ -12,6 +12,8 @@ pub enum DirOrigin {
     Executable,
     /// The executable's `deps/` folder (where `cargo test` leaves cdylibs).
     ExecutableDeps,
+    /// `<exe dir>/../lib/robcal/plugins`, where `scripts/install.sh` puts the plugins.
+    Installed,
     /// Given by the caller (a job's `plugin_dirs`, `--plugin-dir`): must exist.
     Explicit,
     /// An entry of `ROBCAL_PLUGIN_PATH`.
@@ -23,11 +25,15 @@ impl std::fmt::Display for DirOrigin {
         f.write_str(match self {
             DirOrigin::Executable => "next to the executable",
             DirOrigin::ExecutableDeps => "the executable's deps/",
+            DirOrigin::Installed => "installed beside the executable",
             DirOrigin::Explicit => "plugin directory given",
             DirOrigin::Environment => PLUGIN_PATH_ENV,
         })
     }
 }
+
+/// Where an installation keeps the plugins, relative to the prefix holding `bin/robcal`.
+pub const INSTALLED_PLUGIN_DIR: &str = "lib/robcal/plugins";
 
 /// One directory to search.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -38,8 +44,8 @@ pub struct SearchDir {
     pub origin: DirOrigin,
 }
 
-/// The directories to search, in order: executable dir, its `deps/`, `extra_dirs`, then
-/// `ROBCAL_PLUGIN_PATH`.
+/// The directories to search, in order: executable dir, its `deps/`,
+/// `<exe dir>/../lib/robcal/plugins` (an installation), `extra_dirs`, then `ROBCAL_PLUGIN_PATH`.
 pub fn search_dirs(extra_dirs: &[PathBuf]) -> Vec<SearchDir> {
     let mut dirs = Vec::new();
     if let Some(exe_dir) = std::env::current_exe()
@@ -50,6 +56,12 @@ pub fn search_dirs(extra_dirs: &[PathBuf]) -> Vec<SearchDir> {
             path: exe_dir.join("deps"),
             origin: DirOrigin::ExecutableDeps,
         });
+        if let Some(prefix) = exe_dir.parent() {
+            dirs.push(SearchDir {
+                path: prefix.join(INSTALLED_PLUGIN_DIR),
+                origin: DirOrigin::Installed,
+            });
+        }
         dirs.insert(
             0,
             SearchDir {
