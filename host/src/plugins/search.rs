@@ -176,19 +176,23 @@ mod tests {
     }
 
     #[test]
-    fn search_order_is_exe_deps_explicit_then_environment() {
+    fn search_order_is_exe_deps_installed_explicit_then_environment() {
         let dirs = search_dirs(&[PathBuf::from("/job/plugins")]);
         let origins: Vec<DirOrigin> = dirs.iter().map(|d| d.origin).collect();
         assert_eq!(
-            &origins[..3],
+            &origins[..4],
             &[
                 DirOrigin::Executable,
                 DirOrigin::ExecutableDeps,
+                DirOrigin::Installed,
                 DirOrigin::Explicit
             ]
         );
         assert!(dirs[1].path.ends_with("deps"));
-        assert_eq!(dirs[2].path, PathBuf::from("/job/plugins"));
+        // <prefix>/bin/robcal → <prefix>/lib/robcal/plugins.
+        let prefix = dirs[0].path.parent().unwrap();
+        assert_eq!(dirs[2].path, prefix.join("lib/robcal/plugins"));
+        assert_eq!(dirs[3].path, PathBuf::from("/job/plugins"));
     }
 
     #[test]
