@@ -26,6 +26,10 @@ use crate::settings::PoseRedefinitionSettings;
 /// Eq. 7 correction about P_d and carried over to P_c, P_c ← P_d·C·P_d⁻¹·P_c, until position and
 /// orientation are within `tolerance_mm` / `tolerance_deg`. Its fixed point is exact (the
 /// calibrated model lands on P_d), unlike the one-step method, which is first-order.
+///
+/// With `correct_orientation = false` (a model calibrated from positions alone) φ is set to
+/// zero: only the position is corrected, P_c keeps P_d's orientation and the iteration stops on
+/// the position tolerance alone.
 #[derive(Debug, Clone, Default)]
 pub struct PoseRedefinition {
     settings: PoseRedefinitionSettings,

@@ -111,9 +111,11 @@ mod tests {
     #[test]
     fn keys_are_read() {
         let s = PoseRedefinitionSettings::from_toml(
-            "iterate = true\ntolerance_mm = 1e-6\nmax_iterations = 4\nmax_correction_mm = 2.5",
+            "iterate = true\ntolerance_mm = 1e-6\nmax_iterations = 4\nmax_correction_mm = 2.5\n\
+             correct_orientation = false",
         )
         .unwrap();
+        assert!(!s.correct_orientation);
         assert!(s.iterate);
         assert_eq!(s.tolerance_mm, 1e-6);
         assert_eq!(s.max_iterations, 4);
