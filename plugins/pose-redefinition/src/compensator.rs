@@ -26,6 +26,10 @@ use crate::settings::PoseRedefinitionSettings;
 /// Eq. 7 correction about P_d and carried over to P_c, P_c ← P_d·C·P_d⁻¹·P_c, until position and
 /// orientation are within `tolerance_mm` / `tolerance_deg`. Its fixed point is exact (the
 /// calibrated model lands on P_d), unlike the one-step method, which is first-order.
+///
+/// With `correct_orientation = false` (a model calibrated from positions alone) φ is set to
+/// zero: only the position is corrected, P_c keeps P_d's orientation and the iteration stops on
+/// the position tolerance alone.
 #[derive(Debug, Clone, Default)]
 pub struct PoseRedefinition {
     settings: PoseRedefinitionSettings,
@@ -157,7 +161,11 @@ impl PoseRedefinition {
         let mut residual = f64::NAN;
         let mut angle = f64::NAN;
         for iteration in 1..=max_iterations {
-            let correction = PoseError::between(desired, &landed).correction();
+            let mut error = PoseError::between(desired, &landed);
+            if !settings.correct_orientation {
+                error.rotation = [0.0; 3];
+            }
+            let correction = error.correction();
             compensated = if iteration == 1 {
                 // Eq. 7 as written: the correction multiplies P_d on the right.
                 desired * correction
@@ -176,7 +184,11 @@ impl PoseRedefinition {
             joints = solve(&compensated, &joints, "compensated pose")?;
             landed = models.calibrated.forward(&joints, &[]);
             residual = (landed.translation.vector - desired.translation.vector).norm();
-            angle = landed.rotation.angle_to(&desired.rotation);
+            angle = if settings.correct_orientation {
+                landed.rotation.angle_to(&desired.rotation)
+            } else {
+                0.0
+            };
             if !settings.iterate || (residual <= settings.tolerance_mm && angle <= tolerance_rad) {
                 return Ok(CompensatedTarget {
                     pose: models.frame.to_controller(&compensated),
