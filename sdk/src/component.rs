@@ -99,12 +99,24 @@ pub struct Measurement {
     pub orientation: Option<UnitQuaternion<f64>>,
     /// The device's stated position uncertainty (mm, one standard deviation or its spec).
     pub uncertainty: f64,
+    /// The device's stated orientation uncertainty (rad, one standard deviation per axis),
+    /// where it measures an orientation and states one.
+    pub orientation_sigma: Option<f64>,
 }
 
 /// An external device that measures the TCP.
 pub trait MeasurementDevice: Send {
     /// Takes one measurement of the TCP as it stands now.
     fn measure(&mut self) -> Result<Measurement>;
+
+    /// As [`MeasurementDevice::measure`], with the position where the TCP is expected (device
+    /// frame, mm) when the host can predict it, so a device that must find its target (a
+    /// laser tracker's beam) can point there first. `None`: no prediction; the device
+    /// searches as it would in `measure`. The default ignores the hint.
+    fn measure_near(&mut self, expected: Option<Point3<f64>>) -> Result<Measurement> {
+        let _ = expected;
+        self.measure()
+    }
 }
 
 /// Residuals and their Jacobian at one parameter vector.

@@ -332,6 +332,7 @@ mod in_process {
                 position: [self.0, 2.0 * self.0, 0.0].into(),
                 orientation: None,
                 uncertainty: 0.1,
+                orientation_sigma: None,
             })
         }
     }

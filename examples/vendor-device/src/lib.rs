@@ -63,6 +63,7 @@ impl MeasurementDevice for SimTracker {
             position: [x + dx, y + dy, z + dz].into(),
             orientation: None,
             uncertainty: self.settings.uncertainty,
+            orientation_sigma: None,
         })
     }
 }

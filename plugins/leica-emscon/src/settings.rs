@@ -11,6 +11,7 @@ use serde::Deserialize;
 /// ```toml
 /// host = "192.168.0.1"        # the emScon server
 /// port = 700
+/// # or instead of host and port: address = "192.168.0.1:700" (e.g. a simulator's endpoint)
 /// six_dof = false             # measure a 6-DoF probe (position and orientation)
 /// connect_timeout_ms = 3000
 /// reply_timeout_ms = 5000     # wait for each answer (a result: this plus the averaging time)
@@ -115,8 +116,15 @@ fn default_uncertainty_mm() -> f64 {
 impl LeicaTrackerSettings {
     /// Parses and validates the settings' TOML text.
     pub fn from_toml(text: &str) -> Result<Self> {
-        let s: LeicaTrackerSettings = toml::from_str(text)
-            .map_err(|e| Error::Config(format!("Leica tracker settings: {e}")))?;
+        let what = "Leica tracker settings";
+        let mut table: toml::Table =
+            toml::from_str(text).map_err(|e| Error::Config(format!("{what}: {e}")))?;
+        if let Some(address) = table.remove("address") {
+            split_address(&mut table, address)?;
+        }
+        let s: LeicaTrackerSettings = toml::Value::Table(table)
+            .try_into()
+            .map_err(|e| Error::Config(format!("{what}: {e}")))?;
         s.validate()?;
         Ok(s)
     }
@@ -163,6 +171,27 @@ impl LeicaTrackerSettings {
     }
 }
 
+/// Replaces `address = "host:port"` by `host` and `port` in `table`.
+fn split_address(table: &mut toml::Table, address: toml::Value) -> Result<()> {
+    let bad = |why: &str| {
+        Error::Config(format!(
+            "Leica tracker settings: address = {address}: {why}; expected \"host:port\", \
+             e.g. address = \"192.168.0.1:700\""
+        ))
+    };
+    if table.contains_key("host") || table.contains_key("port") {
+        return Err(bad("give either address or host and port, not both"));
+    }
+    let text = address.as_str().ok_or_else(|| bad("not a string"))?;
+    let (host, port) = text.rsplit_once(':').ok_or_else(|| bad("no port"))?;
+    let port: u16 = port
+        .parse()
+        .map_err(|_| bad("the port is not a number from 0 to 65535"))?;
+    table.insert("host".into(), host.trim_matches(['[', ']']).into());
+    table.insert("port".into(), i64::from(port).into());
+    Ok(())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -173,6 +202,14 @@ mod tests {
         assert_eq!(s.endpoint(), "10.0.0.5:700");
         assert_eq!(s.stationary, StationaryMode::default());
         assert!(s.initialize && !s.six_dof);
+    }
+
+    #[test]
+    fn an_address_gives_host_and_port() {
+        let s = LeicaTrackerSettings::from_toml("address = \"127.0.0.1:4711\"").unwrap();
+        assert_eq!((s.host.as_str(), s.port), ("127.0.0.1", 4711));
+        let s = LeicaTrackerSettings::from_toml("address = \"[::1]:700\"").unwrap();
+        assert_eq!(s.host, "::1");
     }
 
     #[test]
@@ -191,6 +228,10 @@ mod tests {
                 "unknown field `measure_time`",
             ),
             ("host = \" \"", "host"),
+            ("address = \"h\"", "no port"),
+            ("address = \"h:99999\"", "port is not a number"),
+            ("address = \"h:1\"\nport = 2", "not both"),
+            ("address = 5", "not a string"),
         ] {
             let e = LeicaTrackerSettings::from_toml(text)
                 .unwrap_err()

@@ -427,13 +427,27 @@ impl LeicaTracker {
     }
 }
 
-impl MeasurementDevice for LeicaTracker {
-    fn measure(&mut self) -> Result<Measurement> {
-        let r = self.read()?;
-        Ok(Measurement {
+impl From<TrackerReading> for Measurement {
+    fn from(r: TrackerReading) -> Self {
+        Measurement {
             position: r.position,
             orientation: r.orientation.map(|(q, _)| q),
             uncertainty: r.position_sigma,
-        })
+            orientation_sigma: r
+                .orientation
+                .map(|(_, sigma_deg)| sigma_deg.to_radians())
+                .filter(|s| *s > 0.0),
+        }
+    }
+}
+
+impl MeasurementDevice for LeicaTracker {
+    fn measure(&mut self) -> Result<Measurement> {
+        self.read().map(Measurement::from)
+    }
+
+    /// Points the beam at `expected` (tracker frame, mm) first, when given.
+    fn measure_near(&mut self, expected: Option<Point3<f64>>) -> Result<Measurement> {
+        self.read_near(expected).map(Measurement::from)
     }
 }

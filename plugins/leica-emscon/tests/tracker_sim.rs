@@ -243,6 +243,27 @@ fn six_dof_results_carry_the_orientation() {
 }
 
 #[test]
+fn measure_near_points_the_beam_and_states_the_orientation_sigma_in_rad() {
+    let mut settings = exact();
+    settings.probe_6dof = true;
+    settings.noise.orientation_deg = 0.01;
+    let cell = cell(settings);
+    let mut tracker =
+        LeicaTracker::from_settings(&client(cell.server.endpoint(), "six_dof = true")).unwrap();
+    cell.pose.store(3, Ordering::SeqCst);
+    let want = in_tracker(3);
+    let expected = Point3::from(want.translation.vector) + Vector3::new(2.0, 0.0, -1.0);
+    let m = tracker.measure_near(Some(expected)).unwrap();
+    assert!((m.position - Point3::from(want.translation.vector)).norm() < 1e-9);
+    assert!(m.orientation.unwrap().angle_to(&want.rotation) < 1e-3);
+    let sigma = m.orientation_sigma.expect("a stated orientation σ");
+    assert!((sigma - 0.01f64.to_radians()).abs() < 1e-12, "{sigma}");
+    let s = cell.server.stop().unwrap();
+    // 5 setup + Initialize, then GoPosition + StartMeasurement.
+    assert_eq!(s.requests, 6 + 2, "{s:?}");
+}
+
+#[test]
 fn six_dof_on_a_reflector_only_tracker_is_refused_by_name() {
     let cell = cell(exact());
     let e = LeicaTracker::from_settings(&client(cell.server.endpoint(), "six_dof = true"))

@@ -301,6 +301,7 @@ impl MeasurementDevice for RomerArm {
             position: r.position,
             orientation: r.orientation(),
             uncertainty: self.settings.uncertainty_mm,
+            orientation_sigma: None,
         })
     }
 }

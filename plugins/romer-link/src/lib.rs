@@ -22,7 +22,7 @@
 //! struct Fixed;
 //! impl RomerBackend for Fixed {
 //!     fn measure(&mut self) -> robcal_sdk::Result<Measurement> {
-//!         Ok(Measurement { position: Point3::new(950.0, 0.0, 1585.0), orientation: None, uncertainty: 0.0 })
+//!         Ok(Measurement { position: Point3::new(950.0, 0.0, 1585.0), orientation: None, uncertainty: 0.0, orientation_sigma: None })
 //!     }
 //! }
 //!

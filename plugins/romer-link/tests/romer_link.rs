@@ -36,6 +36,7 @@ impl RomerBackend for Probe {
             position,
             orientation: Some(q),
             uncertainty: 0.0,
+            orientation_sigma: None,
         })
     }
 }

@@ -99,6 +99,7 @@ impl MeasurementDevice for VirtualArm {
             position: Point3::from(truth.translation.vector + noise),
             orientation: None,
             uncertainty: self.uncertainty,
+            orientation_sigma: None,
         })
     }
 }

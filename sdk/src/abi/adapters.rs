@@ -16,9 +16,9 @@ use std::panic::{AssertUnwindSafe, catch_unwind};
 use abi_stable::{
     RMut,
     sabi_trait::TD_Opaque,
-    std_types::{RBox, RResult, RSlice, RString, RVec},
+    std_types::{RBox, ROption, RResult, RSlice, RString, RVec},
 };
-use nalgebra::Isometry3;
+use nalgebra::{Isometry3, Point3};
 
 use super::{
     FfiBound, FfiCompensatedTarget, FfiCompensationRequest, FfiCompensator, FfiCompensator_TO,
@@ -144,6 +144,18 @@ impl FfiMeasurementDevice for Exported<dyn MeasurementDevice> {
         let Exported { label, inner } = self;
         ffi(guard(label, "measure", || {
             inner.measure().map(|m| FfiMeasurement::from(&m))
+        }))
+    }
+    fn measure_near(
+        &mut self,
+        expected: ROption<[f64; 3]>,
+    ) -> RResult<FfiMeasurement, PluginError> {
+        let Exported { label, inner } = self;
+        ffi(guard(label, "measure_near", || {
+            let expected = expected.into_option().map(Point3::from);
+            inner
+                .measure_near(expected)
+                .map(|m| FfiMeasurement::from(&m))
         }))
     }
 }
@@ -300,6 +312,12 @@ impl RobotController for Imported<FfiRobotController_TO<'static, RBox<()>>> {
 impl MeasurementDevice for Imported<FfiMeasurementDevice_TO<'static, RBox<()>>> {
     fn measure(&mut self) -> Result<Measurement> {
         plain(self.obj.measure())?
+            .to_measurement()
+            .map_err(|e| from_peer(&self.label, e))
+    }
+    fn measure_near(&mut self, expected: Option<Point3<f64>>) -> Result<Measurement> {
+        let expected = expected.map(|p| [p.x, p.y, p.z]);
+        plain(self.obj.measure_near(expected.into()))?
             .to_measurement()
             .map_err(|e| from_peer(&self.label, e))
     }

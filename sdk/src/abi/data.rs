@@ -84,6 +84,8 @@ pub struct FfiMeasurement {
     pub orientation: ROption<[f64; 4]>,
     /// Position uncertainty (mm).
     pub uncertainty: f64,
+    /// Orientation uncertainty (rad), where the device states one.
+    pub orientation_sigma: ROption<f64>,
 }
 
 impl From<&Measurement> for FfiMeasurement {
@@ -92,6 +94,7 @@ impl From<&Measurement> for FfiMeasurement {
             position: [m.position.x, m.position.y, m.position.z],
             orientation: m.orientation.as_ref().map(quaternion_array).into(),
             uncertainty: m.uncertainty,
+            orientation_sigma: m.orientation_sigma.into(),
         }
     }
 }
@@ -104,10 +107,19 @@ impl FfiMeasurement {
             ROption::RSome(q) => Some(unit_quaternion(q)?),
             ROption::RNone => None,
         };
+        let orientation_sigma = self.orientation_sigma.into_option();
+        if let Some(s) = orientation_sigma
+            && !(s.is_finite() && s >= 0.0)
+        {
+            return Err(Error::Invalid(format!(
+                "orientation σ {s}: expected a finite value ≥ 0 (rad)"
+            )));
+        }
         Ok(Measurement {
             position: Point3::new(x, y, z),
             orientation,
             uncertainty: self.uncertainty,
+            orientation_sigma,
         })
     }
 }

@@ -30,7 +30,16 @@ impl MeasurementDevice for Tracker {
             position: Point3::new(self.offset, 2.0, 3.0),
             orientation: Some(UnitQuaternion::from_euler_angles(0.1, 0.2, 0.3)),
             uncertainty: 0.087,
+            orientation_sigma: Some(1e-4),
         })
+    }
+    /// Measures where it is told to, shifted by the offset in x.
+    fn measure_near(&mut self, expected: Option<Point3<f64>>) -> Result<Measurement> {
+        let mut m = self.measure()?;
+        if let Some(p) = expected {
+            m.position = p + Vector3::x() * self.offset;
+        }
+        Ok(m)
     }
 }
 
@@ -240,12 +249,33 @@ fn device_round_trips_position_orientation_and_uncertainty() {
     let direct = Tracker { offset: 1.25 }.measure().unwrap();
     assert_eq!(m.position, direct.position);
     assert_eq!(m.uncertainty, 0.087);
+    assert_eq!(m.orientation_sigma, Some(1e-4));
     assert!(
         m.orientation
             .unwrap()
             .angle_to(&direct.orientation.unwrap())
             < 1e-12
     );
+}
+
+#[test]
+fn measure_near_carries_the_expected_position_both_ways() {
+    let mut device = plugin()
+        .create::<dyn MeasurementDevice>("tracker", "offset = 1.25")
+        .unwrap();
+    let near = device
+        .measure_near(Some(Point3::new(100.0, -50.0, 7.5)))
+        .unwrap();
+    assert_eq!(near.position, Point3::new(101.25, -50.0, 7.5));
+    let searched = device.measure_near(None).unwrap();
+    assert_eq!(searched.position, Point3::new(1.25, 2.0, 3.0));
+    // A device without its own measure_near falls back to measure, across the ABI too.
+    let mut broken = plugin()
+        .create::<dyn MeasurementDevice>("broken", "")
+        .unwrap();
+    let message = expect_err(broken.measure_near(Some(Point3::origin()))).to_string();
+    assert!(message.contains("`measure_near`"), "{message}");
+    assert!(message.contains("laser lost the target"), "{message}");
 }
 
 #[test]

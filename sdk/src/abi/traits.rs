@@ -9,7 +9,7 @@
 
 use abi_stable::{
     sabi_trait,
-    std_types::{RResult, RSlice, RString, RVec},
+    std_types::{ROption, RResult, RSlice, RString, RVec},
 };
 
 use super::{
@@ -44,6 +44,9 @@ pub trait FfiRobotController: Send {
 pub trait FfiMeasurementDevice: Send {
     /// One TCP measurement.
     fn measure(&mut self) -> RResult<FfiMeasurement, PluginError>;
+    /// One TCP measurement near the expected position (device frame, mm), when known.
+    fn measure_near(&mut self, expected: ROption<[f64; 3]>)
+    -> RResult<FfiMeasurement, PluginError>;
 }
 
 /// [`crate::Problem`] across the ABI, implemented by the host and handed to a plugin's solver.
