@@ -16,7 +16,9 @@
 //!
 //! The [`serial`] module serves the controller and the arm on pseudo-terminals with the real
 //! wire protocols: the simulators `arap` ([`ArapSimulator`]) and `romer` ([`RomerSimulator`]),
-//! which drive the real serial client plugins against the simulated cell.
+//! which drive the real serial client plugins against the simulated cell. The [`tracker`]
+//! module serves a Leica laser tracker (emScon over TCP) looking at the cell's true TCP: the
+//! simulator `emscon` ([`EmsconSimulator`]), for the real `leica-emscon` device.
 //!
 //! The controller creates a named simulated [`Cell`]; devices attach to it by that name (see
 //! [`CellHandle`]). Every random draw is seeded: the same settings reproduce a run exactly.
@@ -33,6 +35,7 @@ pub mod robot;
 pub mod serial;
 pub mod settings;
 pub mod synthetic;
+pub mod tracker;
 
 pub use arm::{ArmSettings, VirtualArm};
 pub use cell::{Cell, CellHandle, MoveRefusal};
@@ -41,6 +44,7 @@ pub use controller::VirtualController;
 pub use robot::{ErrorSigma, SimulatedRobot, draw_errors};
 pub use serial::{ArapSimulator, RomerSimulator};
 pub use settings::ControllerSettings;
+pub use tracker::EmsconSimulator;
 
 /// The IRB2000 model (Table 1) the simulated robot is built on unless settings name another
 /// robot TOML file.
@@ -74,4 +78,6 @@ robcal_sdk::export_plugin! {
         => ArapSimulator::from_settings,
     simulator "romer": "ROMER arm simulator (ASCII point records) of a virtual arm, on a pseudo-terminal"
         => RomerSimulator::from_settings,
+    simulator "emscon": "Leica laser tracker simulator (emScon over TCP on 127.0.0.1) measuring a virtual cell's true TCP"
+        => EmsconSimulator::from_settings,
 }
