@@ -6,10 +6,11 @@ use robcal_sdk::kinematics::{Chain, fixed_xyz_from_rotation};
 use robcal_sdk::model::RobotModelFile;
 use robcal_sdk::{MeasurementDevice, RobotController};
 
+use super::expected::ExpectedPosition;
 use super::observer::Observer;
 use crate::identification::Observation;
 use crate::io::journal::{Journal, JournalEntry, now};
-use crate::io::units::joints_to_file;
+use crate::io::units::{joints_to_file, model_joints_from_file};
 use crate::plan::{Plan, Role};
 
 /// Largest joint difference accepted between a target and what the controller then reports
@@ -26,6 +27,8 @@ pub struct Cell {
     pub model: RobotModelFile,
     /// The journal every point goes to.
     pub journal: Journal,
+    /// The acquired points so far, to tell the device where the next one should be.
+    pub expected: ExpectedPosition,
 }
 
 /// The journaled points of the plan, in plan order.
@@ -39,6 +42,10 @@ impl Cell {
     /// Moves to model joints `target`, reads the controller and the device, and journals the
     /// point before returning (so it is on disk before the robot moves again). A point already
     /// in the journal (a resumed run) is returned without moving.
+    ///
+    /// The device is told where to expect the TCP ([`ExpectedPosition`]) once the points
+    /// acquired so far determine its frame; journaled points of a resumed run count as
+    /// acquired, so a resumed run gives the device the same hints as an uninterrupted one.
     pub fn acquire(
         &mut self,
         index: usize,
@@ -48,8 +55,10 @@ impl Cell {
         observer: &mut dyn Observer,
     ) -> anyhow::Result<JournalEntry> {
         if let Some(entry) = self.journal.find(role, index) {
-            observer.point_acquired(entry, true);
-            return Ok(entry.clone());
+            let entry = entry.clone();
+            self.record(&entry);
+            observer.point_acquired(&entry, true);
+            return Ok(entry);
         }
         let role_name = role.as_str();
         let chain = self.model.chain();
@@ -84,7 +93,8 @@ impl Cell {
             .tcp()
             .ok()
             .map(|t| t.translation.vector.into());
-        let m = self.device.measure().with_context(|| {
+        let expected = self.expected.at(chain, target);
+        let m = self.device.measure_near(expected).with_context(|| {
             format!("device: measuring {role_name} point {index} ({region}) failed")
         })?;
         if !m.position.coords.iter().all(|v| v.is_finite()) {
@@ -106,8 +116,17 @@ impl Cell {
             time: now(),
         };
         self.journal.append(entry.clone())?;
+        self.record(&entry);
         observer.point_acquired(&entry, false);
         Ok(entry)
+    }
+
+    /// Adds a journaled point to the device-frame estimate (from the journal's values, so a
+    /// fresh and a resumed run record the same numbers).
+    fn record(&mut self, entry: &JournalEntry) {
+        let q = model_joints_from_file(&self.model, &entry.joints);
+        self.expected
+            .record(self.model.chain(), &q, entry.measured.into());
     }
 }
 

@@ -10,6 +10,7 @@
 
 pub mod acquire;
 pub mod calibrate;
+pub mod expected;
 pub mod observer;
 pub mod outputs;
 pub mod resolve;

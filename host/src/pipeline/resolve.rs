@@ -121,6 +121,7 @@ pub fn resolve(
             device,
             model: model.clone(),
             journal,
+            expected: Default::default(),
         },
         model,
         plan,
