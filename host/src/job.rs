@@ -92,8 +92,10 @@ pub struct PlanSection {
     /// IK seed (model joints, deg / mm); the nominal zero pose when absent.
     pub ik_seed: Option<Vec<f64>>,
     /// Position weight of orientation residuals when the device measures orientation (mm/rad).
-    #[serde(default = "default_orientation_weight")]
-    pub orientation_weight: f64,
+    /// When absent: the device's stated position σ over its stated orientation σ, or
+    /// [`crate::pipeline::calibrate::DEFAULT_ORIENTATION_WEIGHT`] when it states none.
+    #[serde(default)]
+    pub orientation_weight: Option<f64>,
 }
 
 impl Default for PlanSection {
@@ -103,7 +105,7 @@ impl Default for PlanSection {
             orientation_spread: 0.0,
             held_out: default_held_out(),
             ik_seed: None,
-            orientation_weight: default_orientation_weight(),
+            orientation_weight: None,
         }
     }
 }
@@ -113,9 +115,6 @@ fn default_orientation() -> [f64; 3] {
 }
 fn default_held_out() -> usize {
     10
-}
-fn default_orientation_weight() -> f64 {
-    500.0
 }
 
 /// How points are laid out on a cube.
@@ -225,7 +224,9 @@ impl Job {
                 );
             }
         }
-        if !(self.plan.orientation_weight.is_finite() && self.plan.orientation_weight > 0.0) {
+        if let Some(w) = self.plan.orientation_weight
+            && !(w.is_finite() && w > 0.0)
+        {
             bail!("[plan] orientation_weight must be a positive number (mm per rad)");
         }
         Ok(())

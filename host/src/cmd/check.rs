@@ -75,6 +75,12 @@ pub fn run(job: &Job, components: &dyn ComponentSource) -> anyhow::Result<ExitCo
         "identifiability (position only, all calibration points): rank {} of {}, condition number {:.3e}",
         id.rank, id.parameters, id.condition_number
     );
+    // A 6-DoF device (a tracker's probe) also measures orientation: more directions.
+    let with_orientation = analyze(&stacked_jacobian(chain, &cal, 6), &names);
+    println!(
+        "identifiability (with orientation, a 6-DoF device): rank {} of {}",
+        with_orientation.rank, with_orientation.parameters
+    );
     if id.rank < id.parameters {
         println!(
             "warning: {} of {} parameter directions are not identifiable from this plan",

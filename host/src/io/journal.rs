@@ -43,6 +43,12 @@ pub struct JournalEntry {
     pub measured: [f64; 3],
     /// Measured orientation (deg, fixed-axis XYZ), when the device gives one.
     pub orientation: Option<[f64; 3]>,
+    /// The device's stated position σ (mm), when recorded.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub uncertainty_mm: Option<f64>,
+    /// The device's stated orientation σ (rad), when it states one.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub orientation_sigma_rad: Option<f64>,
     /// Seconds since the Unix epoch when the point was recorded.
     pub time: f64,
 }
@@ -190,6 +196,8 @@ mod tests {
             controller_tcp: None,
             measured: [1.0, 2.0, 3.0],
             orientation: None,
+            uncertainty_mm: None,
+            orientation_sigma_rad: None,
             time: 0.0,
         }
     }

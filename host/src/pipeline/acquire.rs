@@ -113,6 +113,11 @@ impl Cell {
             orientation: m
                 .orientation
                 .map(|q| fixed_xyz_from_rotation(&q).map(f64::to_degrees)),
+            uncertainty_mm: Some(m.uncertainty).filter(|u| u.is_finite() && *u > 0.0),
+            orientation_sigma_rad: m
+                .orientation
+                .and(m.orientation_sigma)
+                .filter(|s| s.is_finite() && *s > 0.0),
             time: now(),
         };
         self.journal.append(entry.clone())?;
@@ -145,6 +150,22 @@ pub fn acquire(
 }
 
 impl Acquisition {
+    /// The weight of orientation residuals (mm per rad) the device's stated σ imply: the
+    /// median stated position σ over the median stated orientation σ of the calibration
+    /// points, so that a weighted orientation residual counts as much as a position residual
+    /// of the same number of σ. `None` when the points state no orientation σ.
+    pub fn orientation_weight(&self, plan: &Plan) -> Option<f64> {
+        let (mut position, mut orientation): (Vec<f64>, Vec<f64>) = self
+            .select(plan, Role::Calibration, None)
+            .filter_map(|e| Some((e.uncertainty_mm?, e.orientation_sigma_rad?)))
+            .unzip();
+        let median = |v: &mut Vec<f64>| {
+            v.sort_by(f64::total_cmp);
+            v.get(v.len() / 2).copied()
+        };
+        Some(median(&mut position)? / median(&mut orientation)?)
+    }
+
     /// The entries of one role (and region, when given), in plan order.
     pub fn select<'a>(
         &'a self,

@@ -16,6 +16,10 @@ use crate::job::Job;
 use crate::plan::{Plan, Role};
 use crate::report::{PointError, RegionResult};
 
+/// Weight of orientation residuals (mm per rad) when neither the job nor the device gives
+/// one: 0.5 mm of position per mrad of orientation.
+pub const DEFAULT_ORIENTATION_WEIGHT: f64 = 500.0;
+
 /// What the calibration stage produced.
 #[derive(Debug, Clone)]
 pub struct Calibrated {
@@ -54,7 +58,11 @@ pub fn calibrate_regions(
         None => None,
     };
     let options = CalibrationOptions {
-        orientation_weight: job.plan.orientation_weight,
+        orientation_weight: job
+            .plan
+            .orientation_weight
+            .or_else(|| acquisition.orientation_weight(plan))
+            .unwrap_or(DEFAULT_ORIENTATION_WEIGHT),
         seed_base: true,
     };
     let chain = model.chain();
