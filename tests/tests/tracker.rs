@@ -282,3 +282,12 @@ fn a_tracker_that_never_answers_is_named_and_the_journal_kept() {
         points.len()
     );
 }
+
+#[test]
+fn the_real_cell_template_passes_check() {
+    let job = workspace_root().join("configs/jobs/irb2000-at960.toml");
+    let out = robcal(&["check".as_ref(), job.as_os_str()]);
+    assert_success(&out);
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(text.contains("with orientation"), "{text}");
+}
