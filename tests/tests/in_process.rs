@@ -14,6 +14,7 @@ impl MeasurementDevice for Counter {
             position: [self.0, 2.0 * self.0, 0.0].into(),
             orientation: None,
             uncertainty: 0.1,
+            orientation_sigma: None,
         })
     }
 }

@@ -6,10 +6,11 @@ use robcal_sdk::kinematics::{Chain, fixed_xyz_from_rotation};
 use robcal_sdk::model::RobotModelFile;
 use robcal_sdk::{MeasurementDevice, RobotController};
 
+use super::expected::ExpectedPosition;
 use super::observer::Observer;
 use crate::identification::Observation;
 use crate::io::journal::{Journal, JournalEntry, now};
-use crate::io::units::joints_to_file;
+use crate::io::units::{joints_to_file, model_joints_from_file};
 use crate::plan::{Plan, Role};
 
 /// Largest joint difference accepted between a target and what the controller then reports
@@ -26,6 +27,8 @@ pub struct Cell {
     pub model: RobotModelFile,
     /// The journal every point goes to.
     pub journal: Journal,
+    /// The acquired points so far, to tell the device where the next one should be.
+    pub expected: ExpectedPosition,
 }
 
 /// The journaled points of the plan, in plan order.
@@ -39,6 +42,10 @@ impl Cell {
     /// Moves to model joints `target`, reads the controller and the device, and journals the
     /// point before returning (so it is on disk before the robot moves again). A point already
     /// in the journal (a resumed run) is returned without moving.
+    ///
+    /// The device is told where to expect the TCP ([`ExpectedPosition`]) once the points
+    /// acquired so far determine its frame; journaled points of a resumed run count as
+    /// acquired, so a resumed run gives the device the same hints as an uninterrupted one.
     pub fn acquire(
         &mut self,
         index: usize,
@@ -48,8 +55,10 @@ impl Cell {
         observer: &mut dyn Observer,
     ) -> anyhow::Result<JournalEntry> {
         if let Some(entry) = self.journal.find(role, index) {
-            observer.point_acquired(entry, true);
-            return Ok(entry.clone());
+            let entry = entry.clone();
+            self.record(&entry);
+            observer.point_acquired(&entry, true);
+            return Ok(entry);
         }
         let role_name = role.as_str();
         let chain = self.model.chain();
@@ -84,7 +93,8 @@ impl Cell {
             .tcp()
             .ok()
             .map(|t| t.translation.vector.into());
-        let m = self.device.measure().with_context(|| {
+        let expected = self.expected.at(chain, target);
+        let m = self.device.measure_near(expected).with_context(|| {
             format!("device: measuring {role_name} point {index} ({region}) failed")
         })?;
         if !m.position.coords.iter().all(|v| v.is_finite()) {
@@ -103,11 +113,25 @@ impl Cell {
             orientation: m
                 .orientation
                 .map(|q| fixed_xyz_from_rotation(&q).map(f64::to_degrees)),
+            uncertainty_mm: Some(m.uncertainty).filter(|u| u.is_finite() && *u > 0.0),
+            orientation_sigma_rad: m
+                .orientation
+                .and(m.orientation_sigma)
+                .filter(|s| s.is_finite() && *s > 0.0),
             time: now(),
         };
         self.journal.append(entry.clone())?;
+        self.record(&entry);
         observer.point_acquired(&entry, false);
         Ok(entry)
+    }
+
+    /// Adds a journaled point to the device-frame estimate (from the journal's values, so a
+    /// fresh and a resumed run record the same numbers).
+    fn record(&mut self, entry: &JournalEntry) {
+        let q = model_joints_from_file(&self.model, &entry.joints);
+        self.expected
+            .record(self.model.chain(), &q, entry.measured.into());
     }
 }
 
@@ -126,6 +150,22 @@ pub fn acquire(
 }
 
 impl Acquisition {
+    /// The weight of orientation residuals (mm per rad) the device's stated σ imply: the
+    /// median stated position σ over the median stated orientation σ of the calibration
+    /// points, so that a weighted orientation residual counts as much as a position residual
+    /// of the same number of σ. `None` when the points state no orientation σ.
+    pub fn orientation_weight(&self, plan: &Plan) -> Option<f64> {
+        let (mut position, mut orientation): (Vec<f64>, Vec<f64>) = self
+            .select(plan, Role::Calibration, None)
+            .filter_map(|e| Some((e.uncertainty_mm?, e.orientation_sigma_rad?)))
+            .unzip();
+        let median = |v: &mut Vec<f64>| {
+            v.sort_by(f64::total_cmp);
+            v.get(v.len() / 2).copied()
+        };
+        Some(median(&mut position)? / median(&mut orientation)?)
+    }
+
     /// The entries of one role (and region, when given), in plan order.
     pub fn select<'a>(
         &'a self,
