@@ -72,7 +72,7 @@ pub(crate) fn damped_step(
     let (reduced, method) = match Cholesky::new(a.clone()).filter(well_conditioned) {
         Some(chol) => (chol.solve(&rhs), LinearSolve::Cholesky),
         None => {
-            let svd = SVD::try_new(a, true, true, f64::EPSILON, 0).ok_or_else(|| {
+            let svd = SVD::try_new(a, true, true, f64::EPSILON, 1000).ok_or_else(|| {
                 Error::Numerical(
                     "solver lm: SVD of the damped normal matrix did not converge".into(),
                 )

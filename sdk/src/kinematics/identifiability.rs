@@ -44,6 +44,10 @@ fn rank_tolerance(sv: &[f64], rows: usize) -> f64 {
 /// Reduces the m×n Jacobian to its n×n triangular factor R (same singular values and null
 /// space as J), so that the SVDs below are small whatever the number of poses.
 fn reduce(jacobian: &DMatrix<f64>) -> DMatrix<f64> {
+    if jacobian.iter().any(|v| !v.is_finite()) {
+        // Householder QR of non-finite data is meaningless; [`svd`] reads it as zero.
+        return DMatrix::zeros(jacobian.ncols(), jacobian.ncols());
+    }
     if jacobian.nrows() > jacobian.ncols() {
         jacobian.clone().qr().r()
     } else {
@@ -51,14 +55,30 @@ fn reduce(jacobian: &DMatrix<f64>) -> DMatrix<f64> {
     }
 }
 
+/// Iteration cap of every SVD here: nalgebra's default (0) iterates until convergence, which
+/// never comes for some non-finite or badly scaled matrices.
+const SVD_MAX_ITERATIONS: usize = 1000;
+
 /// Singular values (descending) and the right singular vectors (columns of V, same order).
+/// A matrix with a non-finite entry, or one whose SVD does not converge within
+/// [`SVD_MAX_ITERATIONS`], is treated as the zero matrix: nothing is identifiable from it.
 fn svd(matrix: &DMatrix<f64>) -> (Vec<f64>, DMatrix<f64>) {
     let n = matrix.ncols();
+    let zero = || (vec![0.0; n], DMatrix::identity(n, n));
+    if matrix.iter().any(|v| !v.is_finite()) {
+        return zero();
+    }
     // A square copy so that V has all n columns even when the matrix has fewer rows.
     let mut square = DMatrix::zeros(n.max(matrix.nrows()), n);
     square.rows_mut(0, matrix.nrows()).copy_from(matrix);
-    let svd = square.svd(false, true);
-    let v_t = svd.v_t.expect("V requested");
+    let Some(svd) =
+        nalgebra::linalg::SVD::try_new(square, false, true, f64::EPSILON, SVD_MAX_ITERATIONS)
+    else {
+        return zero();
+    };
+    let Some(v_t) = svd.v_t else {
+        return zero();
+    };
     let mut order: Vec<usize> = (0..n).collect();
     order.sort_by(|&a, &b| svd.singular_values[b].total_cmp(&svd.singular_values[a]));
     let values = order.iter().map(|&i| svd.singular_values[i]).collect();

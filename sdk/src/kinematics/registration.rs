@@ -31,7 +31,14 @@ pub fn kabsch(from: &[Point3<f64>], to: &[Point3<f64>]) -> Result<Isometry3<f64>
         .zip(to)
         .map(|(a, b)| (a.coords - ca) * (b.coords - cb).transpose())
         .sum();
-    let svd = h.svd(true, true);
+    if !h.iter().all(|v| v.is_finite()) {
+        return Err(Error::Numerical(
+            "rigid fit: a point has a non-finite coordinate".into(),
+        ));
+    }
+    // Capped: nalgebra's default iterates until convergence.
+    let svd = nalgebra::linalg::SVD::try_new(h, true, true, f64::EPSILON, 1000)
+        .ok_or_else(|| Error::Numerical("rigid fit: SVD did not converge".into()))?;
     let (Some(u), Some(v_t)) = (svd.u, svd.v_t) else {
         return Err(Error::Numerical("rigid fit: SVD did not converge".into()));
     };

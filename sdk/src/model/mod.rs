@@ -23,6 +23,7 @@ use serde::Serialize;
 
 pub use error::ModelError;
 pub use mapping::JointMapping;
+pub use parse::{MAX_ANGLE_DEG, MAX_LENGTH_MM};
 
 use crate::kinematics::{Chain, Joint, JointKind, Link, Step, StepKind};
 

@@ -109,12 +109,31 @@ fn convention_keys(raw: &RawLink) -> [(&'static str, &Option<Spanned<f64>>); 11]
     ]
 }
 
-fn finite(src: &Source<'_>, v: &Spanned<f64>, what: &str) -> Result<f64, ModelError> {
+/// Largest magnitude accepted for a length in a model (mm): 100 m, beyond any robot.
+pub const MAX_LENGTH_MM: f64 = 1e5;
+/// Largest magnitude accepted for an angle in a model (deg).
+pub const MAX_ANGLE_DEG: f64 = 1e4;
+
+/// The largest magnitude accepted for a value in `unit` ("mm" or "deg").
+fn max_magnitude(unit: &str) -> f64 {
+    if unit == "deg" {
+        MAX_ANGLE_DEG
+    } else {
+        MAX_LENGTH_MM
+    }
+}
+
+/// A finite value no larger in magnitude than [`max_magnitude`] of `unit`.
+fn finite(src: &Source<'_>, v: &Spanned<f64>, what: &str, unit: &str) -> Result<f64, ModelError> {
     let x = *v.get_ref();
-    if x.is_finite() {
+    let max = max_magnitude(unit);
+    if x.is_finite() && x.abs() <= max {
         Ok(x)
     } else {
-        Err(src.error(v.span(), format!("{what} is {x}, expected a finite number")))
+        Err(src.error(
+            v.span(),
+            format!("{what} is {x:?}, expected a finite number in [-{max}, {max}] {unit}"),
+        ))
     }
 }
 
@@ -126,7 +145,12 @@ fn range(
     what: &str,
     unit: &str,
 ) -> Result<(f64, f64), ModelError> {
+    let max = max_magnitude(unit);
     match v {
+        [lo, hi] if !(lo.abs() <= max && hi.abs() <= max) => Err(src.error(
+            span,
+            format!("{what} [{lo:?}, {hi:?}] must be finite numbers in [-{max}, {max}] {unit}"),
+        )),
         [lo, hi] if lo.is_finite() && hi.is_finite() => {
             if lo < hi {
                 Ok((*lo, *hi))
@@ -212,7 +236,7 @@ fn parse_link(src: &Source<'_>, link: &Spanned<RawLink>) -> Result<LinkSpec, Mod
                     key: None,
                     name: step_name,
                     kind,
-                    value: finite(src, &s.value, "step value")?,
+                    value: finite(src, &s.value, "step value", unit_of(kind))?,
                     identify: s.identify,
                     bounds,
                 });
@@ -251,7 +275,7 @@ fn parse_link(src: &Source<'_>, link: &Spanned<RawLink>) -> Result<LinkSpec, Mod
                     .find(|(k, _)| *k == key)
                     .and_then(|(_, v)| v.as_ref());
                 let value = match value {
-                    Some(v) => finite(src, v, key)?,
+                    Some(v) => finite(src, v, key, unit_of(kind))?,
                     // A frame defaults to the identity; DH and HM parameters are all required.
                     None if fixed == Convention::Frame => 0.0,
                     None => {
@@ -413,6 +437,14 @@ fn parse_mapping(
                 ),
             ));
         }
+        if let Some(bad) = v.get_ref().iter().find(|x| !(x.abs() <= MAX_LENGTH_MM)) {
+            return Err(src.error(
+                v.span(),
+                format!(
+                    "mapping `{what}` has the value {bad:?}, expected finite numbers in [-{MAX_LENGTH_MM}, {MAX_LENGTH_MM}] (deg, mm for a prismatic joint)"
+                ),
+            ));
+        }
         Ok(v.get_ref().clone())
     };
     let sign = match &raw.sign {
@@ -430,6 +462,12 @@ fn parse_mapping(
     let coupling = match &raw.coupling {
         Some(c) => {
             let rows = c.get_ref();
+            if rows.iter().flatten().any(|x| !(x.abs() <= MAX_LENGTH_MM)) {
+                return Err(src.error(
+                    c.span(),
+                    "mapping `coupling` must hold finite numbers".to_string(),
+                ));
+            }
             if rows.len() != n || rows.iter().any(|r| r.len() != n) {
                 return Err(src.error(
                     c.span(),

@@ -317,3 +317,35 @@ fn toml_only_robots_jacobians_match_central_differences() {
 fn irb2000_file_jacobians_match_central_differences() {
     crate::kinematics::tests::check_jacobians(irb2000().chain(), 33);
 }
+
+#[test]
+fn huge_or_non_finite_numbers_are_refused_with_their_line() {
+    let err = |text: &str| {
+        RobotModelFile::from_toml(text, "irb2000.toml")
+            .unwrap_err()
+            .to_string()
+    };
+    let e = err(&IRB2000.replacen("d = 750.0", "d = 1e300", 1));
+    assert!(
+        e.contains("irb2000.toml:") && e.contains("1e300") && e.contains("100000"),
+        "{e}"
+    );
+    let e = err(&IRB2000.replacen("d = 750.0", "d = nan", 1));
+    assert!(e.contains("NaN") && e.contains("finite"), "{e}");
+    let e = err(&SCARA.replace("sign = [1, 1, -1, 1]", "offset = [0, nan, 0, 0]"));
+    assert!(e.contains("mapping `offset`") && e.contains("NaN"), "{e}");
+    let e = err(&SCARA.replace("limits = [-130.0, 130.0]", "limits = [-inf, 130.0]"));
+    assert!(e.contains("joint limits") && e.contains("finite"), "{e}");
+}
+
+#[test]
+fn non_finite_jacobian_is_read_as_nothing_identifiable() {
+    use crate::kinematics::identifiability::{analyze, minimal_set};
+    let mut j = nalgebra::DMatrix::from_element(6, 2, 1.0);
+    j[(0, 0)] = f64::NAN;
+    j[(1, 1)] = f64::INFINITY;
+    let names = vec!["a".to_string(), "b".to_string()];
+    let report = analyze(&j, &names);
+    assert_eq!(report.rank, 0);
+    assert_eq!(minimal_set(&j, &names).0, Vec::<usize>::new());
+}

@@ -92,12 +92,13 @@ impl ParameterStatistics {
         } else {
             jacobian
         };
-        let svd =
-            nalgebra::SVD::try_new(j.clone(), false, true, f64::EPSILON, 0).ok_or_else(|| {
+        let svd = nalgebra::SVD::try_new(j.clone(), false, true, f64::EPSILON, 1000).ok_or_else(
+            || {
                 Error::Numerical(
                     "parameter statistics: the SVD of the Jacobian did not converge".into(),
                 )
-            })?;
+            },
+        )?;
         let v_t = svd
             .v_t
             .as_ref()
