@@ -6,7 +6,9 @@
 
 use std::path::{Path, PathBuf};
 
-use anyhow::{Context, bail};
+use anyhow::bail;
+
+use crate::io::limits;
 use serde::Deserialize;
 
 /// A parsed job file.
@@ -189,8 +191,7 @@ fn default_true() -> bool {
 impl Job {
     /// Reads and validates a job file.
     pub fn read(path: &Path) -> anyhow::Result<Job> {
-        let text = std::fs::read_to_string(path)
-            .with_context(|| format!("cannot read job file {}", path.display()))?;
+        let text = crate::io::limits::read_text(path, "job file")?;
         Self::parse(&text, path)
     }
 
@@ -204,19 +205,32 @@ impl Job {
         Ok(job)
     }
 
+    /// Every number within its physical range and every name usable in a file name; each
+    /// error names the section, the field and the accepted range.
     fn validate(&self) -> anyhow::Result<()> {
+        if self.job.output.as_os_str().is_empty() {
+            bail!("[job] output = \"\"; expected the output folder's path");
+        }
         if self.volumes.is_empty() {
             bail!("no [[volume]]: a job needs at least one calibration volume");
         }
         let mut names = std::collections::HashSet::new();
         for v in &self.volumes {
+            let at = format!("[[volume]] `{}`", v.name.escape_debug());
+            limits::file_name_part(&v.name, "[[volume]] name")?;
             v.pattern()?;
-            if !(v.side.is_finite() && v.side > 0.0) {
+            for (axis, c) in ["x", "y", "z"].iter().zip(v.center) {
+                limits::length(c, &format!("{at}: center {axis}"))?;
+            }
+            let (lo, hi) = (limits::MIN_SIDE_MM, limits::MAX_LENGTH_MM);
+            if !(v.side >= lo && v.side <= hi) {
                 bail!(
-                    "volume `{}`: side = {}; expected a positive length in mm",
-                    v.name,
+                    "{at}: side = {:?}; expected a cube side in [{lo}, {hi}] mm",
                     v.side
                 );
+            }
+            if let Some(o) = v.orientation {
+                orientation(o, &format!("{at}: orientation"))?;
             }
             if !names.insert(v.name.as_str()) {
                 bail!(
@@ -225,9 +239,25 @@ impl Job {
                 );
             }
         }
-        if !(self.plan.orientation_weight.is_finite() && self.plan.orientation_weight > 0.0) {
-            bail!("[plan] orientation_weight must be a positive number (mm per rad)");
+        orientation(self.plan.orientation, "[plan] orientation")?;
+        let spread = self.plan.orientation_spread;
+        if !(0.0..=limits::MAX_SPREAD_DEG).contains(&spread) {
+            bail!(
+                "[plan] orientation_spread = {spread:?}; expected a tilt in [0, {}] deg",
+                limits::MAX_SPREAD_DEG
+            );
         }
+        count(self.plan.held_out, "[plan] held_out")?;
+        if let Some(v) = &self.validation {
+            count(v.points, "[validation] points")?;
+        }
+        for (i, q) in self.plan.ik_seed.iter().flatten().enumerate() {
+            limits::length(*q, &format!("[plan] ik_seed[{i}]"))?;
+        }
+        limits::positive(
+            self.plan.orientation_weight,
+            "[plan] orientation_weight (mm per rad)",
+        )?;
         Ok(())
     }
 
@@ -236,6 +266,27 @@ impl Job {
         let base = self.path.parent().unwrap_or(Path::new("."));
         self.job.plugin_dirs.iter().map(|d| base.join(d)).collect()
     }
+}
+
+/// A TCP orientation (deg, fixed-axis XYZ) of finite angles within ±360°.
+fn orientation(angles: [f64; 3], what: &str) -> anyhow::Result<()> {
+    for (axis, a) in ["rx", "ry", "rz"].iter().zip(angles) {
+        if a.is_nan() || a.abs() > 360.0 {
+            bail!("{what} {axis} = {a:?}; expected a finite angle in [-360, 360] deg");
+        }
+    }
+    Ok(())
+}
+
+/// A number of planned points per volume, at most [`limits::MAX_POINTS_PER_VOLUME`].
+fn count(n: usize, what: &str) -> anyhow::Result<()> {
+    if n > limits::MAX_POINTS_PER_VOLUME {
+        bail!(
+            "{what} = {n}; expected at most {} points per volume",
+            limits::MAX_POINTS_PER_VOLUME
+        );
+    }
+    Ok(())
 }
 
 #[cfg(test)]
@@ -303,5 +354,50 @@ points = 27
             .unwrap_err()
             .to_string();
         assert!(err.contains("expected 27") && err.contains("`a`"), "{err}");
+    }
+
+    #[test]
+    fn numbers_out_of_range_and_unusable_names_are_refused() {
+        let err = |from: &str, to: &str| {
+            let text = MINIMAL.replace(from, to);
+            assert_ne!(text, MINIMAL, "{from}");
+            format!(
+                "{:#}",
+                Job::parse(&text, Path::new("job.toml")).unwrap_err()
+            )
+        };
+        let plan = |line: &str| err("[[volume]]", &format!("[plan]\n{line}\n\n[[volume]]"));
+        for (line, expect) in [
+            ("orientation_spread = nan", "orientation_spread = NaN"),
+            ("orientation_spread = inf", "[0, 90] deg"),
+            ("orientation_spread = -1.0", "orientation_spread = -1.0"),
+            ("orientation = [nan, 90, 0]", "[plan] orientation rx = NaN"),
+            ("held_out = 100000000", "[plan] held_out = 100000000"),
+            ("orientation_weight = -5.0", "orientation_weight"),
+            ("ik_seed = [0, 0, 1e300]", "ik_seed[2]"),
+        ] {
+            let e = plan(line);
+            assert!(
+                e.contains("job.toml: ") && e.contains(expect),
+                "{line}: {e}"
+            );
+        }
+        let e = err("name = \"a\"", "name = \"ext/left\"");
+        assert!(
+            e.contains("`ext/left` cannot be used in a file name"),
+            "{e}"
+        );
+        let e = err("side = 400.0", "side = 1e-9");
+        assert!(
+            e.contains("side = 1e-9") && e.contains("[1, 100000] mm"),
+            "{e}"
+        );
+        let e = err("output = \"out/t\"", "output = \"\"");
+        assert!(e.contains("[job] output"), "{e}");
+        let e = err(
+            "center = [1000.0, 0.0, 1000.0]",
+            "center = [1000.0, nan, 1000.0]",
+        );
+        assert!(e.contains("center y is NaN"), "{e}");
     }
 }

@@ -445,6 +445,7 @@ fn identify_and_evaluate_write_pages() {
         report: None,
         refit: None,
         orientation_weight: 500.0,
+        strict: false,
         html: Some(identify_html.clone()),
     };
     robcal::cmd::identify::run(&args, &registry).expect("identify runs");

@@ -8,7 +8,9 @@ use std::process::ExitCode;
 use crate::components::ComponentSource;
 use crate::identification::controller_model::{controller_observations, controller_parameters};
 use crate::identification::identify_controller_model;
-use crate::io::{MeasurementSet, load_robot, write_text};
+use anyhow::Context;
+
+use crate::io::{MeasurementSet, OutputFiles, load_robot};
 
 /// Arguments of `robcal controller-model`.
 #[derive(Debug, clap::Args)]
@@ -26,8 +28,8 @@ pub struct ControllerModelArgs {
     /// Where to write the updated nominal model (robot TOML).
     #[arg(long)]
     pub output: Option<PathBuf>,
-    /// The controller's TCP resolution (mm), for the verdict.
-    #[arg(long, default_value_t = 0.125)]
+    /// The controller's TCP resolution (mm, > 0), for the verdict.
+    #[arg(long, default_value_t = 0.125, value_parser = crate::io::limits::positive_arg)]
     pub resolution: f64,
     /// Solver component.
     #[arg(long, default_value = "lm")]
@@ -44,7 +46,14 @@ pub fn run(
     let obs = controller_observations(&model, &set, &args.data.display().to_string())?;
     let params = controller_parameters(&model, args.params.as_deref(), "--params")?;
     let mut solver = components.solver(&args.solver, "", "--solver")?;
-    let result = identify_controller_model(&model, &obs, &params, solver.as_mut())?;
+    let result =
+        identify_controller_model(&model, &obs, &params, solver.as_mut()).with_context(|| {
+            format!(
+                "identifying from {} ({} poses)",
+                args.data.display(),
+                obs.len()
+            )
+        })?;
     println!(
         "controller model of `{}` from {} poses (base held at its nominal value)",
         model.name(),
@@ -80,7 +89,9 @@ pub fn run(
         args.resolution / 12f64.sqrt()
     );
     if let Some(out) = &args.output {
-        write_text(out, &result.updated.to_toml())?;
+        let mut outputs = OutputFiles::new(&[&args.robot, &args.data]);
+        outputs.add(out, &result.updated.to_toml())?;
+        outputs.commit()?;
         println!("updated nominal model written to {}", out.display());
     }
     Ok(ExitCode::SUCCESS)

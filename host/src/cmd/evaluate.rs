@@ -4,8 +4,8 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use crate::identification::evaluation::{base_registered, evaluate};
-use crate::identification::{Observation, by_region, observations};
-use crate::io::{MeasurementSet, load_robot, write_text};
+use crate::identification::{Observation, by_region, observations, outside_limits};
+use crate::io::{MeasurementSet, OutputFiles, load_robot};
 
 /// Arguments of `robcal evaluate`.
 #[derive(Debug, clap::Args)]
@@ -28,6 +28,9 @@ pub struct EvaluateArgs {
 pub fn run(args: &EvaluateArgs) -> anyhow::Result<ExitCode> {
     let model = load_robot(&args.robot)?;
     let set = MeasurementSet::read(&args.data, model.chain().joint_count())?;
+    for row in outside_limits(&model, &set, &args.data.display().to_string()) {
+        eprintln!("warning: {row}");
+    }
     let obs = observations(&model, &set);
     let mut groups = vec![("all".to_string(), obs.clone())];
     if !set.regions().is_empty() {
@@ -38,7 +41,9 @@ pub fn run(args: &EvaluateArgs) -> anyhow::Result<ExitCode> {
         .map(|(region, sub)| evaluate(&model, region, sub))
         .collect();
     if let Some(path) = &args.html {
-        write_text(path, &evaluate_page(args, &model, &groups)?.render())?;
+        let mut outputs = OutputFiles::new(&[&args.robot, &args.data]);
+        outputs.add(path, &evaluate_page(args, &model, &groups)?.render())?;
+        outputs.commit()?;
     }
     if args.json {
         println!("{}", serde_json::to_string_pretty(&rows)?);

@@ -7,9 +7,10 @@ use anyhow::Context;
 
 use crate::components::ComponentSource;
 use crate::identification::{
-    Calibration, CalibrationOptions, by_region, calibrate, observations, refit_parameters,
+    Calibration, CalibrationOptions, by_region, calibrate, observations, outside_limits,
+    refit_parameters,
 };
-use crate::io::{MeasurementSet, load_robot, write_text};
+use crate::io::{MeasurementSet, OutputFiles, load_robot};
 use crate::report::{CalibrationSummary, sha256_hex};
 
 /// Arguments of `robcal identify`.
@@ -38,9 +39,12 @@ pub struct IdentifyArgs {
     /// comma-separated list of parameter names.
     #[arg(long)]
     pub refit: Option<String>,
-    /// Weight of orientation residuals when the file has rx, ry, rz (mm per rad).
-    #[arg(long, default_value_t = 500.0)]
+    /// Weight of orientation residuals when the file has rx, ry, rz (mm per rad, > 0).
+    #[arg(long, default_value_t = 500.0, value_parser = crate::io::limits::positive_arg)]
     pub orientation_weight: f64,
+    /// Refuse rows whose joints lie outside the model's joint limits (otherwise a warning).
+    #[arg(long)]
+    pub strict: bool,
     /// Where to write the report as a self-contained HTML page.
     #[arg(long, value_name = "FILE")]
     pub html: Option<PathBuf>,
@@ -62,6 +66,22 @@ struct IdentifyReport<'a> {
 pub fn run(args: &IdentifyArgs, components: &dyn ComponentSource) -> anyhow::Result<ExitCode> {
     let model = load_robot(&args.robot)?;
     let set = MeasurementSet::read(&args.data, model.chain().joint_count())?;
+    let data = args.data.display().to_string();
+    let outside = outside_limits(&model, &set, &data);
+    if !outside.is_empty() {
+        let rows = outside.join("\n");
+        if args.strict {
+            anyhow::bail!(
+                "{} rows have joints outside the model's limits (--strict):\n{rows}",
+                outside.len()
+            );
+        }
+        eprintln!(
+            "warning: {} rows have joints outside the model's limits:\n{rows}",
+            outside.len()
+        );
+    }
+    let mut outputs = OutputFiles::new(&[&args.robot, &args.data]);
     let obs = observations(&model, &set);
     let mut solver = components.solver(&args.solver, &args.solver_settings, "--solver-settings")?;
     let (fitted, seed_base) = match &args.refit {
@@ -77,7 +97,8 @@ pub fn run(args: &IdentifyArgs, components: &dyn ComponentSource) -> anyhow::Res
         orientation_weight: args.orientation_weight,
         seed_base,
     };
-    let result = calibrate(&fit_model, &obs, solver.as_mut(), &options)?;
+    let result = calibrate(&fit_model, &obs, solver.as_mut(), &options)
+        .with_context(|| format!("identifying from {data} ({} points)", obs.len()))?;
     let summary = CalibrationSummary::from(&result);
     print!("{}", summary.parameter_table());
     println!(
@@ -93,7 +114,7 @@ pub fn run(args: &IdentifyArgs, components: &dyn ComponentSource) -> anyhow::Res
     }
     if let Some(out) = &args.output {
         // Keep the original identify flags so the file can be recalibrated as a whole later.
-        write_text(
+        outputs.add(
             out,
             &model.with_fitted_delta(&fitted, &result.delta)?.to_toml(),
         )?;
@@ -108,12 +129,13 @@ pub fn run(args: &IdentifyArgs, components: &dyn ComponentSource) -> anyhow::Res
             points: obs.len(),
             calibration: summary.clone(),
         };
-        write_text(path, &serde_json::to_string_pretty(&report)?)?;
+        outputs.add(path, &serde_json::to_string_pretty(&report)?)?;
     }
     if let Some(path) = &args.html {
         let page = identify_page(args, &fit_model, &set, &obs, &result, summary)?;
-        write_text(path, &page.render())?;
+        outputs.add(path, &page.render())?;
     }
+    outputs.commit()?;
     Ok(ExitCode::SUCCESS)
 }
 

@@ -5,7 +5,7 @@ use std::process::ExitCode;
 
 use robcal_sdk::kinematics::fixed_xyz_from_rotation;
 
-use crate::io::{load_robot, read_joints, write_stdout, write_text};
+use crate::io::{OutputFiles, load_robot, read_joints, write_stdout};
 
 /// Arguments of `robcal predict`.
 #[derive(Debug, Clone, clap::Args)]
@@ -43,7 +43,11 @@ pub fn run(args: &PredictArgs) -> anyhow::Result<ExitCode> {
         out.push('\n');
     }
     match &args.output {
-        Some(path) => write_text(path, &out)?,
+        Some(path) => {
+            let mut outputs = OutputFiles::new(&[&args.robot, &args.joints]);
+            outputs.add(path, &out)?;
+            outputs.commit()?;
+        }
         None => write_stdout(&out)?,
     }
     Ok(ExitCode::SUCCESS)

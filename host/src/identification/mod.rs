@@ -16,7 +16,7 @@ pub use calibration::{
     Calibration, CalibrationOptions, IDENTIFIABLE_RATIO, ParameterResult, calibrate,
 };
 pub use controller_model::{ControllerModel, ControllerParameter, identify_controller_model};
-pub use observation::{Observation, by_region, observations};
+pub use observation::{Observation, by_region, observations, outside_limits};
 pub use problem::IdentificationProblem;
 pub use refit::refit_parameters;
 pub use registration::{base_of, seed_base};

@@ -6,7 +6,7 @@ use robcal_sdk::kinematics::rotation_from_fixed_xyz;
 use robcal_sdk::model::RobotModelFile;
 
 use crate::io::MeasurementSet;
-use crate::io::units::joints_from_file;
+use crate::io::units::{joint_unit, joints_from_file, joints_to_file};
 
 /// One point of an identification: model joints and what was measured.
 #[derive(Debug, Clone, PartialEq)]
@@ -37,6 +37,39 @@ impl Observation {
             }),
         }
     }
+}
+
+/// The rows of a measurement file whose joints, mapped to model joints, lie outside the
+/// model's joint limits: one `file:line: …` message per row, naming the joints.
+pub fn outside_limits(model: &RobotModelFile, set: &MeasurementSet, source: &str) -> Vec<String> {
+    let chain = model.chain();
+    let kinds = chain.joint_kinds();
+    let limits = chain.joint_limits();
+    set.points
+        .iter()
+        .filter_map(|p| {
+            let q = model
+                .mapping()
+                .to_model(&joints_from_file(&p.joints, &kinds));
+            let file = joints_to_file(&q, &kinds);
+            let bad: Vec<String> = q
+                .iter()
+                .zip(&limits)
+                .enumerate()
+                .filter(|(_, (v, (lo, hi)))| !(*v >= lo && *v <= hi))
+                .map(|(i, (_, (lo, hi)))| {
+                    let unit = joint_unit(kinds[i]);
+                    let [lo, hi] = [*lo, *hi].map(|x| joints_to_file(&[x], &kinds[i..=i])[0]);
+                    format!(
+                        "model joint {} = {:.4} {unit} outside [{lo}, {hi}]",
+                        i + 1,
+                        file[i]
+                    )
+                })
+                .collect();
+            (!bad.is_empty()).then(|| format!("{source}:{}: {}", p.line, bad.join(", ")))
+        })
+        .collect()
 }
 
 /// The observations of a measurement file for `model`, in file order.

@@ -37,9 +37,8 @@ impl std::error::Error for FieldError {}
 impl CsvTable {
     /// Reads `path`; `what` names the kind of file in the open error ("measurement file").
     pub fn read(path: &Path, what: &str) -> anyhow::Result<Self> {
-        let file = std::fs::File::open(path)
-            .with_context(|| format!("cannot open {what} {}", path.display()))?;
-        Self::from_reader(file, &path.display().to_string())
+        let bytes = super::limits::read_bounded(path, what)?;
+        Self::from_bytes(bytes, &path.display().to_string())
     }
 
     /// [`CsvTable::read`], failing on the first malformed row.
@@ -48,11 +47,11 @@ impl CsvTable {
     }
 
     /// Reads CSV from any reader; `source` names it in errors.
-    pub fn from_reader(mut reader: impl Read, source: &str) -> anyhow::Result<Self> {
-        let mut bytes = Vec::new();
-        reader
-            .read_to_end(&mut bytes)
-            .with_context(|| format!("cannot read {source}"))?;
+    pub fn from_reader(reader: impl Read, source: &str) -> anyhow::Result<Self> {
+        Self::from_bytes(super::limits::read_bounded_from(reader, source)?, source)
+    }
+
+    fn from_bytes(bytes: Vec<u8>, source: &str) -> anyhow::Result<Self> {
         // The reader's own line count skips comment lines; count from byte offsets instead.
         let line_starts: Vec<u64> = std::iter::once(0)
             .chain(
@@ -91,10 +90,24 @@ impl CsvTable {
             .collect();
         let mut rows = Vec::new();
         let mut malformed = Vec::new();
+        // A line of only spaces reads as one empty field: blank, like an empty line.
+        let blank = |pos: Option<&csv::Position>| -> bool {
+            let Some(p) = pos else { return false };
+            let text = &bytes[p.byte() as usize..];
+            let text = &text[..text.iter().position(|b| *b == b'\n').unwrap_or(text.len())];
+            text.iter().all(u8::is_ascii_whitespace)
+        };
         for record in csv.records() {
             match record {
+                Ok(record)
+                    if record.len() == 1 && record[0].is_empty() && blank(record.position()) => {}
                 Ok(record) => rows.push((line_of(record.position()), record)),
                 Err(e) => {
+                    if let csv::ErrorKind::UnequalLengths { len: 1, pos, .. } = e.kind()
+                        && blank(pos.as_ref())
+                    {
+                        continue;
+                    }
                     let line = line_of(e.position());
                     malformed.push((line, record_error(source, line, &e)));
                 }
@@ -210,6 +223,26 @@ impl Row<'_> {
         }
     }
 
+    /// [`Row::number`] with a magnitude of at most `max` (in `unit`).
+    pub fn number_within(&self, column: usize, unit: &str, max: f64) -> Result<f64, FieldError> {
+        let v = self.number(column, unit)?;
+        if v.abs() <= max {
+            return Ok(v);
+        }
+        let name = self
+            .table
+            .header
+            .get(column)
+            .map_or("?", std::string::String::as_str);
+        Err(FieldError(format!(
+            "{}:{}:{}: `{name}` is `{}`, expected a number in [-{max}, {max}] ({unit})",
+            self.table.source,
+            self.line,
+            column + 1,
+            self.text(column)
+        )))
+    }
+
     /// An error about this row as a whole.
     pub fn error(&self, message: &str) -> anyhow::Error {
         anyhow::anyhow!("{}:{}: {message}", self.table.source, self.line)
@@ -248,6 +281,18 @@ mod tests {
         assert!(rows[1].number(1, "deg").unwrap_err().0.contains("finite"));
         let err = t.require("c", "needed").unwrap_err().to_string();
         assert_eq!(err, "f.csv:1: missing column `c` (needed)");
+    }
+
+    #[test]
+    fn blank_lines_crlf_bom_and_quotes_are_accepted() {
+        let text = "\u{feff}a,b\r\n1,\"2\"\r\n\r\n  \n \t \n\n";
+        let t = CsvTable::from_reader(text.as_bytes(), "f.csv")
+            .unwrap()
+            .well_formed()
+            .unwrap();
+        assert_eq!(t.header(), ["a", "b"]);
+        assert_eq!(t.len(), 1);
+        assert_eq!(t.rows().next().unwrap().number(1, "mm"), Ok(2.0));
     }
 
     #[test]

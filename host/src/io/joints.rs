@@ -1,11 +1,13 @@
 //! Joint files: a CSV with a header and columns `q1..qN` (controller joints, deg; mm for a
-//! prismatic joint), one pose per row; other columns are ignored.
+//! prismatic joint), one pose per row; other columns are ignored, but not a joint column
+//! `qK` beyond the model's joints.
 
 use std::path::Path;
 
 use robcal_sdk::kinematics::JointKind;
 
 use super::csv::CsvTable;
+use super::limits::MAX_LENGTH_MM;
 use super::units::joint_unit;
 
 /// Reads the joint columns `q1..qN` of a CSV file and returns one joint vector per data row in
@@ -24,13 +26,27 @@ pub fn read_joints(path: &Path, kinds: &[JointKind]) -> anyhow::Result<Vec<Vec<f
             )
         })
         .collect::<anyhow::Result<Vec<usize>>>()?;
+    // A joint column beyond the model's is a file for another robot, not a column to ignore.
+    for (col, name) in table.header().iter().enumerate() {
+        if let Some(k) = name.strip_prefix('q').and_then(|k| k.parse::<usize>().ok())
+            && !(1..=n).contains(&k)
+        {
+            return Err(table.header_error(
+                col,
+                &format!("joint column `{name}`, but the model has {n} joints (q1..q{n})"),
+            ));
+        }
+    }
+    if table.is_empty() {
+        anyhow::bail!("{}: no data rows after the header", table.source());
+    }
     table
         .rows()
         .map(|row| {
             let file: Vec<f64> = columns
                 .iter()
                 .zip(kinds)
-                .map(|(&c, &kind)| row.number(c, joint_unit(kind)))
+                .map(|(&c, &kind)| row.number_within(c, joint_unit(kind), MAX_LENGTH_MM))
                 .collect::<Result<_, _>>()?;
             Ok(super::units::joints_from_file(&file, kinds))
         })

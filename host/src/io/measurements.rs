@@ -12,6 +12,7 @@ use anyhow::{Context, bail};
 use nalgebra::{Point3, Vector3};
 
 use super::csv::{CsvTable, FieldError, Row};
+use super::limits::{MAX_ANGLE_DEG, MAX_LENGTH_MM};
 
 /// One measured point.
 #[derive(Debug, Clone, PartialEq)]
@@ -26,6 +27,8 @@ pub struct MeasuredPoint {
     pub controller_tcp: Option<Point3<f64>>,
     /// Measured orientation (deg, fixed-axis XYZ: R = Rz·Ry·Rx).
     pub orientation: Option<Vector3<f64>>,
+    /// Its line in the file it was read from (0 when not read from a file).
+    pub line: u64,
 }
 
 /// A measurement file in memory.
@@ -207,13 +210,18 @@ impl Columns {
         let joints = self
             .joints
             .iter()
-            .map(|&c| row.number(c, "deg, or mm for a prismatic joint"))
+            .map(|&c| row.number_within(c, "deg, or mm for a prismatic joint", MAX_LENGTH_MM))
             .collect::<Result<Vec<f64>, _>>()?;
         let point = |cols: [usize; 3], unit: &str| -> Result<[f64; 3], FieldError> {
+            let max = if unit == "deg" {
+                MAX_ANGLE_DEG
+            } else {
+                MAX_LENGTH_MM
+            };
             Ok([
-                row.number(cols[0], unit)?,
-                row.number(cols[1], unit)?,
-                row.number(cols[2], unit)?,
+                row.number_within(cols[0], unit, max)?,
+                row.number_within(cols[1], unit, max)?,
+                row.number_within(cols[2], unit, max)?,
             ])
         };
         let xyz = point(self.xyz, "mm")?;
@@ -236,6 +244,7 @@ impl Columns {
             region,
             controller_tcp,
             orientation,
+            line: row.line(),
         })
     }
 }

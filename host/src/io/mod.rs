@@ -7,6 +7,7 @@
 pub mod csv;
 pub mod joints;
 pub mod journal;
+pub mod limits;
 pub mod measurements;
 pub mod output;
 pub mod robot;
@@ -15,6 +16,6 @@ pub mod units;
 
 pub use joints::read_joints;
 pub use measurements::{MeasuredPoint, MeasurementSet};
-pub use output::{write_stdout, write_text};
+pub use output::{OutputFiles, write_stdout, write_text};
 pub use robot::{load_robot, read_robot};
 pub use targets::{TargetRow, read_targets};

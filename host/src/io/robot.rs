@@ -2,7 +2,6 @@
 
 use std::path::Path;
 
-use anyhow::Context;
 use robcal_sdk::model::RobotModelFile;
 
 /// Reads and parses the robot TOML at `path`. Errors name the path, and for an invalid model
@@ -13,8 +12,7 @@ pub fn load_robot(path: &Path) -> anyhow::Result<RobotModelFile> {
 
 /// [`load_robot`], also returning the file's text (as compensators take it).
 pub fn read_robot(path: &Path) -> anyhow::Result<(String, RobotModelFile)> {
-    let text = std::fs::read_to_string(path)
-        .with_context(|| format!("cannot read robot model {}", path.display()))?;
+    let text = super::limits::read_text(path, "robot model")?;
     let model = RobotModelFile::from_toml(&text, &path.display().to_string())?;
     Ok((text, model))
 }

@@ -8,6 +8,7 @@ use nalgebra::{Isometry3, Translation3};
 use robcal_sdk::kinematics::rotation_from_fixed_xyz;
 
 use super::csv::CsvTable;
+use super::limits::{MAX_ANGLE_DEG, MAX_LENGTH_MM};
 
 /// The pose columns of a targets file, in order.
 pub const POSE_COLUMNS: [&str; 6] = ["x", "y", "z", "rx", "ry", "rz"];
@@ -35,7 +36,11 @@ pub fn read_targets(path: &Path) -> anyhow::Result<Vec<TargetRow>> {
         let mut values = [0.0; 6];
         let mut ok = true;
         for (k, &c) in columns.iter().enumerate() {
-            match row.number(c, if k < 3 { "mm" } else { "deg" }) {
+            match if k < 3 {
+                row.number_within(c, "mm", MAX_LENGTH_MM)
+            } else {
+                row.number_within(c, "deg", MAX_ANGLE_DEG)
+            } {
                 Ok(v) => values[k] = v,
                 Err(e) => {
                     ok = false;
@@ -58,6 +63,12 @@ pub fn read_targets(path: &Path) -> anyhow::Result<Vec<TargetRow>> {
         errors.sort_by_key(|(line, _)| *line);
         let messages: Vec<String> = errors.into_iter().map(|(_, m)| m).collect();
         bail!("{}", messages.join("\n"));
+    }
+    if rows.is_empty() {
+        bail!(
+            "{}: no data rows after the header (expected one target pose per row)",
+            table.source()
+        );
     }
     Ok(rows)
 }

@@ -147,7 +147,7 @@ fn range(
 ) -> Result<(f64, f64), ModelError> {
     let max = max_magnitude(unit);
     match v {
-        [lo, hi] if !(lo.abs() <= max && hi.abs() <= max) => Err(src.error(
+        [lo, hi] if [lo, hi].iter().any(|x| x.is_nan() || x.abs() > max) => Err(src.error(
             span,
             format!("{what} [{lo:?}, {hi:?}] must be finite numbers in [-{max}, {max}] {unit}"),
         )),
@@ -437,7 +437,11 @@ fn parse_mapping(
                 ),
             ));
         }
-        if let Some(bad) = v.get_ref().iter().find(|x| !(x.abs() <= MAX_LENGTH_MM)) {
+        if let Some(bad) = v
+            .get_ref()
+            .iter()
+            .find(|x| x.is_nan() || x.abs() > MAX_LENGTH_MM)
+        {
             return Err(src.error(
                 v.span(),
                 format!(
@@ -462,7 +466,11 @@ fn parse_mapping(
     let coupling = match &raw.coupling {
         Some(c) => {
             let rows = c.get_ref();
-            if rows.iter().flatten().any(|x| !(x.abs() <= MAX_LENGTH_MM)) {
+            if rows
+                .iter()
+                .flatten()
+                .any(|x| x.is_nan() || x.abs() > MAX_LENGTH_MM)
+            {
                 return Err(src.error(
                     c.span(),
                     "mapping `coupling` must hold finite numbers".to_string(),
