@@ -160,7 +160,34 @@ fn same_seed_gives_identical_outputs_and_resume_repeats_nothing() {
         journal,
         "resume re-acquired points"
     );
-    // A second plain run into the same folder refuses to overwrite the journal.
+    // A second plain run into the same folder recognises the finished run: it re-analyses it
+    // from the journal, moving nothing, and writes the same outputs.
+    let calibrated = std::fs::read(a.path().join("calibrated.toml")).unwrap();
+    let o = robcal(&[
+        "run",
+        default_job().to_str().unwrap(),
+        "--quiet",
+        "--output",
+        a.path().to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(
+        String::from_utf8_lossy(&o.stdout).contains("re-analysed from its journal"),
+        "{}",
+        String::from_utf8_lossy(&o.stdout)
+    );
+    assert_eq!(
+        std::fs::read(a.path().join("journal.jsonl")).unwrap(),
+        journal
+    );
+    assert_eq!(
+        std::fs::read(a.path().join("calibrated.toml")).unwrap(),
+        calibrated
+    );
+    // An unfinished run is not taken for a finished one: it needs --resume (or --force).
+    let text = String::from_utf8(journal.clone()).unwrap();
+    let half: String = text.lines().take(20).map(|l| format!("{l}\n")).collect();
+    std::fs::write(a.path().join("journal.jsonl"), &half).unwrap();
     let o = robcal(&[
         "run",
         default_job().to_str().unwrap(),
@@ -169,7 +196,87 @@ fn same_seed_gives_identical_outputs_and_resume_repeats_nothing() {
         a.path().to_str().unwrap(),
     ]);
     assert!(!o.status.success());
-    assert!(String::from_utf8_lossy(&o.stderr).contains("--resume"));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("--resume") && err.contains("--force"), "{err}");
+    assert_eq!(
+        std::fs::read_to_string(a.path().join("journal.jsonl")).unwrap(),
+        half
+    );
+}
+
+/// The README's main command, twice into one folder: both runs succeed (the second re-analyses
+/// the first's journal), and `--force` starts over.
+#[test]
+fn the_main_command_runs_twice() {
+    let dir = tempfile::tempdir().unwrap();
+    run_default(dir.path());
+    run_default(dir.path());
+    let o = robcal(&[
+        "run",
+        default_job().to_str().unwrap(),
+        "--quiet",
+        "--force",
+        "--output",
+        dir.path().to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(!String::from_utf8_lossy(&o.stdout).contains("re-analysed"));
+}
+
+/// `--resume` checks every journal entry against the plan before anything is fitted.
+#[test]
+fn resume_refuses_journal_entries_that_are_not_the_plans() {
+    let dir = tempfile::tempdir().unwrap();
+    run_default(dir.path());
+    let journal = std::fs::read_to_string(dir.path().join("journal.jsonl")).unwrap();
+    let lines: Vec<&str> = journal.lines().collect();
+    let entry: Value = serde_json::from_str(lines[3]).unwrap();
+    type Change = Box<dyn Fn(&mut Value)>;
+    let cases: Vec<(&str, Change, &str)> = vec![
+        (
+            "five joints",
+            Box::new(|e| {
+                e["joints"].as_array_mut().unwrap().pop();
+            }),
+            "5 joint values",
+        ),
+        (
+            "far joints",
+            Box::new(|e| e["joints"][1] = Value::from(80.0)),
+            "q2 = 80",
+        ),
+        (
+            "huge x",
+            Box::new(|e| e["measured"][0] = Value::from(1e300)),
+            "`measured` holds 1e300",
+        ),
+        (
+            "unplanned",
+            Box::new(|e| e["index"] = Value::from(100000)),
+            "not in this job's plan",
+        ),
+    ];
+    for (what, change, expect) in cases {
+        let mut bad = entry.clone();
+        change(&mut bad);
+        let mut text: Vec<String> = lines.iter().map(|l| l.to_string()).collect();
+        text[3] = serde_json::to_string(&bad).unwrap();
+        std::fs::write(dir.path().join("journal.jsonl"), text.join("\n") + "\n").unwrap();
+        let o = robcal(&[
+            "run",
+            default_job().to_str().unwrap(),
+            "--quiet",
+            "--resume",
+            "--output",
+            dir.path().to_str().unwrap(),
+        ]);
+        assert!(!o.status.success(), "{what}");
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(
+            err.contains("journal.jsonl:4") && err.contains(expect),
+            "{what}: {err}"
+        );
+    }
 }
 
 fn job_variant(dir: &Path, from: &str, to: &str) -> PathBuf {

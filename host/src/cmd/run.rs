@@ -14,8 +14,12 @@ pub struct RunArgs {
     /// The job file (TOML).
     pub job: PathBuf,
     /// Continue an interrupted run from its journal, without repeating a point.
-    #[arg(long)]
+    #[arg(long, conflicts_with = "force")]
     pub resume: bool,
+    /// Start over even if the output folder holds a run of this job (its journal is removed).
+    /// Without it, a finished run of the same plan is re-analysed from its journal.
+    #[arg(long)]
+    pub force: bool,
     /// Output folder (default: the job's `output`).
     #[arg(long)]
     pub output: Option<PathBuf>,
@@ -36,6 +40,7 @@ pub fn run(
 ) -> anyhow::Result<ExitCode> {
     let options = RunOptions {
         resume: args.resume,
+        force: args.force,
         output: args.output.clone(),
         trace_serial: args.trace_serial.clone(),
     };
@@ -45,6 +50,12 @@ pub fn run(
     } else {
         run_job_observed(job, components, &options, &mut Silent)?
     };
+    if outcome.reanalysed {
+        println!(
+            "{} holds a finished run of this plan: re-analysed from its journal without moving the robot (--force starts over)",
+            outcome.output.display()
+        );
+    }
     println!("{}", job.job.name);
     print!("{}", outcome.report.region_table());
     println!("outputs in {}", outcome.output.display());

@@ -53,11 +53,35 @@ pub struct Journal {
     path: PathBuf,
     file: File,
     entries: Vec<JournalEntry>,
+    /// The line of each entry in the file.
+    lines: Vec<u64>,
+}
+
+/// A journal's entries as read, with their lines, and the length of its complete lines.
+#[derive(Debug, Clone)]
+pub struct JournalContents {
+    /// The entries in file order.
+    pub entries: Vec<JournalEntry>,
+    /// The line of each entry.
+    pub lines: Vec<u64>,
+    /// Bytes up to the end of the last complete line.
+    good_len: u64,
+}
+
+fn refuse_folder(path: &Path) -> anyhow::Result<()> {
+    if path.is_dir() {
+        bail!(
+            "{}: is a folder, where the run's journal file should be; remove or rename it",
+            path.display()
+        );
+    }
+    Ok(())
 }
 
 impl Journal {
     /// Starts a new journal at `path`; refuses to overwrite an existing one.
     pub fn create(path: &Path, header: &JournalHeader) -> anyhow::Result<Journal> {
+        refuse_folder(path)?;
         let mut file = OpenOptions::new().write(true).create_new(true).open(path).with_context(|| {
             format!(
                 "cannot create journal {} (if a previous run was interrupted, continue it with --resume, or remove the output folder)",
@@ -71,21 +95,39 @@ impl Journal {
             path: path.to_path_buf(),
             file,
             entries: Vec::new(),
+            lines: Vec::new(),
         })
     }
 
-    /// Opens an existing journal to continue it; its header must match `header`.
-    pub fn resume(path: &Path, header: &JournalHeader) -> anyhow::Result<Journal> {
-        let file = File::open(path)
-            .with_context(|| format!("cannot open journal {} to resume", path.display()))?;
+    /// Reads an existing journal without changing it; its header must match `header`. A last
+    /// line cut short by a crash is left out.
+    pub fn read(path: &Path, header: &JournalHeader) -> anyhow::Result<JournalContents> {
+        refuse_folder(path)?;
+        let size = std::fs::metadata(path)
+            .with_context(|| format!("cannot open journal {}", path.display()))?
+            .len();
+        if size > super::limits::MAX_FILE_BYTES {
+            bail!(
+                "{}: larger than {} MiB, not a journal of this plan",
+                path.display(),
+                super::limits::MAX_FILE_BYTES >> 20
+            );
+        }
+        let file =
+            File::open(path).with_context(|| format!("cannot open journal {}", path.display()))?;
         let mut reader = BufReader::new(file);
-        let mut entries = Vec::new();
-        let mut good_len: u64 = 0;
+        let mut contents = JournalContents {
+            entries: Vec::new(),
+            lines: Vec::new(),
+            good_len: 0,
+        };
         let mut line = String::new();
         let mut line_no = 0;
         loop {
             line.clear();
-            let read = reader.read_line(&mut line)?;
+            let read = reader
+                .read_line(&mut line)
+                .with_context(|| format!("{}:{}: cannot read", path.display(), line_no + 1))?;
             if read == 0 {
                 break;
             }
@@ -115,21 +157,32 @@ impl Journal {
                 let entry: JournalEntry = serde_json::from_str(&line).with_context(|| {
                     format!("{}:{line_no}: not a journal entry", path.display())
                 })?;
-                entries.push(entry);
+                contents.entries.push(entry);
+                contents.lines.push(line_no);
             }
-            good_len += read as u64;
+            contents.good_len += read as u64;
         }
         if line_no == 0 {
             bail!("{}: empty journal, nothing to resume", path.display());
         }
-        let mut file = OpenOptions::new().write(true).open(path)?;
-        file.set_len(good_len)?;
+        Ok(contents)
+    }
+
+    /// Opens an existing journal to continue it ([`Journal::read`]), dropping a torn last line.
+    pub fn resume(path: &Path, header: &JournalHeader) -> anyhow::Result<Journal> {
+        let contents = Self::read(path, header)?;
+        let mut file = OpenOptions::new()
+            .write(true)
+            .open(path)
+            .with_context(|| format!("cannot open journal {} to resume", path.display()))?;
+        file.set_len(contents.good_len)?;
         file.seek(SeekFrom::End(0))?;
         file.sync_all()?;
         Ok(Journal {
             path: path.to_path_buf(),
             file,
-            entries,
+            entries: contents.entries,
+            lines: contents.lines,
         })
     }
 
@@ -140,7 +193,9 @@ impl Journal {
             .write_all(line.as_bytes())
             .and_then(|()| self.file.sync_data())
             .with_context(|| format!("cannot write journal {}", self.path.display()))?;
+        let line = self.lines.last().map_or(2, |l| l + 1);
         self.entries.push(entry);
+        self.lines.push(line);
         Ok(())
     }
 
@@ -151,9 +206,21 @@ impl Journal {
             .find(|e| e.index == index && e.role == role)
     }
 
+    /// Where the entry for (role, index) is in [`Journal::entries`], if any.
+    pub fn position(&self, role: Role, index: usize) -> Option<usize> {
+        self.entries
+            .iter()
+            .position(|e| e.index == index && e.role == role)
+    }
+
     /// All entries, in the order recorded.
     pub fn entries(&self) -> &[JournalEntry] {
         &self.entries
+    }
+
+    /// The line of each entry, in the order of [`Journal::entries`].
+    pub fn lines(&self) -> &[u64] {
+        &self.lines
     }
 
     /// Where the journal is.
@@ -230,5 +297,19 @@ mod tests {
         };
         let err = Journal::resume(&path, &other).unwrap_err().to_string();
         assert!(err.contains("another plan"), "{err}");
+    }
+
+    #[test]
+    fn a_folder_in_the_journal_place_is_named() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("journal.jsonl");
+        std::fs::create_dir(&path).unwrap();
+        for err in [
+            Journal::create(&path, &header()).unwrap_err(),
+            Journal::resume(&path, &header()).unwrap_err(),
+        ] {
+            let err = format!("{err:#}");
+            assert!(err.contains("journal.jsonl: is a folder"), "{err}");
+        }
     }
 }

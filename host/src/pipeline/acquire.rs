@@ -9,7 +9,8 @@ use robcal_sdk::{MeasurementDevice, RobotController};
 use super::observer::Observer;
 use crate::identification::Observation;
 use crate::io::journal::{Journal, JournalEntry, now};
-use crate::io::units::joints_to_file;
+use crate::io::limits::{MAX_ANGLE_DEG, MAX_LENGTH_MM};
+use crate::io::units::{joint_unit, joints_from_file, joints_to_file};
 use crate::plan::{Plan, Role};
 
 /// Largest joint difference accepted between a target and what the controller then reports
@@ -47,7 +48,16 @@ impl Cell {
         target: &[f64],
         observer: &mut dyn Observer,
     ) -> anyhow::Result<JournalEntry> {
-        if let Some(entry) = self.journal.find(role, index) {
+        if let Some(k) = self.journal.position(role, index) {
+            let entry = &self.journal.entries()[k];
+            let at = format!(
+                "{}:{}",
+                self.journal.path().display(),
+                self.journal.lines()[k]
+            );
+            check_entry(&self.model, entry, region, target).with_context(|| {
+                format!("{at}: journal entry for {} point {index}", role.as_str())
+            })?;
             observer.point_acquired(entry, true);
             return Ok(entry.clone());
         }
@@ -152,6 +162,97 @@ impl Acquisition {
             .map(|e| Observation::from_file(model, &e.joints, e.measured.into(), e.orientation))
             .collect()
     }
+}
+
+/// Checks a journal entry against the point it stands for: its region, joint count, joints
+/// within [`ARRIVAL_TOLERANCE`] of the commanded ones (model joints `target` after the
+/// mapping), finite measurements within ±[`MAX_LENGTH_MM`].
+pub fn check_entry(
+    model: &RobotModelFile,
+    entry: &JournalEntry,
+    region: &str,
+    target: &[f64],
+) -> anyhow::Result<()> {
+    if entry.region != region {
+        bail!("region is `{}`, the plan's is `{region}`", entry.region);
+    }
+    let kinds = model.chain().joint_kinds();
+    if entry.joints.len() != kinds.len() {
+        bail!(
+            "{} joint values; the robot has {} joints",
+            entry.joints.len(),
+            kinds.len()
+        );
+    }
+    if let Some(v) = entry.joints.iter().find(|v| !v.is_finite()) {
+        bail!("joint value {v:?} is not a finite number");
+    }
+    let command = model.mapping().to_controller(target);
+    let reported = joints_from_file(&entry.joints, &kinds);
+    for (i, (a, b)) in reported.iter().zip(&command).enumerate() {
+        if (a - b).abs() > ARRIVAL_TOLERANCE {
+            let unit = joint_unit(kinds[i]);
+            let planned = joints_to_file(&command, &kinds)[i];
+            bail!(
+                "q{} = {} {unit}, but the plan commands {planned:.4} {unit} (tolerance {ARRIVAL_TOLERANCE} rad / mm): the journal is not of this plan's points",
+                i + 1,
+                entry.joints[i]
+            );
+        }
+    }
+    let triples = [
+        ("measured", Some(entry.measured), MAX_LENGTH_MM, "mm"),
+        ("controller_tcp", entry.controller_tcp, MAX_LENGTH_MM, "mm"),
+        ("orientation", entry.orientation, MAX_ANGLE_DEG, "deg"),
+    ];
+    for (name, value, max, unit) in triples {
+        if let Some(v) = value
+            .into_iter()
+            .flatten()
+            .find(|v| v.is_nan() || v.abs() > max)
+        {
+            bail!("`{name}` holds {v:?}, expected finite numbers in [-{max}, {max}] {unit}");
+        }
+    }
+    Ok(())
+}
+
+/// Checks every journal entry of a planned point (calibration and held-out) before anything
+/// moves or is fitted; validation entries are checked when their targets are known.
+pub fn check_journal(journal: &Journal, plan: &Plan, model: &RobotModelFile) -> anyhow::Result<()> {
+    let mut seen = std::collections::HashSet::new();
+    for (entry, line) in journal.entries().iter().zip(journal.lines()) {
+        let at = format!("{}:{line}", journal.path().display());
+        if !seen.insert((entry.role, entry.index)) {
+            bail!(
+                "{at}: a second entry for {} point {}",
+                entry.role.as_str(),
+                entry.index
+            );
+        }
+        if matches!(entry.role, Role::Calibration | Role::HeldOut) {
+            let Some(point) = plan
+                .points
+                .iter()
+                .find(|p| p.index == entry.index && p.role == entry.role)
+            else {
+                bail!(
+                    "{at}: {} point {} is not in this job's plan ({} points)",
+                    entry.role.as_str(),
+                    entry.index,
+                    plan.points.len()
+                );
+            };
+            check_entry(model, entry, &point.region, &point.joints).with_context(|| {
+                format!(
+                    "{at}: journal entry for {} point {}",
+                    entry.role.as_str(),
+                    entry.index
+                )
+            })?;
+        }
+    }
+    Ok(())
 }
 
 /// Refuses a joint target outside the model's limits: nothing is commanded beyond them.

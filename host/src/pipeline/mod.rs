@@ -30,6 +30,8 @@ use crate::report::{CalibrationSummary, JobInfo, Report};
 pub struct RunOptions {
     /// Continue an interrupted run from its journal.
     pub resume: bool,
+    /// Start over: remove the output folder's journal first.
+    pub force: bool,
     /// Output folder instead of the job's.
     pub output: Option<PathBuf>,
     /// Record the serial sessions' raw bytes here (`crate::serial_trace`).
@@ -43,6 +45,9 @@ pub struct RunOutcome {
     pub report: Report,
     /// The output folder.
     pub output: PathBuf,
+    /// The output folder held a finished run of the same plan, re-analysed from its journal
+    /// without moving the robot.
+    pub reanalysed: bool,
 }
 
 /// Runs a job end to end, silently, and writes its outputs.
@@ -115,5 +120,6 @@ pub fn run_job_observed(
     Ok(RunOutcome {
         report,
         output: r.output,
+        reanalysed: r.finished,
     })
 }

@@ -34,6 +34,8 @@ pub struct Resolved {
     pub solver: Box<dyn Solver>,
     /// The compensators, when the job validates.
     pub compensators: Option<Compensators>,
+    /// The output folder held a finished run of this plan, re-analysed from its journal.
+    pub finished: bool,
 }
 
 /// Builds the model from the job's robot-model component.
@@ -67,11 +69,8 @@ pub fn resolve(
         plan: plan_hash(&plan),
     };
     let journal_path = output.join("journal.jsonl");
-    let journal = if options.resume {
-        Journal::resume(&journal_path, &header)?
-    } else {
-        Journal::create(&journal_path, &header)?
-    };
+    let (journal, finished) = open_journal(&journal_path, &header, &plan, options)?;
+    super::acquire::check_journal(&journal, &plan, &model)?;
     let simulators = Simulators::start(job.simulator.as_ref(), components, &ctx)?;
     let controller_settings = simulators.substitute(&job.controller.settings, "[controller]")?;
     let device_settings = simulators.substitute(&job.device.settings, "[device]")?;
@@ -126,7 +125,56 @@ pub fn resolve(
         simulators,
         solver,
         compensators,
+        finished,
     })
+}
+
+/// The run's journal: a new one, the one `--resume` continues, or, without either option, a
+/// finished run's journal of the same plan (re-analysed; `finished` is then true). `--force`
+/// starts over.
+fn open_journal(
+    path: &std::path::Path,
+    header: &JournalHeader,
+    plan: &Plan,
+    options: &RunOptions,
+) -> anyhow::Result<(Journal, bool)> {
+    if options.resume {
+        return Ok((Journal::resume(path, header)?, false));
+    }
+    let exists = path.exists() || path.is_symlink();
+    if exists && options.force {
+        if path.is_dir() {
+            anyhow::bail!(
+                "{}: is a folder, where the run's journal file should be; remove or rename it",
+                path.display()
+            );
+        }
+        std::fs::remove_file(path)
+            .with_context(|| format!("--force: cannot remove {}", path.display()))?;
+    } else if exists {
+        let contents = Journal::read(path, header).with_context(|| {
+            format!(
+                "{} holds another run (continue it with --resume, or start over with --force)",
+                path.display()
+            )
+        })?;
+        let done = plan.points.iter().all(|p| {
+            contents
+                .entries
+                .iter()
+                .any(|e| e.index == p.index && e.role == p.role)
+        });
+        if !done {
+            anyhow::bail!(
+                "{}: an unfinished run of this plan ({} of {} points): continue it with --resume, or start over with --force",
+                path.display(),
+                contents.entries.len(),
+                plan.points.len()
+            );
+        }
+        return Ok((Journal::resume(path, header)?, true));
+    }
+    Ok((Journal::create(path, header)?, false))
 }
 
 /// SHA-256 over the plan's roles, regions and joint targets, for the journal header.
