@@ -14,7 +14,7 @@ pub const MAX_FILE_BYTES: u64 = 64 << 20;
 /// Largest line of a text input (bytes).
 pub const MAX_LINE_BYTES: usize = 64 << 10;
 /// Largest number of points a job may plan per volume and kind (held-out, validation).
-pub const MAX_POINTS_PER_VOLUME: usize = 10_000;
+pub const MAX_POINTS_PER_VOLUME: usize = 1000;
 /// Smallest cube side a job may plan (mm): below it the points are closer than the
 /// repeatability of any robot and the fit is noise.
 pub const MIN_SIDE_MM: f64 = 1.0;

@@ -143,9 +143,18 @@ impl MeasurementSet {
     }
 }
 
-/// Formats a number so it reads back exactly (shortest round-trip representation).
+/// Decimal places written: a resolution of 1e-9 (mm, deg), far below any instrument's.
+pub const DECIMALS: usize = 9;
+
+/// Formats a number rounded to [`DECIMALS`] places, without trailing zeros and never as `-0`
+/// (`45.00000000000001` → `45`, `-0.0` → `0`).
 pub fn format_number(v: f64) -> String {
-    format!("{v}")
+    let text = format!("{v:.DECIMALS$}");
+    let text = text.trim_end_matches('0').trim_end_matches('.');
+    match text {
+        "-0" | "" => "0".to_string(),
+        t => t.to_string(),
+    }
 }
 
 impl Columns {
@@ -268,6 +277,17 @@ mod tests {
         set.to_writer(&mut out).unwrap();
         let again = read(std::str::from_utf8(&out).unwrap()).unwrap();
         assert_eq!(again, set);
+    }
+
+    #[test]
+    fn numbers_are_written_at_a_stated_resolution_and_never_as_minus_zero() {
+        assert_eq!(format_number(45.00000000000001), "45");
+        assert_eq!(format_number(-0.0), "0");
+        assert_eq!(format_number(-1e-12), "0");
+        assert_eq!(format_number(29.175000000000004), "29.175");
+        assert_eq!(format_number(1367.42338099899), "1367.423380999");
+        assert_eq!(format_number(-600.0), "-600");
+        assert_eq!(format_number(0.5e-9 * 3.0), "0.000000002");
     }
 
     #[test]
