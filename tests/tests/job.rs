@@ -223,6 +223,51 @@ fn the_main_command_runs_twice() {
     assert!(!String::from_utf8_lossy(&o.stdout).contains("re-analysed"));
 }
 
+/// A run stopped after some points and resumed (a fresh virtual cell, as after a kill) writes
+/// the same outputs byte for byte as one that never stopped (the report's date aside): the
+/// cell's noise is keyed to the commanded pose, not to the number of draws before it.
+#[test]
+fn a_resumed_run_gives_the_unbroken_runs_outputs() {
+    let (a, b) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
+    let ra = run_default(a.path());
+    run_default(b.path());
+    let journal = std::fs::read_to_string(b.path().join("journal.jsonl")).unwrap();
+    let lines: Vec<&str> = journal.lines().collect();
+    for entry in std::fs::read_dir(b.path()).unwrap() {
+        std::fs::remove_file(entry.unwrap().path()).unwrap();
+    }
+    // The header and the first 40 points survived the stop; the 41st was being written.
+    let kept: String = lines[..41].iter().map(|l| format!("{l}\n")).collect();
+    std::fs::write(b.path().join("journal.jsonl"), kept + &lines[41][..20]).unwrap();
+    let o = robcal(&[
+        "run",
+        default_job().to_str().unwrap(),
+        "--quiet",
+        "--resume",
+        "--output",
+        b.path().to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    for f in [
+        "measurements.csv",
+        "held-out.csv",
+        "calibrated.toml",
+        "calibrated-external-left.toml",
+        "controller-model.toml",
+        "regions.txt",
+    ] {
+        let (x, y) = (
+            std::fs::read(a.path().join(f)).unwrap(),
+            std::fs::read(b.path().join(f)).unwrap(),
+        );
+        assert!(x == y, "{f} differs between a resumed and an unbroken run");
+    }
+    let rb: Value =
+        serde_json::from_str(&std::fs::read_to_string(b.path().join("report.json")).unwrap())
+            .unwrap();
+    assert!(without_date(ra) == without_date(rb), "report.json differs");
+}
+
 /// `--resume` checks every journal entry against the plan before anything is fitted.
 #[test]
 fn resume_refuses_journal_entries_that_are_not_the_plans() {

@@ -1,8 +1,7 @@
 //! The simulated measuring arm.
 
 use nalgebra::{Point3, Vector3};
-use rand::{Rng, SeedableRng};
-use rand_chacha::ChaCha8Rng;
+use rand::Rng;
 use rand_distr::StandardNormal;
 use robcal_sdk::{Error, Measurement, MeasurementDevice, Result};
 use serde::Deserialize;
@@ -44,7 +43,9 @@ impl Default for ArmSettings {
 #[derive(Debug)]
 pub struct VirtualArm {
     cell: CellHandle,
-    rng: ChaCha8Rng,
+    seed: u64,
+    /// The cell's move count at the last measurement, and measurements taken since that move.
+    since_move: (u64, u64),
     sigma: f64,
     uncertainty: f64,
 }
@@ -75,11 +76,10 @@ impl VirtualArm {
             Some(seed) => seed,
             None => cell.with(|c| c.seed())?,
         };
-        let mut rng = ChaCha8Rng::seed_from_u64(seed);
-        rng.set_stream(NOISE_STREAM);
         Ok(VirtualArm {
             cell,
-            rng,
+            seed,
+            since_move: (u64::MAX, 0),
             sigma: settings.sigma,
             uncertainty: settings.uncertainty,
         })
@@ -93,8 +93,14 @@ impl VirtualArm {
 
 impl MeasurementDevice for VirtualArm {
     fn measure(&mut self) -> Result<Measurement> {
-        let truth = self.cell.with(|c| c.true_tcp())?;
-        let noise = Vector3::from_fn(|_, _| self.rng.sample::<f64, _>(StandardNormal)) * self.sigma;
+        let (seed, last) = (self.seed, self.since_move);
+        let (truth, mut rng, moves, count) = self.cell.with(|c| {
+            let count = if c.moves() == last.0 { last.1 + 1 } else { 0 };
+            let rng = c.measurement_rng(seed, NOISE_STREAM, count);
+            (c.true_tcp(), rng, c.moves(), count)
+        })?;
+        self.since_move = (moves, count);
+        let noise = Vector3::from_fn(|_, _| rng.sample::<f64, _>(StandardNormal)) * self.sigma;
         Ok(Measurement {
             position: Point3::from(truth.translation.vector + noise),
             orientation: None,

@@ -6,7 +6,7 @@ use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::{Arc, Mutex, OnceLock};
 
 use nalgebra::{Isometry3, Translation3};
-use rand::{Rng, SeedableRng};
+use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::StandardNormal;
 use robcal_sdk::kinematics::{Chain, JointKind};
@@ -59,9 +59,12 @@ pub struct Cell {
     /// Repeatability σ per model joint (rad / mm).
     repeatability: Vec<f64>,
     tcp_resolution: f64,
-    motion_rng: ChaCha8Rng,
     /// The model joints last commanded.
     commanded: Vec<f64>,
+    /// How many moves in a row have commanded `commanded` (0 for the first).
+    repeats: u64,
+    /// Successful moves since the cell was made (tells a device that the robot moved).
+    moves: u64,
     /// Where the drives actually hold the model joints: commanded ± repeatability (before
     /// gravity deflection, which the robot adds).
     held: Vec<f64>,
@@ -100,8 +103,6 @@ impl Cell {
                 }
             })
             .collect();
-        let mut motion_rng = ChaCha8Rng::seed_from_u64(settings.seed);
-        motion_rng.set_stream(MOTION_STREAM);
         let mut cell = Cell {
             name: settings.cell.clone(),
             generation: 0,
@@ -113,8 +114,9 @@ impl Cell {
             resolution,
             repeatability,
             tcp_resolution: settings.tcp_resolution,
-            motion_rng,
             commanded: home.clone(),
+            repeats: 0,
+            moves: 0,
             held: home.clone(),
             refusal: None,
             robot,
@@ -197,13 +199,22 @@ impl Cell {
                 return Err(self.refuse(MoveRefusal::JointLimit, error));
             }
         }
+        // The repeatability draw is keyed to the target (and to how often in a row it was
+        // commanded), not to the moves before it, so a resumed run sees the same draws.
+        self.repeats = if self.commanded == target {
+            self.repeats + 1
+        } else {
+            0
+        };
         self.commanded = target.to_vec();
+        self.moves += 1;
         self.refusal = None;
+        let mut rng = crate::draws::at_pose(self.seed, MOTION_STREAM, target, self.repeats);
         self.held = target
             .iter()
             .zip(&self.repeatability)
             .map(|(&q, &sigma)| {
-                let z: f64 = self.motion_rng.sample(StandardNormal);
+                let z: f64 = rng.sample(StandardNormal);
                 q + sigma * z
             })
             .collect();
@@ -246,6 +257,17 @@ impl Cell {
             .map(|c| round_to(c, self.tcp_resolution));
         pose.translation = Translation3::from(p);
         pose
+    }
+
+    /// A generator for the noise of a device's `count`-th measurement (from 0) since the last
+    /// move, for stream `stream` and seed `seed`: keyed to the commanded joints.
+    pub(crate) fn measurement_rng(&self, seed: u64, stream: u64, count: u64) -> ChaCha8Rng {
+        crate::draws::at_pose(seed, stream, &self.commanded, (self.repeats << 32) ^ count)
+    }
+
+    /// Successful moves since the cell was made.
+    pub fn moves(&self) -> u64 {
+        self.moves
     }
 
     /// Where the TCP really is, in the measuring frame (mm).

@@ -26,6 +26,7 @@ pub mod arm;
 pub mod cell;
 pub mod compliance;
 pub mod controller;
+mod draws;
 mod frames;
 pub mod joint_sets;
 pub mod robot;
