@@ -400,4 +400,16 @@ points = 27
         );
         assert!(e.contains("center y is NaN"), "{e}");
     }
+
+    #[test]
+    fn the_vendor_device_readme_snippet_is_a_valid_device_section() {
+        let readme = include_str!("../../examples/vendor-device/README.md");
+        let start = readme.find("```toml\n").unwrap() + "```toml\n".len();
+        let snippet = &readme[start..start + readme[start..].find("```").unwrap()];
+        let text = MINIMAL.replace("[device]\nplugin = \"virtual-arm\"\n", snippet);
+        assert_ne!(text, MINIMAL);
+        let job = Job::parse(&text, Path::new("job.toml")).unwrap();
+        assert_eq!(job.device.plugin, "sim-tracker");
+        assert!(job.device.settings.contains_key("offset"));
+    }
 }

@@ -2,7 +2,7 @@
 //! out of tree: plain Rust against `robcal-sdk`, exported with `robcal_sdk::export_plugin!`.
 //!
 //! The tracker reports a fixed TCP position plus a fixed offset (its frame is displaced from
-//! the nominal one), with a stated uncertainty. Settings (the `[device]` table of a job):
+//! the nominal one), with a stated uncertainty. Settings (the `[device.settings]` table of a job):
 //!
 //! ```toml
 //! position = [950.0, 0.0, 1585.0]   # mm, where the simulated TCP stands
