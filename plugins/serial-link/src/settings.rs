@@ -162,7 +162,12 @@ impl PortSettings {
             .flow_control(flow)
             .timeout(Duration::from_millis(self.write_timeout_ms))
             .open_native()
-            .map_err(|e| Error::Device(format!("cannot open serial port {}: {e}", self.path)))?;
+            .map_err(|e| {
+                Error::Device(format!(
+                    "cannot open serial port {}: {e} (check that the port exists, that no other program holds it, and the cable or adapter)",
+                    self.path
+                ))
+            })?;
         Ok(SerialStream::new(port, self.path.clone()))
     }
 }

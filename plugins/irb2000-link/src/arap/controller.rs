@@ -211,8 +211,14 @@ impl ArapController {
                 None => last = format!("no reply within {} ms", wait.as_millis()),
             }
         }
+        // A block check failure means bytes arrive but garbled: settings, not wiring.
+        let hint = if last.contains("block check") {
+            "answers fail their block check: check the baud rate, parity and the profile's block check in [controller.settings]"
+        } else {
+            "check the cable, the baud rate and parity in [controller.settings], and that the controller's computer link is on"
+        };
         Err(Error::Device(format!(
-            "IRB2000 controller on {} did not answer {} after {attempts} attempts: {last}",
+            "IRB2000 controller on {} did not answer {} after {attempts} attempts: {last} ({hint})",
             self.port_name(),
             kind.as_str()
         )))
