@@ -4,8 +4,8 @@
 use std::path::PathBuf;
 
 use anyhow::Context;
-use robcal_sdk::Solver;
 use robcal_sdk::model::RobotModelFile;
+use robcal_sdk::{Compensator, MeasurementDevice, RobotController, RobotModel, Solver};
 use sha2::{Digest, Sha256};
 
 use super::RunOptions;
@@ -42,7 +42,8 @@ pub struct Resolved {
 pub fn load_model(job: &Job, components: &dyn ComponentSource) -> anyhow::Result<RobotModelFile> {
     let ctx = job.path.display().to_string();
     let what = format!("robot model `{}`", job.robot.plugin);
-    let component = components.robot_model(&job.robot.plugin, &job.robot.settings_text(), &ctx)?;
+    let component =
+        components.create::<dyn RobotModel>(&job.robot.plugin, &job.robot.settings_text(), &ctx)?;
     let text = component.description().context(what.clone())?;
     Ok(RobotModelFile::from_toml(&text, &what)?)
 }
@@ -80,21 +81,22 @@ pub fn resolve(
     };
     let controller_settings = with_trace(controller_settings, controller_trace.as_deref());
     let device_settings = with_trace(device_settings, device_trace.as_deref());
-    let controller = components.controller(
+    let controller = components.create::<dyn RobotController>(
         &job.controller.plugin,
         &toml::to_string(&controller_settings)?,
         &ctx,
     )?;
-    let device = components.device(
+    let device = components.create::<dyn MeasurementDevice>(
         &job.device.plugin,
         &toml::to_string(&device_settings)?,
         &ctx,
     )?;
-    let solver = components.solver(&job.solver.plugin, &job.solver.settings_text(), &ctx)?;
+    let solver =
+        components.create::<dyn Solver>(&job.solver.plugin, &job.solver.settings_text(), &ctx)?;
     let compensators = match (&job.validation, &job.compensator) {
         (Some(section), Some(comp)) => {
             let create = |iterate: bool| {
-                components.compensator(
+                components.create::<dyn Compensator>(
                     &comp.plugin,
                     &with_key(&comp.settings, "iterate", iterate),
                     &ctx,
