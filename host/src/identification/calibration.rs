@@ -115,6 +115,16 @@ pub fn calibrate(
             dropped.join(", ")
         );
     }
+    // With no more residuals than free parameters the fit interpolates the noise: its
+    // parameters and σ̂ mean nothing, so no model is made from it.
+    let residuals = start_eval.residuals.len();
+    if residuals <= free.len() {
+        anyhow::bail!(
+            "{} points give {residuals} residuals for {} identifiable parameters: no degrees of freedom left (measure more points)",
+            observations.len(),
+            free.len()
+        );
+    }
     let mut problem = problem.restrict(free.clone());
     let solution = solver.solve(&mut problem).context("solver failed")?;
     if solution.x.len() != free.len() || solution.x.iter().any(|v| !v.is_finite()) {
