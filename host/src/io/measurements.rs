@@ -12,6 +12,7 @@ use anyhow::{Context, bail};
 use nalgebra::{Point3, Vector3};
 
 use super::csv::{CsvTable, FieldError, Row};
+use super::limits::{MAX_ANGLE_DEG, MAX_LENGTH_MM};
 
 /// One measured point.
 #[derive(Debug, Clone, PartialEq)]
@@ -26,6 +27,8 @@ pub struct MeasuredPoint {
     pub controller_tcp: Option<Point3<f64>>,
     /// Measured orientation (deg, fixed-axis XYZ: R = Rz·Ry·Rx).
     pub orientation: Option<Vector3<f64>>,
+    /// Its line in the file it was read from (0 when not read from a file).
+    pub line: u64,
 }
 
 /// A measurement file in memory.
@@ -140,9 +143,18 @@ impl MeasurementSet {
     }
 }
 
-/// Formats a number so it reads back exactly (shortest round-trip representation).
+/// Decimal places written: a resolution of 1e-9 (mm, deg), far below any instrument's.
+pub const DECIMALS: usize = 9;
+
+/// Formats a number rounded to [`DECIMALS`] places, without trailing zeros and never as `-0`
+/// (`45.00000000000001` → `45`, `-0.0` → `0`).
 pub fn format_number(v: f64) -> String {
-    format!("{v}")
+    let text = format!("{v:.DECIMALS$}");
+    let text = text.trim_end_matches('0').trim_end_matches('.');
+    match text {
+        "-0" | "" => "0".to_string(),
+        t => t.to_string(),
+    }
 }
 
 impl Columns {
@@ -207,13 +219,18 @@ impl Columns {
         let joints = self
             .joints
             .iter()
-            .map(|&c| row.number(c, "deg, or mm for a prismatic joint"))
+            .map(|&c| row.number_within(c, "deg, or mm for a prismatic joint", MAX_LENGTH_MM))
             .collect::<Result<Vec<f64>, _>>()?;
         let point = |cols: [usize; 3], unit: &str| -> Result<[f64; 3], FieldError> {
+            let max = if unit == "deg" {
+                MAX_ANGLE_DEG
+            } else {
+                MAX_LENGTH_MM
+            };
             Ok([
-                row.number(cols[0], unit)?,
-                row.number(cols[1], unit)?,
-                row.number(cols[2], unit)?,
+                row.number_within(cols[0], unit, max)?,
+                row.number_within(cols[1], unit, max)?,
+                row.number_within(cols[2], unit, max)?,
             ])
         };
         let xyz = point(self.xyz, "mm")?;
@@ -236,6 +253,7 @@ impl Columns {
             region,
             controller_tcp,
             orientation,
+            line: row.line(),
         })
     }
 }
@@ -259,6 +277,17 @@ mod tests {
         set.to_writer(&mut out).unwrap();
         let again = read(std::str::from_utf8(&out).unwrap()).unwrap();
         assert_eq!(again, set);
+    }
+
+    #[test]
+    fn numbers_are_written_at_a_stated_resolution_and_never_as_minus_zero() {
+        assert_eq!(format_number(45.00000000000001), "45");
+        assert_eq!(format_number(-0.0), "0");
+        assert_eq!(format_number(-1e-12), "0");
+        assert_eq!(format_number(29.175000000000004), "29.175");
+        assert_eq!(format_number(1367.42338099899), "1367.423380999");
+        assert_eq!(format_number(-600.0), "-600");
+        assert_eq!(format_number(0.5e-9 * 3.0), "0.000000002");
     }
 
     #[test]
