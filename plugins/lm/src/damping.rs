@@ -11,15 +11,23 @@ pub const MU_MIN: f64 = 1e-20;
 /// the scaled damping the step is then 10⁻¹² of a gradient step in the scaled parameters.
 pub const MU_MAX: f64 = 1e12;
 
-/// How μ changes after a step.
+/// How the damping changes after a step.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum DampingLaw {
+    /// Moré's trust region, as MINPACK's `lmder`: the step is the damped step whose scaled
+    /// length ‖DΔx‖ fits a radius Δ; Δ shrinks when the linear model predicted the cost poorly
+    /// (ρ ≤ ¼) and grows to 2‖DΔx‖ when it predicted it well (ρ ≥ ¾) or the step was the
+    /// Gauss–Newton one; a step is kept when ρ ≥ 10⁻⁴. Since Δ only shrinks where the model
+    /// fails, a small Δ means a minimum, and the step-size test compares Δ (not the step)
+    /// with ‖Dx‖.
+    #[default]
+    #[serde(rename = "trust-region")]
+    TrustRegion,
     /// Nielsen's gain-ratio law (H. B. Nielsen, "Damping parameter in Marquardt's method",
     /// IMM-REP-1999-05): with ρ = actual / predicted cost reduction, an accepted step sets
     /// μ ← μ·max(⅓, 1 − (2ρ − 1)³) and ν ← 2; a rejected one μ ← μ·ν, ν ← 2ν. μ follows how
     /// well the linear model predicted the step, so it falls fast where Gauss–Newton works.
-    #[default]
     Nielsen,
     /// The formation law of the paper's Eq. 6: μ ← μ/λ after an accepted step, μ ← μ·λ after a
     /// rejected one, 2.5 < λ < 10.
@@ -65,6 +73,8 @@ impl Damping {
     /// The step lowered the cost; `ratio` is actual / predicted reduction.
     pub fn accepted(&mut self, ratio: f64) {
         let factor = match self.law {
+            // μ is fitted to the trust radius instead: no law.
+            DampingLaw::TrustRegion => 1.0,
             DampingLaw::Eq6 => 1.0 / self.lambda,
             DampingLaw::Nielsen => {
                 self.nu = 2.0;
@@ -77,6 +87,7 @@ impl Damping {
     /// The step did not lower the cost.
     pub fn rejected(&mut self) {
         let factor = match self.law {
+            DampingLaw::TrustRegion => 1.0,
             DampingLaw::Eq6 => self.lambda,
             DampingLaw::Nielsen => {
                 let nu = self.nu;

@@ -1,6 +1,8 @@
 //! The solver's settings, parsed from its TOML table.
 
-use robcal_sdk::solver::{StoppingCriteria, parse_settings, require_open_interval};
+use robcal_sdk::solver::{
+    StoppingCriteria, parse_settings, require_open_interval, require_positive,
+};
 use robcal_sdk::{Error, Result};
 
 use crate::damping::{DampingLaw, MU_MAX, MU_MIN};
@@ -32,15 +34,21 @@ pub enum Scaling {
 ///
 /// ```toml
 /// scaling = "more"           # D²: "more" (default), "marquardt" or "identity"
-/// damping = "nielsen"        # μ law: "nielsen" (default) or "eq6"
+/// damping = "trust-region"   # "trust-region" (default), "nielsen" or "eq6"
+/// radius_factor = 100.0      # trust region: Δ₀ = radius_factor·‖Dx₀‖ (radius_factor if x₀ = 0)
 /// lambda = 5.0               # μ factor of the Eq. 6 law, 2.5 < λ < 10
-/// mu0 = 0.001                # initial μ (units of D²: dimensionless unless "identity")
+/// mu0 = 0.001                # initial μ of the "nielsen" and "eq6" laws (units of D²)
 /// max_iterations = 500
 /// cost_tolerance = 1e-12     # ftol: relative actual and predicted cost decrease
-/// step_tolerance = 1e-10     # xtol: ‖DΔx‖ relative to ‖Dx‖
+/// step_tolerance = 1e-10     # xtol: Δ (or ‖DΔx‖ for the μ laws) relative to ‖Dx‖
 /// gradient_tolerance = 1e-10 # gtol: largest cosine between r and a Jacobian column
 /// ```
 /// A tolerance of 0 switches its test off. See [`robcal_sdk::solver::stopping`].
+///
+/// With the default trust region the solve is MINPACK's `lmder` on the normal equations. The
+/// μ laws ("nielsen", "eq6") test the step itself: along an ill-conditioned valley (Meyer's
+/// problem) their steps can fall below `step_tolerance` far from the minimum, which the trust
+/// region's test on Δ cannot.
 ///
 /// The paper's method (Eq. 6: D = I, μ₀ = 0.001, μ multiplied or divided by λ) is
 /// `scaling = "identity"` with `damping = "eq6"`. It is not the default because with mm and
@@ -52,8 +60,11 @@ pub enum Scaling {
 pub struct LmSettings {
     /// Damping matrix D².
     pub scaling: Scaling,
-    /// How μ adapts to the steps.
+    /// How the damping adapts to the steps.
     pub damping: DampingLaw,
+    /// Initial trust radius Δ₀ relative to ‖Dx₀‖ (MINPACK's `factor`); used by
+    /// [`DampingLaw::TrustRegion`] only.
+    pub radius_factor: f64,
     /// Factor λ by which the Eq. 6 law grows μ after a rejected and shrinks it after an accepted
     /// step (unused by the Nielsen law).
     pub lambda: f64,
@@ -75,6 +86,7 @@ impl Default for LmSettings {
         LmSettings {
             scaling: Scaling::default(),
             damping: DampingLaw::default(),
+            radius_factor: 100.0,
             lambda: 5.0,
             mu0: 0.001,
             max_iterations: stop.max_iterations,
@@ -108,6 +120,7 @@ impl LmSettings {
                 self.mu0
             )));
         }
+        require_positive(COMPONENT, "radius_factor", self.radius_factor)?;
         self.stopping().validate(COMPONENT)
     }
 

@@ -6,10 +6,11 @@ use robcal_sdk::solver::{
 };
 use robcal_sdk::{Error, Evaluation, Iteration, Problem, Result, Solution, Solver, StopReason};
 
-use crate::damping::Damping;
+use crate::damping::{Damping, DampingLaw};
 use crate::scale::Scale;
 use crate::settings::{COMPONENT, LmSettings};
-use crate::step::damped_step;
+use crate::step::{LinearSolve, damped_step};
+use crate::trust_region::{ACCEPT_RATIO, ScaledNormal, TrustRadius};
 
 /// A callback that sees every iteration as it completes (for progress display or logs).
 pub type IterationObserver = Box<dyn FnMut(&Iteration) + Send>;
@@ -172,11 +173,19 @@ impl Solver for LevenbergMarquardt {
             self.settings.damping,
             self.settings.lambda,
         );
+        let trust_region = self.settings.damping == DampingLaw::TrustRegion;
         let mut history = Vec::new();
         // Normal matrix and gradient at the current point; kept across rejected steps.
         let mut jtj = point.jacobian.tr_mul(&point.jacobian);
         let mut g = point.jacobian.tr_mul(&point.r);
         let mut scale = Scale::new(self.settings.scaling, &jtj);
+        let mut d = scale.diagonal();
+        let mut radius = TrustRadius::new(
+            self.settings.radius_factor,
+            scaled_norm(&d, point.x.as_slice()),
+        );
+        // The trust region's decomposition of the current point's normal matrix.
+        let mut normal: Option<ScaledNormal> = None;
 
         let stop = loop {
             let free = free_parameters(&point.x, &g, &bounds);
@@ -184,44 +193,90 @@ impl Solver for LevenbergMarquardt {
             if stopping.gradient_converged(scaled_gradient(&point.jacobian, &point.r, &g_free)) {
                 break StopReason::Gradient;
             }
-            let mu = damping.mu();
-            let (step, method) = damped_step(&jtj, &g_free, mu, scale.squared(), &free)?;
+            let (mu, step, method) = if trust_region {
+                let normal = match normal.as_mut() {
+                    Some(normal) => normal,
+                    None => normal.insert(ScaledNormal::new(&jtj, &g_free, &d, &free)?),
+                };
+                let mu = normal.parameter(radius.radius());
+                (mu, normal.step(mu, n), LinearSolve::Eigen)
+            } else {
+                let mu = damping.mu();
+                let (step, method) = damped_step(&jtj, &g_free, mu, scale.squared(), &free)?;
+                (mu, step, method)
+            };
             let mut trial_x = &point.x + &step;
             project(&mut trial_x, &bounds);
             // The step actually taken (projection may shorten it) and what the model predicts.
             let step = &trial_x - &point.x;
             let predicted = predicted_reduction(&jtj, &g, &step);
-            let curvature = step.dot(&(&jtj * &step));
-            let damping_term: f64 = step
-                .iter()
-                .zip(scale.squared())
-                .map(|(s, d2)| mu * d2 * s * s)
-                .sum();
-            let d = scale.diagonal();
             let scaled_step_norm = scaled_norm(&d, step.as_slice());
             let scaled_x_norm = scaled_norm(&d, point.x.as_slice());
             let trial = evaluate(problem, &trial_x)?;
             // A trial point where the model breaks down (NaN) counts as "no decrease".
             let trial_finite = is_finite(&trial);
             let trial = trial_finite.then(|| Point::new(trial_x, trial));
-            // Eq. 6's test ‖r(x + Δx)‖ < ‖r(x)‖, computed without cancellation.
+            // Computed without cancellation, see `cost_reduction`.
             let reduction = trial
                 .as_ref()
                 .map_or(f64::NEG_INFINITY, |t| cost_reduction(&point.r, &t.r));
-            let accepted = reduction > 0.0;
+            // ρ = actual / predicted; a projected step may predict no decrease.
+            let ratio = if predicted > 0.0 {
+                reduction / predicted
+            } else if trust_region {
+                0.0
+            } else {
+                0.5
+            };
+            // The trust region keeps a step the model predicted (ρ ≥ 10⁻⁴); the μ laws keep
+            // every step that lowers ‖r‖ (Eq. 6's test ‖r(x + Δx)‖ < ‖r(x)‖).
+            let accepted = if trust_region {
+                ratio >= ACCEPT_RATIO
+            } else {
+                reduction > 0.0
+            };
             let cost_before = point.cost;
+            let damping_limited = if trust_region {
+                radius.update(
+                    scaled_step_norm,
+                    mu,
+                    ratio,
+                    reduction,
+                    g.dot(&step),
+                    trial
+                        .as_ref()
+                        .map_or(f64::INFINITY, |t| t.cost / cost_before),
+                );
+                // A rejected step on the boundary says only that Δ was too large; an
+                // accepted or Gauss–Newton step is a step of the model at its scale.
+                !accepted && mu > 0.0
+            } else {
+                let curvature = step.dot(&(&jtj * &step));
+                let damping_term: f64 = step
+                    .iter()
+                    .zip(scale.squared())
+                    .map(|(s, d2)| mu * d2 * s * s)
+                    .sum();
+                damping_term > curvature
+            };
             if accepted {
                 point = trial.expect("accepted implies a finite trial point");
                 jtj = point.jacobian.tr_mul(&point.jacobian);
                 g = point.jacobian.tr_mul(&point.r);
                 scale.update(&jtj);
-                // ρ = actual / predicted; a projected step may predict no decrease: neutral ρ.
-                let ratio = if predicted > 0.0 {
-                    reduction / predicted
-                } else {
-                    0.5
-                };
+                d = scale.diagonal();
+                normal = None;
                 damping.accepted(ratio);
+            } else if trust_region {
+                // A radius below the rounding of x cannot give another point.
+                if radius.radius() <= f64::EPSILON * scaled_x_norm || radius.radius() == 0.0 {
+                    return Err(stalled(
+                        COMPONENT,
+                        history.len() + 1,
+                        point.cost,
+                        trial_finite,
+                    ));
+                }
             } else if damping.at_max() {
                 return Err(stalled(
                     COMPONENT,
@@ -235,13 +290,14 @@ impl Solver for LevenbergMarquardt {
             let iteration = Iteration {
                 index: history.len() + 1,
                 cost: point.cost,
-                damping: mu,
+                damping: if trust_region { radius.radius() } else { mu },
                 accepted,
             };
             tracing::debug!(
                 index = iteration.index,
                 cost = iteration.cost,
                 mu,
+                radius = radius.radius(),
                 accepted,
                 scaled_step_norm,
                 ?method,
@@ -256,9 +312,18 @@ impl Solver for LevenbergMarquardt {
                 reduction,
                 predicted,
                 accepted,
-                damping_limited: damping_term > curvature,
-                scaled_step_norm,
-                scaled_x_norm,
+                damping_limited,
+                // MINPACK's test Δ ≤ xtol·‖Dx‖: Δ bounds every later step.
+                scaled_step_norm: if trust_region {
+                    radius.radius()
+                } else {
+                    scaled_step_norm
+                },
+                scaled_x_norm: if trust_region {
+                    scaled_norm(&d, point.x.as_slice())
+                } else {
+                    scaled_x_norm
+                },
                 initial_cost,
                 iteration: history.len(),
             };

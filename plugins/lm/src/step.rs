@@ -19,6 +19,8 @@ pub enum LinearSolve {
     Cholesky,
     /// Truncated SVD of the damped normal matrix (Cholesky failed or was ill-conditioned).
     Svd,
+    /// Eigendecomposition of the scaled normal matrix (the trust region's step).
+    Eigen,
 }
 
 /// The step Δx (length n; zero on the parameters not in `free`) for the normal matrix `jtj`

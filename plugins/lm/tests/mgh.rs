@@ -35,9 +35,7 @@ fn every_problem_reaches_a_published_minimum() {
         "{:<20} {:>3} {:>3} {:>22} {:>22} {:>5}  stop",
         "problem", "n", "m", "published f", "reached f", "iter"
     );
-    // Meyer is left out: from the standard start `lm` ends on the step-size test at
-    // f ≈ 4.6e3 (published 87.9), creeping along its valley with steps below 1e-10 of ‖Dx‖.
-    for mut p in mgh::all().into_iter().filter(|p| p.name != "Meyer") {
+    for mut p in mgh::all() {
         let mut solver = plugin.create::<dyn robcal_sdk::Solver>("lm", "").unwrap();
         let solution = match solver.solve(&mut p) {
             Ok(s) => s,
@@ -64,6 +62,7 @@ fn every_problem_reaches_a_published_minimum() {
             solution.iterations,
             solution.stop.as_str()
         );
+        // A converged stop away from every published minimum would be a false convergence.
         if hit.is_none() || !solution.stop.is_converged() {
             failures.push(format!(
                 "{}: f = {f:e} (published {:?}), stop {}",

@@ -14,7 +14,8 @@ fn empty_text_gives_the_scaled_defaults() {
     assert_eq!(*lm.settings(), LmSettings::default());
     assert_eq!(lm.settings().mu0, 0.001);
     assert_eq!(lm.settings().scaling, Scaling::More);
-    assert_eq!(lm.settings().damping, DampingLaw::Nielsen);
+    assert_eq!(lm.settings().damping, DampingLaw::TrustRegion);
+    assert_eq!(lm.settings().radius_factor, 100.0);
 }
 
 #[test]

@@ -26,7 +26,9 @@
 //! not shorten ([`StepMeasures::damping_limited`] false): a heavily damped step is short and
 //! predicts little decrease wherever the iteration is, so such a step says nothing about
 //! convergence. A step that is not damping-limited may end the solve even when rejected: at
-//! the rounding floor of a minimum the cost no longer changes measurably. A solver that
+//! the rounding floor of a minimum the cost no longer changes measurably, or it rises by the
+//! rounding of the residuals' evaluation while the model predicts no decrease above
+//! `cost_tolerance`. A solver that
 //! cannot find an acceptable step even with its largest damping has **stalled**; that and
 //! non-finite values are errors ([`stalled`]), never a [`Solution`](crate::Solution).
 //!
@@ -186,6 +188,11 @@ impl StoppingCriteria {
             if step.reduction.abs() <= limit && step.predicted <= limit {
                 return Some(StopReason::CostChange);
             }
+            // Rejected although the model promised no decrease above the tolerance: the cost
+            // moved by its evaluation's rounding (ill-conditioned residuals), not the step.
+            if !step.accepted && step.predicted <= limit {
+                return Some(StopReason::CostChange);
+            }
         }
         if step.accepted
             && step.cost_before - step.reduction <= f64::EPSILON * f64::EPSILON * step.initial_cost
@@ -311,6 +318,13 @@ mod tests {
             c.after_step(&step(false, 1.0 + 1e-15, 0.1, 1)),
             Some(StopReason::CostChange)
         );
+        // Rejected with the cost up by more than the tolerance, yet the model promised
+        // nothing above it: rounding in the residuals, a minimum. Promising more: go on.
+        let mut noisy = step(false, 1.0 + 1e-9, 0.1, 1);
+        noisy.predicted = 1e-14;
+        assert_eq!(c.after_step(&noisy), Some(StopReason::CostChange));
+        noisy.predicted = 1e-6;
+        assert_eq!(c.after_step(&noisy), None);
         assert_eq!(
             c.after_step(&step(true, 0.5, 0.1, 5)),
             Some(StopReason::IterationLimit)
