@@ -55,7 +55,11 @@ impl PositionFit {
         let measured = joints.iter().map(|q| chain.position(q, truth)).collect();
         PositionFit {
             chain: chain.clone(),
-            names: chain.error_parameters().into_iter().map(|p| p.name).collect(),
+            names: chain
+                .error_parameters()
+                .into_iter()
+                .map(|p| p.name)
+                .collect(),
             x0: vec![0.0; truth.len()],
             joints,
             measured,
@@ -127,7 +131,11 @@ pub fn random_delta(chain: &Chain, mm: f64, rad: f64, seed: u64) -> Vec<f64> {
         .iter()
         .map(|p| {
             let a = if p.kind.is_rotation() { rad } else { mm };
-            rng.random_range(-a..a)
+            if a > 0.0 {
+                rng.random_range(-a..a)
+            } else {
+                0.0
+            }
         })
         .collect()
 }
