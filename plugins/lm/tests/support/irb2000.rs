@@ -87,22 +87,56 @@ impl Problem for PositionFit {
         vec![(f64::NEG_INFINITY, f64::INFINITY); self.names.len()]
     }
     fn evaluate(&mut self, x: &[f64]) -> Result<Evaluation> {
-        let n = self.names.len();
-        let mut residuals = Vec::with_capacity(3 * self.joints.len());
-        let mut jacobian = DMatrix::zeros(3 * self.joints.len(), n);
-        let mut pose_jacobian = nalgebra::Matrix6xX::zeros(n);
-        for (i, (q, p)) in self.joints.iter().zip(&self.measured).enumerate() {
-            let pose = self.chain.parameter_jacobian_into(q, x, &mut pose_jacobian);
-            let r = pose.translation.vector - p;
-            residuals.extend_from_slice(r.as_slice());
-            jacobian
-                .view_mut((3 * i, 0), (3, n))
-                .copy_from(&pose_jacobian.rows(0, 3));
-        }
+        let m = 3 * self.joints.len();
+        let mut residuals = vec![0.0; m];
+        let mut jacobian = DMatrix::zeros(m, self.names.len());
+        self.fill(x, &mut residuals, Some(jacobian.as_mut_slice()));
         Ok(Evaluation {
             residuals,
             jacobian,
         })
+    }
+}
+
+impl PositionFit {
+    /// Writes the residuals at δ = `x` into `residuals` (3 per pose) and, if given, the
+    /// Jacobian into `jacobian` (column-major, one row per residual).
+    pub fn fill(&self, x: &[f64], residuals: &mut [f64], jacobian: Option<&mut [f64]>) {
+        let n = self.names.len();
+        let m = 3 * self.joints.len();
+        match jacobian {
+            None => {
+                for (i, (q, p)) in self.joints.iter().zip(&self.measured).enumerate() {
+                    let r = self.chain.position(q, x) - p;
+                    residuals[3 * i..3 * i + 3].copy_from_slice(r.as_slice());
+                }
+            }
+            Some(jacobian) => {
+                let mut pose_jacobian = nalgebra::Matrix6xX::zeros(n);
+                for (i, (q, p)) in self.joints.iter().zip(&self.measured).enumerate() {
+                    let pose = self.chain.parameter_jacobian_into(q, x, &mut pose_jacobian);
+                    let r = pose.translation.vector - p;
+                    residuals[3 * i..3 * i + 3].copy_from_slice(r.as_slice());
+                    for c in 0..n {
+                        for k in 0..3 {
+                            jacobian[c * m + 3 * i + k] = pose_jacobian[(k, c)];
+                        }
+                    }
+                }
+            }
+        }
+    }
+
+    /// Adds uniform noise of standard deviation `sigma` (mm) to each measured coordinate.
+    pub fn with_noise(mut self, sigma: f64, seed: u64) -> Self {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let half = sigma * 3f64.sqrt();
+        for p in &mut self.measured {
+            for v in p.iter_mut() {
+                *v += rng.random_range(-half..half);
+            }
+        }
+        self
     }
 }
 
