@@ -7,6 +7,7 @@ use robcal_sdk::solver::{
 use robcal_sdk::{Error, Evaluation, Iteration, Problem, Result, Solution, Solver, StopReason};
 
 use crate::damping::{Damping, DampingLaw};
+use crate::normal::normal_matrix;
 use crate::scale::Scale;
 use crate::settings::{COMPONENT, LmSettings};
 use crate::step::{LinearSolve, damped_step};
@@ -176,7 +177,7 @@ impl Solver for LevenbergMarquardt {
         let trust_region = self.settings.damping == DampingLaw::TrustRegion;
         let mut history = Vec::new();
         // Normal matrix and gradient at the current point; kept across rejected steps.
-        let mut jtj = point.jacobian.tr_mul(&point.jacobian);
+        let mut jtj = normal_matrix(&point.jacobian);
         let mut g = point.jacobian.tr_mul(&point.r);
         let mut scale = Scale::new(self.settings.scaling, &jtj);
         let mut d = scale.diagonal();
@@ -261,7 +262,7 @@ impl Solver for LevenbergMarquardt {
             };
             if accepted {
                 point = trial.expect("accepted implies a finite trial point");
-                jtj = point.jacobian.tr_mul(&point.jacobian);
+                jtj = normal_matrix(&point.jacobian);
                 g = point.jacobian.tr_mul(&point.r);
                 scale.update(&jtj);
                 d = scale.diagonal();
