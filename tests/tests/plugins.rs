@@ -317,3 +317,55 @@ fn robcal_plugins_lists_versions_components_failures_and_conflicts() {
     assert!(text.contains("incompatible ABI layout"), "{text}");
     assert!(text.contains("device `shared-name`:"), "{text}");
 }
+
+/// A folder holding truncated copies of a real plugin (the first 4 KiB, and all but the last
+/// byte) under the real name: `robcal plugins` lists them as broken and exits 0, and a command
+/// that needs the real plugin still works.
+#[test]
+fn truncated_copies_of_a_plugin_are_listed_as_broken_and_shadow_nothing() {
+    let real = robcal_tests::plugin_dir().join("librobcal_lm.so");
+    let bytes = std::fs::read(&real).expect("the lm plugin is built");
+    let (short, almost) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
+    std::fs::write(short.path().join("librobcal_lm.so"), &bytes[..4096]).unwrap();
+    std::fs::write(
+        almost.path().join("librobcal_lm.so"),
+        &bytes[..bytes.len() - 1],
+    )
+    .unwrap();
+    let dirs = [short.path(), almost.path()];
+    let with_dirs = |args: &[&str]| {
+        let mut cmd = Command::new(robcal_bin());
+        cmd.args(args);
+        for d in dirs {
+            cmd.arg("--plugin-dir").arg(d);
+        }
+        cmd.output().unwrap()
+    };
+    let out = with_dirs(&["plugins"]);
+    let text =
+        String::from_utf8_lossy(&out.stdout).to_string() + &String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{text}");
+    for d in dirs {
+        assert!(
+            text.contains(&d.join("librobcal_lm.so").display().to_string()),
+            "{text}"
+        );
+    }
+    assert!(text.contains("truncated or corrupt"), "{text}");
+
+    let data =
+        robcal_tests::workspace_root().join("tests/bad-inputs/data/irb2000-measurements.csv");
+    let robot = robcal_tests::workspace_root().join("configs/robots/irb2000.toml");
+    let out = with_dirs(&[
+        "identify",
+        "--robot",
+        &robot.display().to_string(),
+        "--data",
+        &data.display().to_string(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}

@@ -16,6 +16,14 @@ pub fn load_library(path: &Path) -> Result<PluginLibrary, PluginError> {
             path: path.to_path_buf(),
         });
     }
+    // Before dlopen: a truncated library would be mapped past its end and crash the host.
+    #[cfg(target_os = "linux")]
+    if let Some(problem) = super::elf::elf_problem(path) {
+        return Err(PluginError::NotAPlugin {
+            path: path.to_path_buf(),
+            detail: format!("not a loadable dynamic library ({problem})"),
+        });
+    }
     let module = lib_header_from_path(path)
         .and_then(|header| header.init_root_module::<PluginModuleRef>())
         .map_err(|error| library_error(path, error))?;

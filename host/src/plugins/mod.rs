@@ -9,12 +9,15 @@
 //! entry of `ROBCAL_PLUGIN_PATH` (colon-separated). Each library is loaded as its own module
 //! with `lib_header_from_path(path)?.init_root_module()`, never with abi_stable's cached
 //! loaders, which return the first module of a type for every later library. Libraries are
-//! never unloaded.
+//! never unloaded. Before a file is opened its ELF headers are checked against its size
+//! ([`elf`]), so a truncated or corrupt copy is listed as broken instead of crashing the host.
 //!
 //! The same file found twice (a hard link in `deps/` and next to the executable, a symlink, a
 //! byte-identical copy) counts once. Two different libraries offering the same (kind, name) are
 //! an error naming both paths, raised when that component is requested.
 
+#[cfg(target_os = "linux")]
+mod elf;
 mod error;
 mod load;
 mod registry;
