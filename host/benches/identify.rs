@@ -37,6 +37,8 @@ fn observations(n: usize) -> (robcal_sdk::model::RobotModelFile, Vec<Observation
             joints: r.q,
             position: r.measured,
             orientation: None,
+            sigma: None,
+            line: 0,
         })
         .collect();
     (model, obs)

@@ -28,6 +28,9 @@ pub struct Job {
     /// How the calibration points are planned.
     #[serde(default)]
     pub plan: PlanSection,
+    /// How parameters are identified from the measurements.
+    #[serde(default)]
+    pub identification: IdentificationSection,
     /// The calibration volumes (Figs. 8–9), at least one.
     #[serde(rename = "volume")]
     pub volumes: Vec<Volume>,
@@ -116,6 +119,107 @@ fn default_held_out() -> usize {
 }
 fn default_orientation_weight() -> f64 {
     500.0
+}
+
+/// `[identification]`: the settings of every fit of the job (see `robcal identify --help` for
+/// their meaning; the defaults are the same).
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct IdentificationSection {
+    /// Keep an unconverged fit (iteration limit) instead of failing the job.
+    #[serde(default)]
+    pub accept_unconverged: bool,
+    /// The device's stated position σ per axis (mm); estimated from the data when absent.
+    pub measurement_sigma: Option<f64>,
+    /// `huber` or `squared`.
+    #[serde(default = "default_loss")]
+    pub loss: String,
+    /// Huber threshold on the standardised point residual.
+    #[serde(default = "default_huber_k")]
+    pub huber_k: f64,
+    /// Standardised point residual above which a point is reported.
+    #[serde(default = "default_outlier_threshold")]
+    pub outlier_threshold: f64,
+    /// Selection: smallest relative singular value of a fitted direction without a prior.
+    #[serde(default = "default_min_singular_ratio")]
+    pub min_singular_ratio: f64,
+    /// Selection: largest posterior σ / prior σ of a fitted parameter with a prior.
+    #[serde(default = "default_max_prior_ratio")]
+    pub max_prior_ratio: f64,
+}
+
+impl Default for IdentificationSection {
+    fn default() -> Self {
+        IdentificationSection {
+            accept_unconverged: false,
+            measurement_sigma: None,
+            loss: default_loss(),
+            huber_k: default_huber_k(),
+            outlier_threshold: default_outlier_threshold(),
+            min_singular_ratio: default_min_singular_ratio(),
+            max_prior_ratio: default_max_prior_ratio(),
+        }
+    }
+}
+
+impl IdentificationSection {
+    /// The calibration settings of this section, orientation rows weighted
+    /// `orientation_weight` (mm per rad); an out-of-range value is an error naming its key.
+    pub fn options(
+        &self,
+        orientation_weight: f64,
+    ) -> anyhow::Result<crate::identification::CalibrationOptions> {
+        use crate::identification::{CalibrationOptions, Loss, Selection};
+        let positive = |v: f64, key: &str| -> anyhow::Result<f64> {
+            if v.is_finite() && v > 0.0 {
+                Ok(v)
+            } else {
+                bail!("[identification] {key} is {v}, expected a positive number")
+            }
+        };
+        let loss = match self.loss.as_str() {
+            "huber" => Loss::Huber(positive(self.huber_k, "huber_k")?),
+            "squared" => Loss::Squared,
+            other => bail!("[identification] loss `{other}`: expected \"huber\" or \"squared\""),
+        };
+        if !(self.max_prior_ratio > 0.0 && self.max_prior_ratio <= 1.0) {
+            bail!("[identification] max_prior_ratio is {}, expected a number in (0, 1]", self.max_prior_ratio);
+        }
+        if !(0.0..1.0).contains(&self.min_singular_ratio) {
+            bail!("[identification] min_singular_ratio is {}, expected a number in [0, 1)", self.min_singular_ratio);
+        }
+        Ok(CalibrationOptions {
+            orientation_weight,
+            accept_unconverged: self.accept_unconverged,
+            selection: Selection {
+                min_singular_ratio: self.min_singular_ratio,
+                max_prior_ratio: self.max_prior_ratio,
+            },
+            loss,
+            outlier_threshold: positive(self.outlier_threshold, "outlier_threshold")?,
+            measurement_sigma: self
+                .measurement_sigma
+                .map(|s| positive(s, "measurement_sigma"))
+                .transpose()?,
+            ..CalibrationOptions::default()
+        })
+    }
+}
+
+fn default_loss() -> String {
+    "huber".into()
+}
+fn default_huber_k() -> f64 {
+    crate::identification::calibration::DEFAULT_HUBER_K
+}
+fn default_outlier_threshold() -> f64 {
+    crate::identification::calibration::DEFAULT_OUTLIER_THRESHOLD
+}
+fn default_min_singular_ratio() -> f64 {
+    crate::identification::calibration::DEFAULT_MIN_SINGULAR_RATIO
+}
+fn default_max_prior_ratio() -> f64 {
+    crate::identification::calibration::DEFAULT_MAX_PRIOR_RATIO
 }
 
 /// How points are laid out on a cube.

@@ -5,7 +5,8 @@ use serde::Serialize;
 use sha2::{Digest, Sha256};
 
 use crate::identification::{
-    Calibration, ControllerParameter, ErrorStats, Observation, ParameterResult,
+    Calibration, ControllerParameter, Correlation, DroppedParameter, ErrorStats, Loss,
+    Observation, Outlier, ParameterResult, Selection,
 };
 use crate::job::Job;
 use robcal_sdk::kinematics::identifiability::Identifiability;
@@ -188,8 +189,26 @@ pub struct CalibrationSummary {
     pub final_cost: f64,
     /// Why the solver stopped.
     pub stop: String,
+    /// Whether every solve converged (false only when an unconverged fit was accepted).
+    pub converged: bool,
     /// Residual standard deviation σ̂ (mm).
     pub sigma: f64,
+    /// Measurement σ per axis the residuals were scaled to (mm).
+    pub scale_mm: f64,
+    /// Whether `scale_mm` was estimated from the data (median point residual).
+    pub scale_estimated: bool,
+    /// The loss (`squared` or `huber` with its threshold k on the standardised residual).
+    pub loss: Loss,
+    /// Reweighting rounds.
+    pub rounds: usize,
+    /// Selection thresholds (`min_singular_ratio`, `max_prior_ratio`).
+    pub selection: Selection,
+    /// Parameters not fitted and the criterion each failed.
+    pub dropped: Vec<DroppedParameter>,
+    /// Points with a standardised residual above the outlier threshold.
+    pub outliers: Vec<Outlier>,
+    /// Fitted parameter pairs with |ρ| ≥ 0.9, largest first.
+    pub correlations: Vec<Correlation>,
     /// Eq. 8 on the calibration points, reference model (base registered).
     pub fit_before: ErrorStats,
     /// Eq. 8 on the calibration points, calibrated model.
@@ -205,7 +224,16 @@ impl From<&Calibration> for CalibrationSummary {
             iterations: c.solution.iterations,
             final_cost: c.solution.cost,
             stop: c.solution.stop.as_str().to_string(),
+            converged: c.converged,
             sigma: c.sigma,
+            scale_mm: c.scale,
+            scale_estimated: c.scale_estimated,
+            loss: c.loss,
+            rounds: c.rounds,
+            selection: c.selection,
+            dropped: c.dropped.clone(),
+            outliers: c.outliers.clone(),
+            correlations: c.correlations.clone(),
             fit_before: c.before,
             fit_after: c.after,
             identifiability: c.identifiability.clone(),
@@ -234,28 +262,82 @@ pub struct ValidationResult {
 }
 
 impl CalibrationSummary {
-    /// The parameter table as text: name, nominal, δ, standard error, flags.
+    /// The parameter table as text: name, nominal, δ, standard error, prior σ, how much the
+    /// data informed δ, flags.
     pub fn parameter_table(&self) -> String {
         let mut out = format!(
-            "{:<10} {:>5} {:>12} {:>12} {:>12}  {}\n",
-            "parameter", "unit", "nominal", "delta", "std error", "notes"
+            "{:<10} {:>5} {:>12} {:>12} {:>12} {:>9} {:>8}  {}\n",
+            "parameter", "unit", "nominal", "delta", "std error", "prior σ", "informed", "notes"
         );
         for p in &self.parameters {
             let mut notes = Vec::new();
             if !p.identifiable {
-                notes.push("not identifiable");
+                notes.push("not fitted");
+            }
+            if p.weak {
+                notes.push("weak");
             }
             if p.at_bound {
                 notes.push("at bound");
             }
             out.push_str(&format!(
-                "{:<10} {:>5} {:>12.4} {:>12.5} {:>12}  {}\n",
+                "{:<10} {:>5} {:>12.4} {:>12.5} {:>12} {:>9} {:>8}  {}\n",
                 p.name,
                 p.unit,
                 p.nominal,
                 p.delta,
                 p.std_error.map_or("-".to_string(), |e| format!("{e:.5}")),
+                p.prior.map_or("-".to_string(), |e| format!("{e:.4}")),
+                p.data_informed
+                    .map_or("-".to_string(), |f| format!("{:.0} %", 100.0 * f)),
                 notes.join(", ")
+            ));
+        }
+        out
+    }
+
+    /// What a person should know beyond the table: the selection criterion and what it
+    /// dropped, outlying points, strongly correlated pairs, an unconverged fit.
+    pub fn diagnostics(&self) -> String {
+        let mut out = String::new();
+        if !self.converged {
+            out.push_str(&format!(
+                "WARNING: the fit did NOT converge (stopped on {}, cost {:e} mm²); accepted with --accept-unconverged\n",
+                self.stop, self.final_cost
+            ));
+        }
+        out.push_str(&format!(
+            "selection: fit a parameter without a prior when its direction's relative singular value ≥ {:e}; with a prior when its posterior σ < {} × prior σ\n",
+            self.selection.min_singular_ratio, self.selection.max_prior_ratio
+        ));
+        for d in &self.dropped {
+            out.push_str(&format!("not fitted: {}: {}\n", d.name, d.reason));
+        }
+        out.push_str(&format!(
+            "measurement σ {:.4} mm per axis ({}), loss {}, {} rounds\n",
+            self.scale_mm,
+            if self.scale_estimated { "estimated from the data" } else { "stated" },
+            match self.loss {
+                Loss::Squared => "squared".to_string(),
+                Loss::Huber(k) => format!("Huber k = {k}"),
+            },
+            self.rounds
+        ));
+        for o in &self.outliers {
+            let at = if o.line > 0 {
+                format!("line {}", o.line)
+            } else {
+                format!("point {}", o.index)
+            };
+            out.push_str(&format!(
+                "outlier: {at}: residual {:.4} mm ({:.1} σ)\n",
+                o.residual_mm, o.standardised
+            ));
+        }
+        for c in self.correlations.iter().take(5) {
+            out.push_str(&format!(
+                "correlated: {} and {}: ρ = {:.4}\n",
+                c.parameters[0], c.parameters[1], c.rho
             ));
         }
         out

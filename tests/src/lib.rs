@@ -118,6 +118,8 @@ pub fn observations(
             joints: r.q,
             position: r.measured,
             orientation: None,
+            sigma: None,
+            line: 0,
         })
         .collect()
 }

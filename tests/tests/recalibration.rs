@@ -47,6 +47,8 @@ fn controller_poses(offsets: &str, cell: &str) -> Vec<Observation> {
                 joints,
                 position: Point3::from(tcp.translation.vector),
                 orientation: None,
+                sigma: None,
+                line: 0,
             }
         })
         .collect()

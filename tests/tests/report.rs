@@ -446,6 +446,15 @@ fn identify_and_evaluate_write_pages() {
         refit: None,
         orientation_weight: 500.0,
         html: Some(identify_html.clone()),
+        accept_unconverged: false,
+        registration_only: false,
+        measurement_sigma: None,
+        orientation_sigma: None,
+        loss: "huber".into(),
+        huber_k: robcal::identification::calibration::DEFAULT_HUBER_K,
+        outlier_threshold: robcal::identification::calibration::DEFAULT_OUTLIER_THRESHOLD,
+        min_singular_ratio: robcal::identification::calibration::DEFAULT_MIN_SINGULAR_RATIO,
+        max_prior_ratio: robcal::identification::calibration::DEFAULT_MAX_PRIOR_RATIO,
     };
     robcal::cmd::identify::run(&args, &registry).expect("identify runs");
     let page = read(&identify_html);

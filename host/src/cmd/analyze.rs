@@ -23,6 +23,10 @@ pub struct AnalyzeArgs {
     /// Print the report as JSON instead of text.
     #[arg(long)]
     pub json: bool,
+    /// The selection threshold `robcal identify` uses (same option there): the smallest
+    /// relative singular value of a fitted direction.
+    #[arg(long, default_value_t = crate::identification::calibration::DEFAULT_MIN_SINGULAR_RATIO)]
+    pub min_singular_ratio: f64,
 }
 
 /// The report of `robcal analyze --json`.
@@ -38,7 +42,18 @@ pub fn report(args: &AnalyzeArgs) -> anyhow::Result<AnalyzeReport> {
             args.joints.display()
         );
     }
-    Ok(analyze_poses(&model, &poses, args.position_only))
+    if !(0.0..1.0).contains(&args.min_singular_ratio) {
+        anyhow::bail!(
+            "--min-singular-ratio is {}, expected a number in [0, 1)",
+            args.min_singular_ratio
+        );
+    }
+    Ok(analyze_poses(
+        &model,
+        &poses,
+        args.position_only,
+        args.min_singular_ratio,
+    ))
 }
 
 /// The report as text for a person.
@@ -57,6 +72,18 @@ pub fn to_text(r: &AnalyzeReport) -> String {
         r.poses, a.parameters
     );
     let _ = writeln!(s, "rank: {} of {}", a.rank, a.parameters);
+    let _ = writeln!(
+        s,
+        "identify would fit {} of {} (directions with relative singular value ≥ {:e}, --min-singular-ratio){}",
+        r.fitted_rank,
+        a.parameters,
+        r.min_singular_ratio,
+        if r.not_fitted.is_empty() {
+            String::new()
+        } else {
+            format!("; not fitted without a prior: {}", r.not_fitted.join(", "))
+        }
+    );
     let _ = writeln!(s, "condition number: {:.6e}", a.condition_number);
     let _ = writeln!(
         s,
@@ -136,6 +163,7 @@ mod tests {
             joints,
             position_only: true,
             json: false,
+            min_singular_ratio: 1e-4,
         };
         let r = report(&args).unwrap();
         assert_eq!(r.poses, 27);
@@ -158,6 +186,9 @@ mod tests {
             .expect("rank-deficient, so a minimal set");
         assert_eq!((minimal.rank, minimal.parameters), (24, 24));
         assert!(minimal.condition_number.is_finite() && minimal.o3 > 0.0);
+        // The identification's threshold fits no more than the numerical rank.
+        assert!(r.fitted_rank <= 24 && r.not_fitted.contains(&"1.Tz".to_string()));
+        assert!(text.contains("identify would fit"), "{text}");
         assert!(text.contains("minimal set (24 parameters)"), "{text}");
 
         // With orientation rows as well, the base and link-1 Tz are still one translation.

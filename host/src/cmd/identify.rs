@@ -6,8 +6,13 @@ use std::process::ExitCode;
 use anyhow::Context;
 
 use crate::components::ComponentSource;
+use crate::identification::calibration::{
+    DEFAULT_HUBER_K, DEFAULT_MAX_PRIOR_RATIO, DEFAULT_MIN_SINGULAR_RATIO,
+    DEFAULT_OUTLIER_THRESHOLD,
+};
 use crate::identification::{
-    Calibration, CalibrationOptions, by_region, calibrate, observations, refit_parameters,
+    Calibration, CalibrationOptions, Loss, Selection, by_region, calibrate, limits_warning,
+    observations, refit_parameters, tool_point_parameters,
 };
 use crate::io::{MeasurementSet, load_robot, write_text};
 use crate::report::{CalibrationSummary, sha256_hex};
@@ -44,6 +49,88 @@ pub struct IdentifyArgs {
     /// Where to write the report as a self-contained HTML page.
     #[arg(long, value_name = "FILE")]
     pub html: Option<PathBuf>,
+    /// Write the outputs even when the solver did not converge (iteration limit); the report
+    /// then says `calibration.converged: false`.
+    #[arg(long)]
+    pub accept_unconverged: bool,
+    /// Fit only the base placement and the tool point (the registration) and write that model.
+    #[arg(long, conflicts_with = "refit")]
+    pub registration_only: bool,
+    /// The device's stated position σ per axis (mm); by default estimated from the data
+    /// (median point residual). Points with `sx,sy,sz` columns use their own.
+    #[arg(long, value_name = "MM")]
+    pub measurement_sigma: Option<f64>,
+    /// Orientation σ per axis (deg): orientation rows weighted by it instead of
+    /// `--orientation-weight`.
+    #[arg(long, value_name = "DEG")]
+    pub orientation_sigma: Option<f64>,
+    /// Robust loss: `huber` or `squared` (plain least squares).
+    #[arg(long, default_value = "huber")]
+    pub loss: String,
+    /// Huber threshold k on the standardised point residual t = ‖(M − P)/σ‖/√3.
+    #[arg(long, default_value_t = DEFAULT_HUBER_K)]
+    pub huber_k: f64,
+    /// Standardised point residual above which a point is reported as an outlier.
+    #[arg(long, default_value_t = DEFAULT_OUTLIER_THRESHOLD)]
+    pub outlier_threshold: f64,
+    /// Fit a parameter without a prior only when its direction's relative singular value is
+    /// at least this.
+    #[arg(long, default_value_t = DEFAULT_MIN_SINGULAR_RATIO)]
+    pub min_singular_ratio: f64,
+    /// Fit a parameter with a prior only when its posterior σ is below this fraction of its
+    /// prior σ.
+    #[arg(long, default_value_t = DEFAULT_MAX_PRIOR_RATIO)]
+    pub max_prior_ratio: f64,
+}
+
+impl IdentifyArgs {
+    /// The calibration settings these arguments give (`seed_base` and `seed_tool` aside).
+    pub fn options(&self) -> anyhow::Result<CalibrationOptions> {
+        let positive = |v: f64, what: &str| -> anyhow::Result<f64> {
+            if v.is_finite() && v > 0.0 {
+                Ok(v)
+            } else {
+                anyhow::bail!("{what} is {v}, expected a positive number")
+            }
+        };
+        let loss = match self.loss.as_str() {
+            "huber" => Loss::Huber(positive(self.huber_k, "--huber-k")?),
+            "squared" => Loss::Squared,
+            other => anyhow::bail!("--loss `{other}`: expected `huber` or `squared`"),
+        };
+        if !(self.max_prior_ratio > 0.0 && self.max_prior_ratio <= 1.0) {
+            anyhow::bail!(
+                "--max-prior-ratio is {}, expected a number in (0, 1]",
+                self.max_prior_ratio
+            );
+        }
+        if !(0.0..1.0).contains(&self.min_singular_ratio) {
+            anyhow::bail!(
+                "--min-singular-ratio is {}, expected a number in [0, 1)",
+                self.min_singular_ratio
+            );
+        }
+        Ok(CalibrationOptions {
+            orientation_weight: positive(self.orientation_weight, "--orientation-weight")?,
+            orientation_sigma: self
+                .orientation_sigma
+                .map(|s| positive(s, "--orientation-sigma").map(f64::to_radians))
+                .transpose()?,
+            seed_base: true,
+            seed_tool: false,
+            accept_unconverged: self.accept_unconverged,
+            selection: Selection {
+                min_singular_ratio: self.min_singular_ratio,
+                max_prior_ratio: self.max_prior_ratio,
+            },
+            loss,
+            outlier_threshold: positive(self.outlier_threshold, "--outlier-threshold")?,
+            measurement_sigma: self
+                .measurement_sigma
+                .map(|s| positive(s, "--measurement-sigma"))
+                .transpose()?,
+        })
+    }
 }
 
 /// The JSON report of `robcal identify`.
@@ -58,11 +145,24 @@ struct IdentifyReport<'a> {
     calibration: CalibrationSummary,
 }
 
+/// Every step's name `<link>.<step>` of a model, identified or not.
+fn model_step_names(model: &robcal_sdk::model::RobotModelFile) -> Vec<String> {
+    model
+        .links()
+        .iter()
+        .flat_map(|l| l.steps.iter().map(move |s| format!("{}.{}", l.name, s.name)))
+        .collect()
+}
+
 /// Runs `robcal identify`.
 pub fn run(args: &IdentifyArgs, components: &dyn ComponentSource) -> anyhow::Result<ExitCode> {
     let model = load_robot(&args.robot)?;
     let set = MeasurementSet::read(&args.data, model.chain().joint_count())?;
     let obs = observations(&model, &set);
+    let mut options = args.options()?;
+    if let Some(w) = limits_warning(&model, &obs) {
+        eprintln!("{}: {w}", args.data.display());
+    }
     let mut solver = components.create::<dyn robcal_sdk::Solver>(
         &args.solver,
         &args.solver_settings,
@@ -74,23 +174,41 @@ pub fn run(args: &IdentifyArgs, components: &dyn ComponentSource) -> anyhow::Res
             println!("refitting only: {}", names.join(", "));
             (names, what == "base")
         }
+        None if args.registration_only => {
+            let mut names = refit_parameters(&model, "base")?;
+            let all = model.with_identified(&model_step_names(&model))?;
+            // The tool point: the last link's translation steps, identified or not.
+            for i in tool_point_parameters(all.chain()) {
+                names.push(all.parameter_names()[i].clone());
+            }
+            println!("registration only: {}", names.join(", "));
+            (names, true)
+        }
         None => (model.parameter_names(), true),
     };
     let fit_model = model.with_identified(&fitted).context("--refit")?;
-    let options = CalibrationOptions {
-        orientation_weight: args.orientation_weight,
-        seed_base,
-    };
+    options.seed_base = seed_base;
+    // Without a refit the tool point is as unknown as the base: register both for "before".
+    options.seed_tool = args.refit.is_none();
     let result = calibrate(&fit_model, &obs, solver.as_mut(), &options)?;
     let summary = CalibrationSummary::from(&result);
     print!("{}", summary.parameter_table());
+    print!("{}", summary.diagnostics());
+    let before = match (options.seed_base, options.seed_tool) {
+        (true, true) if !tool_point_parameters(fit_model.chain()).is_empty() => {
+            "nominal, base and tool point registered"
+        }
+        (true, _) => "nominal, base registered",
+        _ => "as given",
+    };
     println!(
-        "{} points: mean error {:.4} mm before (nominal, base registered), {:.4} mm after; {} iterations, stopped on {}",
+        "{} points: mean error {:.4} mm before ({before}), {:.4} mm after; {} iterations, stopped on {}{}",
         obs.len(),
         result.before.mean,
         result.after.mean,
         result.solution.iterations,
-        result.solution.stop.as_str()
+        result.solution.stop.as_str(),
+        if result.converged { "" } else { " (NOT converged)" }
     );
     for group in &result.identifiability.groups {
         println!("not separately identifiable: {}", group.join(", "));

@@ -3,7 +3,9 @@
 
 use nalgebra::DMatrix;
 use robcal_sdk::kinematics::Chain;
-use robcal_sdk::kinematics::identifiability::{Identifiability, analyze, minimal_set};
+use robcal_sdk::kinematics::identifiability::{
+    Identifiability, analyze, minimal_set, minimal_set_with_tolerance,
+};
 use robcal_sdk::model::RobotModelFile;
 use serde::Serialize;
 
@@ -37,14 +39,25 @@ pub struct PoseSetAnalysis {
     /// parameters in `identifiability.unidentifiable` dropped), whose indices are then
     /// meaningful (they are all 0 for the full set).
     pub minimal: Option<Identifiability>,
+    /// The identification's selection threshold: the smallest relative singular value of a
+    /// direction `robcal identify` fits (parameters without a prior).
+    pub min_singular_ratio: f64,
+    /// How many parameters `robcal identify` would fit from these poses without priors (the
+    /// rank at `min_singular_ratio`).
+    pub fitted_rank: usize,
+    /// The parameters it would leave at nominal at that threshold.
+    pub not_fitted: Vec<String>,
 }
 
 /// Analyses `poses` (controller joints, internal units) for `model`: 3 rows per pose when
-/// `position_only`, else 6 (position rows in mm, orientation rows in rad), at the nominal model.
+/// `position_only`, else 6 (position rows in mm, orientation rows in rad), at the nominal model;
+/// `min_singular_ratio` is the identification's selection threshold (see
+/// [`super::Selection`]).
 pub fn analyze_poses(
     model: &RobotModelFile,
     poses: &[Vec<f64>],
     position_only: bool,
+    min_singular_ratio: f64,
 ) -> PoseSetAnalysis {
     let names = model.parameter_names();
     let rows = if position_only { 3 } else { 6 };
@@ -56,7 +69,11 @@ pub fn analyze_poses(
         let kept_names: Vec<String> = kept.iter().map(|&i| names[i].clone()).collect();
         analyze(&j.select_columns(&kept), &kept_names)
     });
+    let (kept, not_fitted) = minimal_set_with_tolerance(&j, &names, min_singular_ratio);
     PoseSetAnalysis {
+        min_singular_ratio,
+        fitted_rank: kept.len(),
+        not_fitted,
         model: model.name().to_owned(),
         poses: poses.len(),
         position_only,

@@ -1,29 +1,103 @@
-//! A calibration: which directions to fit, the solve, and per-parameter results.
+//! A calibration: which directions to fit, the robust MAP solve, and per-parameter results.
+//!
+//! The fit minimises ½‖r‖² over data rows scaled to a common measurement σ (σ_ref: the
+//! device's stated σ, else the scale estimated from the data) and one prior row
+//! σ_ref·δ/σ_prior per parameter with a prior (the robot TOML's `prior`/`[priors]`), so a
+//! weakly determined direction stays near nominal. The robust loss (Huber, by iteratively
+//! reweighted least squares) bounds the pull of a point whose standardised residual is large.
+//! A solver stop that is not a convergence (iteration limit) or a solver error fails the
+//! calibration unless `accept_unconverged` is set.
 
-use anyhow::Context;
+use nalgebra::DMatrix;
 use robcal_sdk::kinematics::identifiability::minimal_set_with_tolerance;
 
+use super::registration::seed_base_and_tool;
 use super::{ErrorStats, IdentificationProblem, Observation, position_errors, seed_base};
 
-/// Smallest relative singular value (unit-scaled Jacobian columns) of a direction the
-/// identification fits: noise is amplified by about its inverse, so weaker directions — left
-/// by one fixed TCP orientation, say — are not fitted. Their parameters keep their start values.
-pub const IDENTIFIABLE_RATIO: f64 = 1e-4;
+/// Default of [`Selection::min_singular_ratio`].
+pub const DEFAULT_MIN_SINGULAR_RATIO: f64 = 1e-4;
+/// Default of [`Selection::max_prior_ratio`].
+pub const DEFAULT_MAX_PRIOR_RATIO: f64 = 0.9;
+/// Default Huber threshold on the standardised point residual t (see [`Loss`]).
+pub const DEFAULT_HUBER_K: f64 = 2.0;
+/// Default standardised point residual t above which a point is reported as an outlier.
+pub const DEFAULT_OUTLIER_THRESHOLD: f64 = 3.0;
+/// Median of the χ distribution with 3 degrees of freedom: the median |z| of a 3-D standard
+/// normal vector, to turn the median point residual into a per-axis σ.
+const CHI3_MEDIAN: f64 = 1.538_172;
+/// Most reweighting rounds of the robust loss.
+const MAX_ROUNDS: usize = 8;
+
+/// Which directions a calibration fits, by a stated criterion.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct Selection {
+    /// A parameter without a prior is fitted only when it adds a direction whose relative
+    /// singular value (Jacobian columns scaled to unit norm, prior rows included) is at least
+    /// this: noise is amplified by about its inverse.
+    pub min_singular_ratio: f64,
+    /// A parameter with a prior is fitted only when its posterior standard error is below
+    /// this fraction of its prior σ (the data must shrink the uncertainty); otherwise it stays
+    /// at nominal.
+    pub max_prior_ratio: f64,
+}
+
+impl Default for Selection {
+    fn default() -> Self {
+        Selection {
+            min_singular_ratio: DEFAULT_MIN_SINGULAR_RATIO,
+            max_prior_ratio: DEFAULT_MAX_PRIOR_RATIO,
+        }
+    }
+}
+
+/// The loss on each point's standardised residual t = ‖(M − P)/σ‖/√3 (per-axis σ).
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+#[serde(rename_all = "kebab-case", tag = "kind", content = "k")]
+pub enum Loss {
+    /// Plain least squares.
+    Squared,
+    /// Huber: quadratic up to t = k, linear beyond (weight k/t).
+    Huber(f64),
+}
 
 /// Settings of a calibration.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct CalibrationOptions {
-    /// Weight of orientation residuals (mm per rad), when orientation is measured.
+    /// Weight of orientation residuals (mm per rad), when orientation is measured and no
+    /// `orientation_sigma` is given.
     pub orientation_weight: f64,
+    /// Measurement σ of orientation (rad per axis); when set, orientation rows are weighted
+    /// σ_ref/σ_orientation instead of `orientation_weight`.
+    pub orientation_sigma: Option<f64>,
     /// Seed the base link from a rigid registration before iterating.
     pub seed_base: bool,
+    /// Also register the tool point (with the base, alternated); its registration is then
+    /// the "before" reference.
+    pub seed_tool: bool,
+    /// Return an unconverged fit (iteration limit) instead of failing.
+    pub accept_unconverged: bool,
+    /// Which directions are fitted.
+    pub selection: Selection,
+    /// Robust loss.
+    pub loss: Loss,
+    /// Standardised point residual t above which a point is reported.
+    pub outlier_threshold: f64,
+    /// The device's stated position σ per axis (mm); `None` = estimated from the data (MAD).
+    pub measurement_sigma: Option<f64>,
 }
 
 impl Default for CalibrationOptions {
     fn default() -> Self {
         CalibrationOptions {
             orientation_weight: 500.0,
+            orientation_sigma: None,
             seed_base: true,
+            seed_tool: false,
+            accept_unconverged: false,
+            selection: Selection::default(),
+            loss: Loss::Huber(DEFAULT_HUBER_K),
+            outlier_threshold: DEFAULT_OUTLIER_THRESHOLD,
+            measurement_sigma: None,
         }
     }
 }
@@ -39,14 +113,55 @@ pub struct ParameterResult {
     pub nominal: f64,
     /// Identified error δ.
     pub delta: f64,
-    /// Standard error of δ: σ̂·√diag((JᵀJ)⁺) over the fitted parameters; `None` for a
-    /// parameter that was not fitted because the data do not determine it.
+    /// Posterior standard error of δ: σ_ref·√diag((JᵀJ)⁻¹) over the fitted parameters, prior
+    /// rows included; `None` for a parameter that was not fitted.
     pub std_error: Option<f64>,
-    /// Whether δ is separately identifiable from the data (it was fitted and lies outside the
-    /// Jacobian's numerical null space).
+    /// Whether δ was fitted (not dropped by the selection, see `dropped`).
     pub identifiable: bool,
     /// Whether δ ended on one of its bounds.
     pub at_bound: bool,
+    /// Prior σ (mm or deg), when the model gives one.
+    #[serde(default)]
+    pub prior: Option<f64>,
+    /// How much the data informed δ: 1 − σ_post²/σ_prior² (0 = not at all, 1 = the prior
+    /// played no part); `None` without a prior or when not fitted.
+    #[serde(default)]
+    pub data_informed: Option<f64>,
+    /// Fitted but weakly determined: informed less than half by the data, or correlated
+    /// |ρ| ≥ 0.99 with another fitted parameter.
+    #[serde(default)]
+    pub weak: bool,
+}
+
+/// A parameter the selection left at its start value, and why.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct DroppedParameter {
+    /// `<link>.<step>`.
+    pub name: String,
+    /// The criterion it failed, with the figures.
+    pub reason: String,
+}
+
+/// A point whose standardised residual exceeds the outlier threshold.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct Outlier {
+    /// Index of the point among the fitted observations (0-based).
+    pub index: usize,
+    /// Its line in the measurement file (0 when not read from a file).
+    pub line: u64,
+    /// |M − P| at the solution (mm).
+    pub residual_mm: f64,
+    /// Standardised residual t = ‖(M − P)/σ‖/√3.
+    pub standardised: f64,
+}
+
+/// A strongly correlated pair of fitted parameters.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct Correlation {
+    /// The two parameters.
+    pub parameters: [String; 2],
+    /// Their posterior correlation coefficient ρ.
+    pub rho: f64,
 }
 
 /// What a calibration produced.
@@ -54,20 +169,131 @@ pub struct ParameterResult {
 pub struct Calibration {
     /// δ at the solution (internal units, the chain's error-parameter order).
     pub delta: Vec<f64>,
-    /// δ of the reference model: nominal with the base registered (zeros if not seeded).
+    /// δ of the reference model: nominal with the base (and tool point, when seeded)
+    /// registered (zeros if not seeded).
     pub reference_delta: Vec<f64>,
-    /// The solver's answer.
+    /// The solver's answer (the last solve).
     pub solution: robcal_sdk::Solution,
+    /// Whether the solver's stop was a convergence (false only with `accept_unconverged`).
+    pub converged: bool,
     /// Per-parameter results.
     pub parameters: Vec<ParameterResult>,
-    /// Identifiability of the data at the solution.
+    /// Parameters not fitted, with the criterion each failed.
+    pub dropped: Vec<DroppedParameter>,
+    /// The selection thresholds used.
+    pub selection: Selection,
+    /// Identifiability of the data alone at the start point (rank by
+    /// `selection.min_singular_ratio`).
     pub identifiability: robcal_sdk::kinematics::identifiability::Identifiability,
     /// Eq. 8 on the fitted data for the reference model.
     pub before: ErrorStats,
     /// Eq. 8 on the fitted data for the calibrated model.
     pub after: ErrorStats,
-    /// σ̂ = √(‖r‖²/(m − rank)): the residual standard deviation (mm).
+    /// σ̂ = √(‖r_data‖²/(m − n_fitted)): the weighted residual standard deviation (mm).
     pub sigma: f64,
+    /// σ_ref: the measurement σ per axis the rows are scaled to (mm), stated or estimated.
+    pub scale: f64,
+    /// Whether `scale` was estimated from the data (median absolute residual).
+    pub scale_estimated: bool,
+    /// The loss used.
+    pub loss: Loss,
+    /// Reweighting rounds run.
+    pub rounds: usize,
+    /// Points whose standardised residual exceeds the threshold.
+    pub outliers: Vec<Outlier>,
+    /// Pairs of fitted parameters with |ρ| ≥ 0.9, largest first.
+    pub correlations: Vec<Correlation>,
+}
+
+/// What to try when a fit fails.
+const HINT: &str = "try more iterations (solver setting `max_iterations`), another solver \
+    (`clarabel` or `lm`), or fewer parameters (identify flags, `--refit`); \
+    `--accept-unconverged` (job: `[identification] accept_unconverged = true`) keeps the result anyway";
+
+/// Per point: the factors of its x, y, z rows (σ_ref/σ times √w) and of its orientation rows.
+fn row_weights(
+    observations: &[Observation],
+    sigma_ref: f64,
+    robust: &[f64],
+) -> Vec<([f64; 3], f64)> {
+    observations
+        .iter()
+        .zip(robust)
+        .map(|(o, w)| {
+            let s = o.sigma.map_or([sigma_ref; 3], |v| [v.x, v.y, v.z]);
+            let r = w.sqrt();
+            (s.map(|si| r * sigma_ref / si), r)
+        })
+        .collect()
+}
+
+/// Per point, t = ‖(M − P)/σ‖/√3 at δ, with σ the point's own or `sigma_ref`.
+fn standardised(chain: &robcal_sdk::kinematics::Chain, delta: &[f64], obs: &[Observation], sigma_ref: f64) -> Vec<f64> {
+    obs.iter()
+        .map(|o| {
+            let e = o.position.coords - chain.position(&o.joints, delta);
+            let s = o.sigma.unwrap_or(nalgebra::Vector3::repeat(sigma_ref));
+            e.component_div(&s).norm() / 3f64.sqrt()
+        })
+        .collect()
+}
+
+/// Per-axis σ from the median point residual (mm), corrected for the fitted parameters.
+fn robust_scale(errors: &[f64], fitted: usize) -> f64 {
+    let mut e = errors.to_vec();
+    e.sort_by(f64::total_cmp);
+    let n = e.len();
+    let median = if n % 2 == 1 {
+        e[n / 2]
+    } else {
+        0.5 * (e[n / 2 - 1] + e[n / 2])
+    };
+    let m = 3.0 * n as f64;
+    let dof = (m - fitted as f64).max(1.0);
+    median / CHI3_MEDIAN * (m / dof).sqrt()
+}
+
+/// (JᵀJ)⁺ from the SVD of J (singular values below 1e-10·σ_max count as zero).
+fn unit_covariance(j: &DMatrix<f64>) -> DMatrix<f64> {
+    let n = j.ncols();
+    let svd = j.clone().svd(false, true);
+    let v_t = svd.v_t.expect("V requested");
+    let s_max = svd.singular_values.max();
+    let mut c = DMatrix::zeros(n, n);
+    for (k, &s) in svd.singular_values.iter().enumerate() {
+        if s > 1e-10 * s_max {
+            let v = v_t.row(k).transpose();
+            c += (&v * v.transpose()) / (s * s);
+        }
+    }
+    c
+}
+
+/// One solve of `problem`, failing on an unconverged stop unless accepted.
+fn solve(
+    problem: &mut IdentificationProblem<'_>,
+    solver: &mut dyn robcal_sdk::Solver,
+    accept_unconverged: bool,
+    free: usize,
+) -> anyhow::Result<robcal_sdk::Solution> {
+    let solution = solver
+        .solve(problem)
+        .map_err(|e| anyhow::anyhow!("identification failed: the solver stopped with an error: {e}; {HINT}"))?;
+    if solution.x.len() != free || solution.x.iter().any(|v| !v.is_finite()) {
+        anyhow::bail!(
+            "the solver returned {} values (expected {free} finite values): refusing its answer",
+            solution.x.len(),
+        );
+    }
+    if !solution.stop.is_converged() && !accept_unconverged {
+        anyhow::bail!(
+            "identification did not converge: the solver stopped on {} after {} iterations, last cost {:e} mm²; {HINT}",
+            solution.stop.as_str(),
+            solution.iterations,
+            solution.cost
+        );
+    }
+    Ok(solution)
 }
 
 /// Identifies the model's error parameters from `observations` with `solver`.
@@ -90,59 +316,183 @@ pub fn calibrate(
         anyhow::bail!("no observations to identify from");
     }
     let zeros = vec![0.0; n];
-    let reference_delta = if options.seed_base {
-        seed_base(chain, observations, &zeros).unwrap_or_else(|| zeros.clone())
-    } else {
-        zeros.clone()
-    };
+    let reference_delta = match (options.seed_base, options.seed_tool) {
+        (true, true) => seed_base_and_tool(chain, observations, &zeros),
+        (true, false) => seed_base(chain, observations, &zeros),
+        _ => None,
+    }
+    .unwrap_or_else(|| zeros.clone());
     let bounds = model.bounds();
     let names: Vec<String> = parameters.iter().map(|p| p.name.clone()).collect();
-    let problem = IdentificationProblem::new(
-        chain,
-        observations,
-        reference_delta.clone(),
-        bounds.clone(),
-        options.orientation_weight,
-    );
-    // Fit only the directions the data determine: a parameter that would add a direction
-    // weaker than `IDENTIFIABLE_RATIO` keeps its start value (noise would swamp it).
-    let start_eval = problem.evaluate_at(&reference_delta);
-    let (free, dropped) =
-        minimal_set_with_tolerance(&start_eval.jacobian, &names, IDENTIFIABLE_RATIO);
-    if !dropped.is_empty() {
-        tracing::info!(
-            "not identifiable from these data, kept at their start values: {}",
-            dropped.join(", ")
-        );
-    }
-    let mut problem = problem.restrict(free.clone());
-    let solution = solver.solve(&mut problem).context("solver failed")?;
-    if solution.x.len() != free.len() || solution.x.iter().any(|v| !v.is_finite()) {
-        anyhow::bail!(
-            "the solver returned {} values (expected {} finite values): refusing its answer",
-            solution.x.len(),
-            free.len()
-        );
-    }
-    let delta = problem.full_delta(&solution.x);
-    let eval = problem.evaluate_at(&delta);
-    // Identifiability as the fit saw it: at the start point, where the free set was chosen.
+    let priors = model.prior_sigmas();
+    let sel = options.selection;
+    let problem_at = |start: &[f64], sigma_ref: f64, robust: &[f64], with_priors: bool| {
+        let orientation_weight = options
+            .orientation_sigma
+            .map_or(options.orientation_weight, |s| sigma_ref / s);
+        let p = IdentificationProblem::new(
+            chain,
+            observations,
+            start.to_vec(),
+            bounds.clone(),
+            orientation_weight,
+        )
+        .with_weights(row_weights(observations, sigma_ref, robust));
+        if with_priors {
+            p.with_priors(&priors, sigma_ref)
+        } else {
+            p
+        }
+    };
+    let data_rows = problem_at(&reference_delta, 1.0, &vec![1.0; observations.len()], false)
+        .data_count();
+    let start_eval = problem_at(&reference_delta, 1.0, &vec![1.0; observations.len()], false)
+        .evaluate_at(&reference_delta);
     let identifiability = robcal_sdk::kinematics::identifiability::analyze_with_tolerance(
         &start_eval.jacobian,
         &names,
-        IDENTIFIABLE_RATIO,
+        sel.min_singular_ratio,
     );
-    let stats = robcal_sdk::solver::ParameterStatistics::new(
-        &eval.jacobian.select_columns(&free),
-        &eval.residuals,
-    )
-    .context("parameter statistics")?;
-    let mut std_errors = vec![None; n];
-    let mut identifiable = vec![false; n];
-    for (k, &i) in free.iter().enumerate() {
-        std_errors[i] = Some(stats.standard_errors[k]);
-        identifiable[i] = stats.identifiable[k];
+
+    // The measurement σ: stated, the points' own, or estimated from a first plain fit.
+    let mut robust = vec![1.0; observations.len()];
+    let all_have_sigma = observations.iter().all(|o| o.sigma.is_some());
+    let mut delta = reference_delta.clone();
+    let mut converged_first = true;
+    let (mut sigma_ref, scale_estimated) = match options.measurement_sigma {
+        Some(s) => (s, false),
+        None if all_have_sigma => {
+            let mut s: Vec<f64> = observations
+                .iter()
+                .filter_map(|o| o.sigma.map(|v| v.norm() / 3f64.sqrt()))
+                .collect();
+            s.sort_by(f64::total_cmp);
+            (s[s.len() / 2], false)
+        }
+        None => {
+            let (free, _) = minimal_set_with_tolerance(&start_eval.jacobian, &names, sel.min_singular_ratio);
+            let mut p = problem_at(&reference_delta, 1.0, &robust, false).restrict(free.clone());
+            let solution = solve(&mut p, solver, options.accept_unconverged, free.len())?;
+            converged_first = solution.stop.is_converged();
+            delta = p.full_delta(&solution.x);
+            let errors = position_errors(chain, &delta, observations);
+            (robust_scale(&errors, free.len()).max(1e-9), true)
+        }
+    };
+
+    // Free set: directions the data and priors determine; then rounds of reweighting.
+    let mut dropped: Vec<DroppedParameter> = Vec::new();
+    let augmented = problem_at(&delta, sigma_ref, &robust, true).evaluate_at(&delta);
+    let (mut free, weak) =
+        minimal_set_with_tolerance(&augmented.jacobian, &names, sel.min_singular_ratio);
+    for name in weak {
+        dropped.push(DroppedParameter {
+            reason: format!(
+                "adds a direction with relative singular value below {:e} (min_singular_ratio)",
+                sel.min_singular_ratio
+            ),
+            name,
+        });
     }
+    let mut rounds = 0;
+    let mut converged = converged_first;
+    let mut solution;
+    let mut reselected = false;
+    loop {
+        let mut problem = problem_at(&delta, sigma_ref, &robust, true).restrict(free.clone());
+        solution = solve(&mut problem, solver, options.accept_unconverged, free.len())?;
+        delta = problem.full_delta(&solution.x);
+        converged &= solution.stop.is_converged();
+        rounds += 1;
+        let mut changed = 0.0f64;
+        if let Loss::Huber(k) = options.loss {
+            let t = standardised(chain, &delta, observations, sigma_ref);
+            for (w, ti) in robust.iter_mut().zip(&t) {
+                let new = if *ti <= k { 1.0 } else { k / ti };
+                changed = changed.max((new - *w).abs());
+                *w = new;
+            }
+            if scale_estimated {
+                let errors = position_errors(chain, &delta, observations);
+                sigma_ref = robust_scale(&errors, free.len()).max(1e-9);
+            }
+        }
+        if changed > 1e-3 && rounds < MAX_ROUNDS {
+            continue;
+        }
+        if reselected {
+            break;
+        }
+        // The stated criterion for parameters with a prior: the data must shrink σ.
+        let eval = problem_at(&delta, sigma_ref, &robust, true).evaluate_at(&delta);
+        let cov = unit_covariance(&eval.jacobian.select_columns(&free));
+        let mut keep = Vec::new();
+        for (k, &i) in free.iter().enumerate() {
+            let post = sigma_ref * cov[(k, k)].sqrt();
+            match priors[i] {
+                Some(p) if post >= sel.max_prior_ratio * p => dropped.push(DroppedParameter {
+                    name: names[i].clone(),
+                    reason: format!(
+                        "posterior σ {:.3} of prior σ, not below {} (max_prior_ratio)",
+                        post / p,
+                        sel.max_prior_ratio
+                    ),
+                }),
+                _ => keep.push(i),
+            }
+        }
+        reselected = true;
+        if keep.len() == free.len() {
+            break;
+        }
+        for &i in &free {
+            if !keep.contains(&i) {
+                delta[i] = reference_delta[i];
+            }
+        }
+        free = keep;
+        if free.is_empty() {
+            anyhow::bail!("no parameter left to fit: {}", dropped.iter().map(|d| format!("{}: {}", d.name, d.reason)).collect::<Vec<_>>().join("; "));
+        }
+    }
+
+    let eval = problem_at(&delta, sigma_ref, &robust, true).evaluate_at(&delta);
+    let j_free = eval.jacobian.select_columns(&free);
+    let cov = unit_covariance(&j_free) * (sigma_ref * sigma_ref);
+    let data_ss: f64 = eval.residuals[..data_rows].iter().map(|r| r * r).sum();
+    let sigma = (data_ss / (data_rows as f64 - free.len() as f64).max(1.0)).sqrt();
+    let mut correlations = Vec::new();
+    let mut max_rho = vec![0.0f64; free.len()];
+    for a in 0..free.len() {
+        for b in a + 1..free.len() {
+            let d = (cov[(a, a)] * cov[(b, b)]).sqrt();
+            if d > 0.0 {
+                let rho = cov[(a, b)] / d;
+                max_rho[a] = max_rho[a].max(rho.abs());
+                max_rho[b] = max_rho[b].max(rho.abs());
+                if rho.abs() >= 0.9 {
+                    correlations.push(Correlation {
+                        parameters: [names[free[a]].clone(), names[free[b]].clone()],
+                        rho,
+                    });
+                }
+            }
+        }
+    }
+    correlations.sort_by(|x, y| y.rho.abs().total_cmp(&x.rho.abs()));
+    let t = standardised(chain, &delta, observations, sigma_ref);
+    let errors = position_errors(chain, &delta, observations);
+    let outliers = t
+        .iter()
+        .enumerate()
+        .filter(|(_, ti)| **ti > options.outlier_threshold)
+        .map(|(i, ti)| Outlier {
+            index: i,
+            line: observations[i].line,
+            residual_mm: errors[i],
+            standardised: *ti,
+        })
+        .collect();
     let active: Vec<usize> = solution
         .active_bounds
         .iter()
@@ -162,6 +512,12 @@ pub fn calibrate(
                 .copied()
                 .unwrap_or((f64::NEG_INFINITY, f64::INFINITY));
             let tol = 1e-9 * (1.0 + delta[i].abs());
+            let k = free.iter().position(|&f| f == i);
+            let std_error = k.map(|k| cov[(k, k)].sqrt());
+            let data_informed = match (k, std_error, priors[i]) {
+                (Some(_), Some(s), Some(prior)) => Some(1.0 - (s / prior).powi(2)),
+                _ => None,
+            };
             ParameterResult {
                 name: p.name.clone(),
                 unit: if p.kind.is_rotation() {
@@ -171,22 +527,35 @@ pub fn calibrate(
                 },
                 nominal: p.nominal * scale,
                 delta: delta[i] * scale,
-                std_error: std_errors[i].map(|e| e * scale),
-                identifiable: identifiable[i],
+                std_error: std_error.map(|e| e * scale),
+                identifiable: k.is_some(),
                 at_bound: active.contains(&i)
                     || (delta[i] - lo).abs() <= tol
                     || (hi - delta[i]).abs() <= tol,
+                prior: priors[i].map(|s| s * scale),
+                data_informed,
+                weak: k.is_some_and(|k| max_rho[k] >= 0.99)
+                    || data_informed.is_some_and(|f| f < 0.5),
             }
         })
         .collect();
     Ok(Calibration {
         before: ErrorStats::of(&position_errors(chain, &reference_delta, observations)),
-        after: ErrorStats::of(&position_errors(chain, &delta, observations)),
+        after: ErrorStats::of(&errors),
+        converged,
         delta,
         reference_delta,
         solution,
         parameters: results,
+        dropped,
+        selection: sel,
         identifiability,
-        sigma: stats.sigma,
+        sigma,
+        scale: sigma_ref,
+        scale_estimated,
+        loss: options.loss,
+        rounds,
+        outliers,
+        correlations,
     })
 }

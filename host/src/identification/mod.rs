@@ -13,11 +13,12 @@ pub mod registration;
 pub mod statistics;
 
 pub use calibration::{
-    Calibration, CalibrationOptions, IDENTIFIABLE_RATIO, ParameterResult, calibrate,
+    Calibration, CalibrationOptions, Correlation, DroppedParameter, Loss, Outlier,
+    ParameterResult, Selection, calibrate,
 };
 pub use controller_model::{ControllerModel, ControllerParameter, identify_controller_model};
-pub use observation::{Observation, by_region, observations};
+pub use observation::{Observation, by_region, limits_warning, observations, outside_limits};
 pub use problem::IdentificationProblem;
 pub use refit::refit_parameters;
-pub use registration::{base_of, seed_base};
+pub use registration::{base_of, seed_base, seed_base_and_tool, tool_point_parameters};
 pub use statistics::{ErrorStats, position_errors};

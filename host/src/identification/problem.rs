@@ -9,6 +9,11 @@ use super::Observation;
 /// The identification problem: residuals ΔP = M − P(q; δ) (Eq. 4) over all observations, and
 /// the Jacobian of Eq. 5 from the analytic kinematics. The solver's x holds the *free* error
 /// parameters; the others stay at their starting values (see [`IdentificationProblem::restrict`]).
+///
+/// Each point's rows are multiplied by its weight ([`IdentificationProblem::with_weights`]:
+/// σ_ref/σ per axis times the robust-loss factor), and each error parameter with a prior σ_p
+/// adds a Tikhonov row σ_ref·δ/σ_p after the data rows ([`IdentificationProblem::with_priors`]),
+/// so the cost is the MAP objective in the residual units (mm) whichever solver minimises it.
 pub struct IdentificationProblem<'a> {
     chain: &'a Chain,
     observations: &'a [Observation],
@@ -20,6 +25,10 @@ pub struct IdentificationProblem<'a> {
     free: Vec<usize>,
     /// Weight of orientation residuals (mm per rad).
     orientation_weight: f64,
+    /// Per observation, the factor of its position rows (x, y, z) and of its orientation rows.
+    weights: Vec<([f64; 3], f64)>,
+    /// Per error parameter, σ_ref/σ_prior (1/internal unit) or `None` for no prior row.
+    prior_rows: Vec<Option<f64>>,
 }
 
 impl<'a> IdentificationProblem<'a> {
@@ -47,7 +56,33 @@ impl<'a> IdentificationProblem<'a> {
             bounds,
             free: (0..n).collect(),
             orientation_weight,
+            weights: vec![([1.0; 3], 1.0); observations.len()],
+            prior_rows: vec![None; n],
         }
+    }
+
+    /// Per observation, the factors of its x, y, z rows and of its orientation rows.
+    ///
+    /// # Panics
+    /// When `weights` is not one entry per observation.
+    pub fn with_weights(mut self, weights: Vec<([f64; 3], f64)>) -> Self {
+        assert_eq!(weights.len(), self.observations.len(), "one weight per point");
+        self.weights = weights;
+        self
+    }
+
+    /// Adds a prior row σ_ref·δᵢ/σᵢ for each parameter with a prior σᵢ (internal units);
+    /// `sigma_ref` (mm) is the measurement σ the data rows are scaled to.
+    pub fn with_priors(mut self, priors: &[Option<f64>], sigma_ref: f64) -> Self {
+        self.prior_rows = (0..self.parameters.len())
+            .map(|i| priors.get(i).copied().flatten().map(|p| sigma_ref / p))
+            .collect();
+        self
+    }
+
+    /// Number of prior rows (after the data rows).
+    pub fn prior_count(&self) -> usize {
+        self.prior_rows.iter().flatten().count()
     }
 
     /// Lets the solver move only the parameters at `free` (indices into δ).
@@ -65,12 +100,17 @@ impl<'a> IdentificationProblem<'a> {
         delta
     }
 
-    /// Number of residual rows the problem produces.
-    pub fn residual_count(&self) -> usize {
+    /// Number of data rows (3 per point, 6 with orientation).
+    pub fn data_count(&self) -> usize {
         self.observations
             .iter()
             .map(|o| if o.orientation.is_some() { 6 } else { 3 })
             .sum()
+    }
+
+    /// Number of residual rows the problem produces: data rows, then prior rows.
+    pub fn residual_count(&self) -> usize {
+        self.data_count() + self.prior_count()
     }
 
     /// Residuals and the Jacobian with respect to every error parameter, at the full δ.
@@ -80,25 +120,33 @@ impl<'a> IdentificationProblem<'a> {
         let mut residuals = Vec::with_capacity(m);
         let mut jacobian = DMatrix::zeros(m, n);
         let mut row = 0;
-        for obs in self.observations {
+        for (obs, (w, w_rot)) in self.observations.iter().zip(&self.weights) {
             let (pose, jac) = self.chain.parameter_jacobian(&obs.joints, delta);
             let p = pose.translation.vector;
             for axis in 0..3 {
-                residuals.push(obs.position[axis] - p[axis]);
+                residuals.push(w[axis] * (obs.position[axis] - p[axis]));
                 for j in 0..n {
-                    jacobian[(row + axis, j)] = -jac[(axis, j)];
+                    jacobian[(row + axis, j)] = -w[axis] * jac[(axis, j)];
                 }
             }
             row += 3;
             if let Some(measured) = obs.orientation {
                 let err = (measured * pose.rotation.inverse()).scaled_axis();
+                let k = self.orientation_weight * w_rot;
                 for axis in 0..3 {
-                    residuals.push(self.orientation_weight * err[axis]);
+                    residuals.push(k * err[axis]);
                     for j in 0..n {
-                        jacobian[(row + axis, j)] = -self.orientation_weight * jac[(3 + axis, j)];
+                        jacobian[(row + axis, j)] = -k * jac[(3 + axis, j)];
                     }
                 }
                 row += 3;
+            }
+        }
+        for (i, p) in self.prior_rows.iter().enumerate() {
+            if let Some(scale) = p {
+                residuals.push(scale * delta[i]);
+                jacobian[(row, i)] = *scale;
+                row += 1;
             }
         }
         Evaluation {

@@ -70,3 +70,54 @@ pub fn base_of(model: &RobotModelFile, delta: &[f64]) -> Isometry3<f64> {
     };
     base.forward(&[], &d)
 }
+
+/// Indices into δ of the tool point: the identified translation steps of the last link, when
+/// that link holds no joint (a tool flange offset). The TCP position is affine in them.
+pub fn tool_point_parameters(chain: &Chain) -> Vec<usize> {
+    let last = chain.links.len().saturating_sub(1);
+    if chain.links.get(last).is_none_or(|l| l.joint.is_some()) {
+        return Vec::new();
+    }
+    chain
+        .error_parameters()
+        .iter()
+        .enumerate()
+        .filter(|(_, p)| p.link == last && !p.kind.is_rotation())
+        .map(|(i, _)| i)
+        .collect()
+}
+
+/// Registration of an unknown base and tool point (closed form, alternated): Kabsch for the
+/// base, then linear least squares for the tool point (the TCP is affine in it), five times.
+/// Returns δ with only those parameters changed; `None` when the base is not free.
+pub fn seed_base_and_tool(
+    chain: &Chain,
+    observations: &[Observation],
+    delta: &[f64],
+) -> Option<Vec<f64>> {
+    let tool = tool_point_parameters(chain);
+    let mut d = seed_base(chain, observations, delta)?;
+    if tool.is_empty() {
+        return Some(d);
+    }
+    for _ in 0..5 {
+        let m = 3 * observations.len();
+        let mut j = nalgebra::DMatrix::zeros(m, tool.len());
+        let mut r = nalgebra::DVector::zeros(m);
+        for (k, o) in observations.iter().enumerate() {
+            let (pose, jac) = chain.parameter_jacobian(&o.joints, &d);
+            for axis in 0..3 {
+                r[3 * k + axis] = o.position[axis] - pose.translation.vector[axis];
+                for (c, &i) in tool.iter().enumerate() {
+                    j[(3 * k + axis, c)] = jac[(axis, i)];
+                }
+            }
+        }
+        let step = j.svd(true, true).solve(&r, 1e-12).ok()?;
+        for (c, &i) in tool.iter().enumerate() {
+            d[i] += step[c];
+        }
+        d = seed_base(chain, observations, &d)?;
+    }
+    Some(d)
+}

@@ -2,7 +2,8 @@
 //!
 //! Columns: `q1..qN` (controller joint values, deg; mm for a prismatic joint), `x,y,z` (TCP
 //! measured in the device frame, mm); optional `region` (text), `tcp_x,tcp_y,tcp_z`
-//! (controller-reported TCP, mm) and `rx,ry,rz` (measured orientation, deg, fixed-axis XYZ).
+//! (controller-reported TCP, mm), `rx,ry,rz` (measured orientation, deg, fixed-axis XYZ) and
+//! `sx,sy,sz` (the point's measurement σ per axis, mm, positive).
 //! Any other column is an error: a typo'd header must not silently drop data.
 
 use std::io::{Read, Write};
@@ -26,6 +27,10 @@ pub struct MeasuredPoint {
     pub controller_tcp: Option<Point3<f64>>,
     /// Measured orientation (deg, fixed-axis XYZ: R = Rz·Ry·Rx).
     pub orientation: Option<Vector3<f64>>,
+    /// Measurement σ per axis (mm), when the file gives one.
+    pub sigma: Option<Vector3<f64>>,
+    /// Line of the row in the file (1 is the header); 0 when not read from a file.
+    pub line: u64,
 }
 
 /// A measurement file in memory.
@@ -42,6 +47,7 @@ struct Columns {
     region: Option<usize>,
     tcp: Option<[usize; 3]>,
     rpy: Option<[usize; 3]>,
+    sigma: Option<[usize; 3]>,
 }
 
 impl MeasurementSet {
@@ -95,6 +101,7 @@ impl MeasurementSet {
             self.points.iter().all(|p| p.controller_tcp.is_some()) && !self.points.is_empty();
         let has_rpy =
             self.points.iter().all(|p| p.orientation.is_some()) && !self.points.is_empty();
+        let has_sigma = self.points.iter().all(|p| p.sigma.is_some()) && !self.points.is_empty();
         let mut csv = csv::Writer::from_writer(writer);
         let mut header: Vec<String> = (1..=n).map(|i| format!("q{i}")).collect();
         header.extend(["x", "y", "z"].map(String::from));
@@ -103,6 +110,9 @@ impl MeasurementSet {
         }
         if has_rpy {
             header.extend(["rx", "ry", "rz"].map(String::from));
+        }
+        if has_sigma {
+            header.extend(["sx", "sy", "sz"].map(String::from));
         }
         if has_region {
             header.push("region".into());
@@ -115,6 +125,9 @@ impl MeasurementSet {
                 row.extend(t.iter().map(|v| format_number(*v)));
             }
             if let (true, Some(o)) = (has_rpy, p.orientation) {
+                row.extend(o.iter().map(|v| format_number(*v)));
+            }
+            if let (true, Some(o)) = (has_sigma, p.sigma) {
                 row.extend(o.iter().map(|v| format_number(*v)));
             }
             if has_region {
@@ -172,13 +185,15 @@ impl Columns {
         };
         let tcp = triple(["tcp_x", "tcp_y", "tcp_z"])?;
         let rpy = triple(["rx", "ry", "rz"])?;
+        let sigma = triple(["sx", "sy", "sz"])?;
         let region = table.column("region");
         for (col, name) in table.header().iter().enumerate() {
             let known = joints.contains(&col)
                 || xyz.contains(&col)
                 || region == Some(col)
                 || tcp.is_some_and(|t| t.contains(&col))
-                || rpy.is_some_and(|t| t.contains(&col));
+                || rpy.is_some_and(|t| t.contains(&col))
+                || sigma.is_some_and(|t| t.contains(&col));
             if !known {
                 let hint = if name.starts_with('q') {
                     format!(" (the robot has {joint_count} joints)")
@@ -188,7 +203,7 @@ impl Columns {
                 return Err(table.header_error(
                     col,
                     &format!(
-                        "unknown column `{name}`{hint}; expected q1..q{joint_count}, x, y, z and optionally region, tcp_x, tcp_y, tcp_z, rx, ry, rz"
+                        "unknown column `{name}`{hint}; expected q1..q{joint_count}, x, y, z and optionally region, tcp_x, tcp_y, tcp_z, rx, ry, rz, sx, sy, sz"
                     ),
                 ));
             }
@@ -199,6 +214,7 @@ impl Columns {
             region,
             tcp,
             rpy,
+            sigma,
         })
     }
 
@@ -225,6 +241,20 @@ impl Columns {
             Some(c) => Some(Vector3::from(point(c, "deg")?)),
             None => None,
         };
+        let sigma = match self.sigma {
+            Some(c) => {
+                let s = point(c, "mm, positive")?;
+                if let Some(k) = s.iter().position(|v| *v <= 0.0) {
+                    return Err(row.error(&format!(
+                        "field {}: measurement σ {} is not positive (expected mm > 0)",
+                        c[k] + 1,
+                        s[k]
+                    )));
+                }
+                Some(Vector3::from(s))
+            }
+            None => None,
+        };
         let region = self
             .region
             .map(|c| row.text(c))
@@ -236,6 +266,8 @@ impl Columns {
             region,
             controller_tcp,
             orientation,
+            sigma,
+            line: row.line(),
         })
     }
 }

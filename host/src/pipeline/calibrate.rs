@@ -9,7 +9,7 @@ use super::acquire::Acquisition;
 use super::observer::Observer;
 use crate::identification::controller_model::{controller_observation, controller_parameters};
 use crate::identification::{
-    Calibration, CalibrationOptions, ControllerModel, ErrorStats, calibrate,
+    Calibration, ControllerModel, ErrorStats, calibrate,
     identify_controller_model, position_errors, seed_base,
 };
 use crate::job::Job;
@@ -53,10 +53,7 @@ pub fn calibrate_regions(
         )?),
         None => None,
     };
-    let options = CalibrationOptions {
-        orientation_weight: job.plan.orientation_weight,
-        seed_base: true,
-    };
+    let options = job.identification.options(job.plan.orientation_weight)?;
     let chain = model.chain();
     let all = acquisition.observations(model, plan, Role::Calibration, None);
     // "Before calibration": the nominal model with only its base placement fitted, once for

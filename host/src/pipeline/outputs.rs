@@ -83,6 +83,8 @@ fn write_measurements<'a>(
                 region: Some(e.region.clone()),
                 controller_tcp: e.controller_tcp.map(Point3::from),
                 orientation: e.orientation.map(Vector3::from),
+                sigma: None,
+                line: 0,
             })
             .collect(),
     };

@@ -94,6 +94,20 @@ pub struct StepSpec {
     pub identify: bool,
     /// Bounds on the error parameter δ (mm or deg), used by bounded solvers when identified.
     pub bounds: Option<(f64, f64)>,
+    /// Prior standard deviation of δ (mm or deg): how far from nominal the step is believed
+    /// to be before measuring. `None` = the model's `[priors]` default for its kind.
+    pub prior: Option<f64>,
+}
+
+/// The `[priors]` table: the prior σ of every identified step without its own `prior`, by
+/// kind (mm for translations, deg for rotations). The base link (the links before the first
+/// joint) takes no default: where the robot stands in the measuring frame is unknown.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize)]
+pub struct PriorDefaults {
+    /// Prior σ of a length error (mm).
+    pub length: Option<f64>,
+    /// Prior σ of an angle error (deg).
+    pub angle: Option<f64>,
 }
 
 /// A link's joint as written: limits in file units (deg or mm).
@@ -142,6 +156,8 @@ pub struct RobotModelFile {
     /// Parameters the controller-model identification fits by default (`controller_model`).
     #[serde(default)]
     controller_model: Vec<String>,
+    /// Default prior σ by parameter kind (`[priors]`).
+    priors: PriorDefaults,
     #[serde(skip)]
     chain: Chain,
 }
@@ -233,6 +249,7 @@ impl RobotModelFile {
             links,
             mapping,
             controller_model: Vec::new(),
+            priors: PriorDefaults::default(),
             chain,
         }
     }
@@ -241,6 +258,7 @@ impl RobotModelFile {
     fn with_links(&self, links: Vec<LinkSpec>) -> RobotModelFile {
         RobotModelFile {
             controller_model: self.controller_model.clone(),
+            priors: self.priors,
             ..RobotModelFile::from_parts(
                 self.name.clone(),
                 self.description.clone(),
@@ -298,6 +316,38 @@ impl RobotModelFile {
             .map(|s| match s.bounds {
                 Some((lo, hi)) => (to_internal(s.kind, lo), to_internal(s.kind, hi)),
                 None => (f64::NEG_INFINITY, f64::INFINITY),
+            })
+            .collect()
+    }
+
+    /// The model-wide default prior σ by kind (`[priors]`).
+    pub fn prior_defaults(&self) -> PriorDefaults {
+        self.priors
+    }
+
+    /// Prior σ per error parameter (internal units: mm, rad; `None` = no prior, the data
+    /// alone decide), same order as [`Chain::error_parameters`]: the step's own `prior`, else
+    /// the `[priors]` default for its kind unless the step is on a link before the first joint.
+    pub fn prior_sigmas(&self) -> Vec<Option<f64>> {
+        let first_joint = self
+            .links
+            .iter()
+            .position(|l| l.joint.is_some())
+            .unwrap_or(self.links.len());
+        self.links
+            .iter()
+            .enumerate()
+            .flat_map(|(i, l)| l.steps.iter().map(move |s| (i, s)))
+            .filter(|(_, s)| s.identify)
+            .map(|(i, s)| {
+                let default = if i < first_joint {
+                    None
+                } else if s.kind.is_rotation() {
+                    self.priors.angle
+                } else {
+                    self.priors.length
+                };
+                s.prior.or(default).map(|v| to_internal(s.kind, v))
             })
             .collect()
     }

@@ -71,9 +71,16 @@ pub(super) fn parse(text: &str, name: &str) -> Result<RobotModelFile, ModelError
         }
         controller_model.push(name.get_ref().clone());
     }
+    let mut priors = super::PriorDefaults::default();
+    if let Some(p) = &raw.priors {
+        let p = p.get_ref();
+        priors.length = p.length.as_ref().map(|v| prior_sigma(&src, v, "mm")).transpose()?;
+        priors.angle = p.angle.as_ref().map(|v| prior_sigma(&src, v, "deg")).transpose()?;
+    }
     let mut model =
         RobotModelFile::from_parts(raw.name.into_inner(), raw.description, links, mapping);
     model.controller_model = controller_model;
+    model.priors = priors;
     Ok(model)
 }
 
@@ -115,6 +122,19 @@ fn finite(src: &Source<'_>, v: &Spanned<f64>, what: &str) -> Result<f64, ModelEr
         Ok(x)
     } else {
         Err(src.error(v.span(), format!("{what} is {x}, expected a finite number")))
+    }
+}
+
+/// A prior standard deviation: finite and positive (mm or deg).
+fn prior_sigma(src: &Source<'_>, v: &Spanned<f64>, unit: &str) -> Result<f64, ModelError> {
+    let x = *v.get_ref();
+    if x.is_finite() && x > 0.0 {
+        Ok(x)
+    } else {
+        Err(src.error(
+            v.span(),
+            format!("prior σ is {x}, expected a positive number ({unit})"),
+        ))
     }
 }
 
@@ -208,6 +228,10 @@ fn parse_link(src: &Source<'_>, link: &Spanned<RawLink>) -> Result<LinkSpec, Mod
                     Some(b) => Some(range(src, b.get_ref(), b.span(), "bounds", unit_of(kind))?),
                     None => None,
                 };
+                let prior = match &s.prior {
+                    Some(p) => Some(prior_sigma(src, p, unit_of(kind))?),
+                    None => None,
+                };
                 steps.push(StepSpec {
                     key: None,
                     name: step_name,
@@ -215,6 +239,7 @@ fn parse_link(src: &Source<'_>, link: &Spanned<RawLink>) -> Result<LinkSpec, Mod
                     value: finite(src, &s.value, "step value")?,
                     identify: s.identify,
                     bounds,
+                    prior,
                 });
             }
         }
@@ -272,6 +297,7 @@ fn parse_link(src: &Source<'_>, link: &Spanned<RawLink>) -> Result<LinkSpec, Mod
                     value,
                     identify: false,
                     bounds: None,
+                    prior: None,
                 });
             }
         }
@@ -298,6 +324,18 @@ fn parse_link(src: &Source<'_>, link: &Spanned<RawLink>) -> Result<LinkSpec, Mod
                 "bounds",
                 unit_of(steps[i].kind),
             )?);
+        }
+    }
+    if let Some(priors) = &raw.priors {
+        for (key, p) in priors {
+            let i = resolve(src, &name, &steps, key)?;
+            if steps[i].prior.is_some() {
+                return Err(src.error(
+                    key.span(),
+                    format!("prior for `{name}.{}` given twice", steps[i].name),
+                ));
+            }
+            steps[i].prior = Some(prior_sigma(src, p, unit_of(steps[i].kind))?);
         }
     }
     let joint = match &raw.joint {

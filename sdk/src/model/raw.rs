@@ -17,6 +17,16 @@ pub(crate) struct RawModel {
     pub mapping: Option<Spanned<RawMapping>>,
     #[serde(default)]
     pub controller_model: Option<Vec<Spanned<String>>>,
+    #[serde(default)]
+    pub priors: Option<Spanned<RawPriors>>,
+}
+
+/// The `[priors]` table: default prior σ by parameter kind (mm, deg).
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(crate) struct RawPriors {
+    pub length: Option<Spanned<f64>>,
+    pub angle: Option<Spanned<f64>>,
 }
 
 /// One `[[links]]` table; which keys are allowed depends on `convention`.
@@ -48,6 +58,7 @@ pub(crate) struct RawLink {
     pub steps: Option<Spanned<Vec<Spanned<RawStep>>>>,
     pub identify: Option<Vec<Spanned<String>>>,
     pub bounds: Option<BTreeMap<Spanned<String>, Spanned<Vec<f64>>>>,
+    pub priors: Option<BTreeMap<Spanned<String>, Spanned<f64>>>,
     pub joint: Option<Spanned<RawJoint>>,
 }
 
@@ -61,6 +72,7 @@ pub(crate) struct RawStep {
     #[serde(default)]
     pub identify: bool,
     pub bounds: Option<Spanned<Vec<f64>>>,
+    pub prior: Option<Spanned<f64>>,
 }
 
 /// A link's `joint = { ... }`.

@@ -40,6 +40,16 @@ pub(super) fn to_toml(model: &RobotModelFile) -> String {
         let names: Vec<String> = model.controller_model.iter().map(|n| quote(n)).collect();
         let _ = writeln!(w, "controller_model = [{}]", names.join(", "));
     }
+    let p = &model.priors;
+    if p.length.is_some() || p.angle.is_some() {
+        let _ = writeln!(w, "\n[priors]");
+        if let Some(v) = p.length {
+            let _ = writeln!(w, "length = {}", num(v));
+        }
+        if let Some(v) = p.angle {
+            let _ = writeln!(w, "angle = {}", num(v));
+        }
+    }
     for link in &model.links {
         let _ = writeln!(w, "\n[[links]]");
         let _ = writeln!(w, "name = {}", quote(&link.name));
@@ -57,6 +67,9 @@ pub(super) fn to_toml(model: &RobotModelFile) -> String {
                 }
                 if let Some(b) = s.bounds {
                     let _ = write!(entry, ", bounds = {}", pair(b));
+                }
+                if let Some(v) = s.prior {
+                    let _ = write!(entry, ", prior = {}", num(v));
                 }
                 let _ = writeln!(w, "{entry} }},");
             }
@@ -81,6 +94,14 @@ pub(super) fn to_toml(model: &RobotModelFile) -> String {
                 .collect();
             if !bounds.is_empty() {
                 let _ = writeln!(w, "bounds = {{ {} }}", bounds.join(", "));
+            }
+            let priors: Vec<String> = link
+                .steps
+                .iter()
+                .filter_map(|s| s.prior.map(|v| format!("{} = {}", label(s), num(v))))
+                .collect();
+            if !priors.is_empty() {
+                let _ = writeln!(w, "priors = {{ {} }}", priors.join(", "));
             }
         }
         if let Some(j) = &link.joint {
