@@ -183,10 +183,16 @@ impl IdentificationSection {
             other => bail!("[identification] loss `{other}`: expected \"huber\" or \"squared\""),
         };
         if !(self.max_prior_ratio > 0.0 && self.max_prior_ratio <= 1.0) {
-            bail!("[identification] max_prior_ratio is {}, expected a number in (0, 1]", self.max_prior_ratio);
+            bail!(
+                "[identification] max_prior_ratio is {}, expected a number in (0, 1]",
+                self.max_prior_ratio
+            );
         }
         if !(0.0..1.0).contains(&self.min_singular_ratio) {
-            bail!("[identification] min_singular_ratio is {}, expected a number in [0, 1)", self.min_singular_ratio);
+            bail!(
+                "[identification] min_singular_ratio is {}, expected a number in [0, 1)",
+                self.min_singular_ratio
+            );
         }
         Ok(CalibrationOptions {
             orientation_weight,

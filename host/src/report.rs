@@ -5,8 +5,8 @@ use serde::Serialize;
 use sha2::{Digest, Sha256};
 
 use crate::identification::{
-    Calibration, ControllerParameter, Correlation, DroppedParameter, ErrorStats, Loss,
-    Observation, Outlier, ParameterResult, Selection,
+    Calibration, ControllerParameter, Correlation, DroppedParameter, ErrorStats, Loss, Observation,
+    Outlier, ParameterResult, Selection,
 };
 use crate::job::Job;
 use robcal_sdk::kinematics::identifiability::Identifiability;
@@ -316,7 +316,11 @@ impl CalibrationSummary {
         out.push_str(&format!(
             "measurement σ {:.4} mm per axis ({}), loss {}, {} rounds\n",
             self.scale_mm,
-            if self.scale_estimated { "estimated from the data" } else { "stated" },
+            if self.scale_estimated {
+                "estimated from the data"
+            } else {
+                "stated"
+            },
             match self.loss {
                 Loss::Squared => "squared".to_string(),
                 Loss::Huber(k) => format!("Huber k = {k}"),

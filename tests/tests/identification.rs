@@ -364,3 +364,197 @@ fn bounds_in_the_robot_file_bind_in_the_clarabel_solver() {
         p.at_bound
     );
 }
+
+/// The IRB2000 model with prior σ on every error parameter but the base's (`[priors]`).
+fn irb2000_with_priors(length: f64, angle: f64) -> RobotModelFile {
+    let path = robcal_tests::workspace_root().join("configs/robots/irb2000.toml");
+    let text = std::fs::read_to_string(&path).unwrap();
+    let at = text.find("[[links]]").unwrap();
+    let with = format!(
+        "{}[priors]\nlength = {length}\nangle = {angle}\n\n{}",
+        &text[..at],
+        &text[at..]
+    );
+    RobotModelFile::from_toml(&with, "irb2000-priors.toml").unwrap()
+}
+
+/// Held-out mean error of `model` fitted to `fit` over `test`, and of the true model.
+fn held_out_ratio(
+    model: &RobotModelFile,
+    scenario: &Scenario,
+    fit: &[Observation],
+    test: &[Observation],
+    q_held: &[Vec<f64>],
+    held_seed: u64,
+) -> (f64, f64) {
+    let chain = model.chain();
+    let mut lm = solver("lm", "");
+    let result = calibrate_with(model, fit, lm.as_mut());
+    assert!(result.converged);
+    let calibrated = mean(&position_errors(chain, &result.delta, test));
+    let mut held = scenario.clone();
+    held.seed = held_seed;
+    let truth: Vec<f64> = test
+        .iter()
+        .zip(held.generate(q_held).unwrap())
+        .map(|(o, _)| {
+            let p = scenario.base
+                * Point3::from(chain.forward(&o.joints, &scenario.delta).translation.vector);
+            (o.position - p).norm()
+        })
+        .collect();
+    (calibrated, mean(&truth))
+}
+
+/// MAP with the priors the errors were drawn from: one fixed orientation, 0.05 mm noise, 8
+/// seeds: held-out error within 5 % of the true model's on average (plain least squares on the
+/// identifiable directions stays near 8 %).
+#[test]
+fn priors_bring_the_fixed_orientation_fit_to_the_floor() {
+    let plain = irb2000();
+    let map = irb2000_with_priors(0.5, 0.4);
+    let chain = plain.chain().clone();
+    let grid = cube_points(&CENTER, 600.0, CubeLayout::Grid27);
+    let q_cal = joints(&plain, &grid, 0.0, 0);
+    let held = random_points_in_cube(CENTER, 600.0, 100, 99);
+    let q_held = joints(&plain, &held, 0.0, 0);
+    let sigma = ErrorSigma {
+        length: 0.5,
+        angle: 0.4f64.to_radians(),
+    };
+    let (mut ls, mut mp) = (Vec::new(), Vec::new());
+    for seed in 1..=8u64 {
+        let mut scenario = Scenario::with_random_errors(chain.clone(), sigma, seed, far_base());
+        scenario.noise_sigma = 0.05;
+        scenario.seed = 100 + seed;
+        let fit = observations(&scenario, &q_cal);
+        let mut held_scenario = scenario.clone();
+        held_scenario.seed = 200 + seed;
+        let test = observations(&held_scenario, &q_held);
+        let (a, truth) = held_out_ratio(&plain, &scenario, &fit, &test, &q_held, 200 + seed);
+        let (b, _) = held_out_ratio(&map, &scenario, &fit, &test, &q_held, 200 + seed);
+        println!(
+            "seed {seed}: least squares {:.4}, MAP {:.4}, truth {truth:.4} mm",
+            a, b
+        );
+        ls.push(a / truth);
+        mp.push(b / truth);
+    }
+    println!(
+        "mean ratio: least squares {:.4}, MAP {:.4}",
+        mean(&ls),
+        mean(&mp)
+    );
+    assert!(mean(&mp) <= 1.05, "MAP ratio {:.4} ({mp:?})", mean(&mp));
+    assert!(mean(&mp) < mean(&ls), "MAP {mp:?} vs LS {ls:?}");
+}
+
+/// With 12 poses the data alone barely determine the model; the MAP fit beats least squares
+/// on held-out poses (mean over 4 seeds).
+#[test]
+fn with_few_poses_map_beats_least_squares() {
+    let plain = irb2000();
+    let map = irb2000_with_priors(0.5, 0.4);
+    let chain = plain.chain().clone();
+    let pts = random_points_in_cube(CENTER, 600.0, 12, 3);
+    let q_cal = joints(&plain, &pts, 20f64.to_radians(), 2);
+    let held = random_points_in_cube(CENTER, 600.0, 100, 98);
+    let q_held = joints(&plain, &held, 20f64.to_radians(), 5);
+    let sigma = ErrorSigma {
+        length: 0.5,
+        angle: 0.4f64.to_radians(),
+    };
+    let (mut ls, mut mp) = (Vec::new(), Vec::new());
+    for seed in 1..=4u64 {
+        let mut scenario = Scenario::with_random_errors(chain.clone(), sigma, seed, far_base());
+        scenario.noise_sigma = 0.05;
+        scenario.seed = 300 + seed;
+        let fit = observations(&scenario, &q_cal);
+        let mut held_scenario = scenario.clone();
+        held_scenario.seed = 400 + seed;
+        let test = observations(&held_scenario, &q_held);
+        let (a, _) = held_out_ratio(&plain, &scenario, &fit, &test, &q_held, 400 + seed);
+        let (b, _) = held_out_ratio(&map, &scenario, &fit, &test, &q_held, 400 + seed);
+        println!("seed {seed}: least squares {a:.4} mm, MAP {b:.4} mm");
+        ls.push(a);
+        mp.push(b);
+    }
+    assert!(mean(&mp) < mean(&ls), "MAP {mp:?} vs LS {ls:?}");
+}
+
+/// Two of 27 points off by 2 and 5 mm: both reported, and the held-out error stays within
+/// 10 % of the clean fit's.
+#[test]
+fn outliers_are_reported_and_do_not_pull_the_fit() {
+    let model = irb2000();
+    let chain = model.chain().clone();
+    let grid = cube_points(&CENTER, 600.0, CubeLayout::Grid27);
+    let q_cal = joints(&model, &grid, 15f64.to_radians(), 1);
+    let held = random_points_in_cube(CENTER, 600.0, 100, 97);
+    let q_held = joints(&model, &held, 15f64.to_radians(), 4);
+    let sigma = ErrorSigma {
+        length: 0.5,
+        angle: 0.25f64.to_radians(),
+    };
+    let mut scenario = Scenario::with_random_errors(chain.clone(), sigma, 6, far_base());
+    scenario.noise_sigma = 0.05;
+    scenario.seed = 61;
+    let clean = observations(&scenario, &q_cal);
+    let mut dirty = clean.clone();
+    dirty[4].position += Vector3::new(2.0, 0.0, 0.0);
+    dirty[17].position += Vector3::new(0.0, -3.0, 4.0);
+    let mut held_scenario = scenario.clone();
+    held_scenario.seed = 62;
+    let test = observations(&held_scenario, &q_held);
+    let mut lm = solver("lm", "");
+    let a = calibrate_with(&model, &clean, lm.as_mut());
+    let b = calibrate_with(&model, &dirty, lm.as_mut());
+    let indices: Vec<usize> = b.outliers.iter().map(|o| o.index).collect();
+    assert_eq!(indices, vec![4, 17], "{:?}", b.outliers);
+    assert!(a.outliers.is_empty(), "{:?}", a.outliers);
+    let ea = mean(&position_errors(&chain, &a.delta, &test));
+    let eb = mean(&position_errors(&chain, &b.delta, &test));
+    println!("held-out: clean {ea:.4} mm, with outliers {eb:.4} mm");
+    assert!(eb <= 1.1 * ea, "clean {ea:.4}, with outliers {eb:.4}");
+    // Plain least squares is pulled by them.
+    let options = CalibrationOptions {
+        loss: robcal::identification::Loss::Squared,
+        ..CalibrationOptions::default()
+    };
+    let c = calibrate(&model, &dirty, lm.as_mut(), &options).unwrap();
+    let ec = mean(&position_errors(&chain, &c.delta, &test));
+    println!("held-out, plain least squares with outliers: {ec:.4} mm");
+    assert!(ec > eb, "squared {ec:.4} vs Huber {eb:.4}");
+}
+
+/// A solve stopped by its iteration limit is a failed identification naming the reason; with
+/// `accept_unconverged` it comes back marked as such.
+#[test]
+fn an_iteration_limit_fails_the_identification() {
+    let model = irb2000();
+    let chain = model.chain().clone();
+    let grid = cube_points(&CENTER, 600.0, CubeLayout::Grid27);
+    let q = joints(&model, &grid, 15f64.to_radians(), 1);
+    let sigma = ErrorSigma {
+        length: 0.5,
+        angle: 0.25f64.to_radians(),
+    };
+    let scenario = Scenario::with_random_errors(chain, sigma, 5, far_base());
+    let obs = observations(&scenario, &q);
+    let mut lm = solver("lm", "max_iterations = 1");
+    let err = calibrate(&model, &obs, lm.as_mut(), &CalibrationOptions::default())
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("did not converge")
+            && err.contains("iteration-limit")
+            && err.contains("max_iterations"),
+        "{err}"
+    );
+    let options = CalibrationOptions {
+        accept_unconverged: true,
+        ..CalibrationOptions::default()
+    };
+    let result = calibrate(&model, &obs, lm.as_mut(), &options).unwrap();
+    assert!(!result.converged);
+}

@@ -4,7 +4,7 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use crate::identification::evaluation::{base_registered, evaluate};
-use crate::identification::{Observation, by_region, observations};
+use crate::identification::{Observation, by_region, limits_warning, observations};
 use crate::io::{MeasurementSet, load_robot, write_text};
 
 /// Arguments of `robcal evaluate`.
@@ -16,7 +16,7 @@ pub struct EvaluateArgs {
     /// Measurement CSV.
     #[arg(long)]
     pub data: PathBuf,
-    /// Print JSON instead of a table.
+    /// Print JSON instead of a table (per group: statistics and per-point errors).
     #[arg(long)]
     pub json: bool,
     /// Where to write the evaluation as a self-contained HTML page.
@@ -29,6 +29,9 @@ pub fn run(args: &EvaluateArgs) -> anyhow::Result<ExitCode> {
     let model = load_robot(&args.robot)?;
     let set = MeasurementSet::read(&args.data, model.chain().joint_count())?;
     let obs = observations(&model, &set);
+    if let Some(w) = limits_warning(&model, &obs) {
+        eprintln!("{}: {w}", args.data.display());
+    }
     let mut groups = vec![("all".to_string(), obs.clone())];
     if !set.regions().is_empty() {
         groups.extend(by_region(&set, &obs));

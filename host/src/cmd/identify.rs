@@ -7,8 +7,7 @@ use anyhow::Context;
 
 use crate::components::ComponentSource;
 use crate::identification::calibration::{
-    DEFAULT_HUBER_K, DEFAULT_MAX_PRIOR_RATIO, DEFAULT_MIN_SINGULAR_RATIO,
-    DEFAULT_OUTLIER_THRESHOLD,
+    DEFAULT_HUBER_K, DEFAULT_MAX_PRIOR_RATIO, DEFAULT_MIN_SINGULAR_RATIO, DEFAULT_OUTLIER_THRESHOLD,
 };
 use crate::identification::{
     Calibration, CalibrationOptions, Loss, Selection, by_region, calibrate, limits_warning,
@@ -150,7 +149,11 @@ fn model_step_names(model: &robcal_sdk::model::RobotModelFile) -> Vec<String> {
     model
         .links()
         .iter()
-        .flat_map(|l| l.steps.iter().map(move |s| format!("{}.{}", l.name, s.name)))
+        .flat_map(|l| {
+            l.steps
+                .iter()
+                .map(move |s| format!("{}.{}", l.name, s.name))
+        })
         .collect()
 }
 
@@ -208,7 +211,11 @@ pub fn run(args: &IdentifyArgs, components: &dyn ComponentSource) -> anyhow::Res
         result.after.mean,
         result.solution.iterations,
         result.solution.stop.as_str(),
-        if result.converged { "" } else { " (NOT converged)" }
+        if result.converged {
+            ""
+        } else {
+            " (NOT converged)"
+        }
     );
     for group in &result.identifiability.groups {
         println!("not separately identifiable: {}", group.join(", "));

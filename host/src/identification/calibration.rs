@@ -228,7 +228,12 @@ fn row_weights(
 }
 
 /// Per point, t = ‖(M − P)/σ‖/√3 at δ, with σ the point's own or `sigma_ref`.
-fn standardised(chain: &robcal_sdk::kinematics::Chain, delta: &[f64], obs: &[Observation], sigma_ref: f64) -> Vec<f64> {
+fn standardised(
+    chain: &robcal_sdk::kinematics::Chain,
+    delta: &[f64],
+    obs: &[Observation],
+    sigma_ref: f64,
+) -> Vec<f64> {
     obs.iter()
         .map(|o| {
             let e = o.position.coords - chain.position(&o.joints, delta);
@@ -276,9 +281,9 @@ fn solve(
     accept_unconverged: bool,
     free: usize,
 ) -> anyhow::Result<robcal_sdk::Solution> {
-    let solution = solver
-        .solve(problem)
-        .map_err(|e| anyhow::anyhow!("identification failed: the solver stopped with an error: {e}; {HINT}"))?;
+    let solution = solver.solve(problem).map_err(|e| {
+        anyhow::anyhow!("identification failed: the solver stopped with an error: {e}; {HINT}")
+    })?;
     if solution.x.len() != free || solution.x.iter().any(|v| !v.is_finite()) {
         anyhow::bail!(
             "the solver returned {} values (expected {free} finite values): refusing its answer",
@@ -344,8 +349,8 @@ pub fn calibrate(
             p
         }
     };
-    let data_rows = problem_at(&reference_delta, 1.0, &vec![1.0; observations.len()], false)
-        .data_count();
+    let data_rows =
+        problem_at(&reference_delta, 1.0, &vec![1.0; observations.len()], false).data_count();
     let start_eval = problem_at(&reference_delta, 1.0, &vec![1.0; observations.len()], false)
         .evaluate_at(&reference_delta);
     let identifiability = robcal_sdk::kinematics::identifiability::analyze_with_tolerance(
@@ -370,7 +375,8 @@ pub fn calibrate(
             (s[s.len() / 2], false)
         }
         None => {
-            let (free, _) = minimal_set_with_tolerance(&start_eval.jacobian, &names, sel.min_singular_ratio);
+            let (free, _) =
+                minimal_set_with_tolerance(&start_eval.jacobian, &names, sel.min_singular_ratio);
             let mut p = problem_at(&reference_delta, 1.0, &robust, false).restrict(free.clone());
             let solution = solve(&mut p, solver, options.accept_unconverged, free.len())?;
             converged_first = solution.stop.is_converged();
@@ -452,7 +458,14 @@ pub fn calibrate(
         }
         free = keep;
         if free.is_empty() {
-            anyhow::bail!("no parameter left to fit: {}", dropped.iter().map(|d| format!("{}: {}", d.name, d.reason)).collect::<Vec<_>>().join("; "));
+            anyhow::bail!(
+                "no parameter left to fit: {}",
+                dropped
+                    .iter()
+                    .map(|d| format!("{}: {}", d.name, d.reason))
+                    .collect::<Vec<_>>()
+                    .join("; ")
+            );
         }
     }
 

@@ -13,8 +13,8 @@ pub mod registration;
 pub mod statistics;
 
 pub use calibration::{
-    Calibration, CalibrationOptions, Correlation, DroppedParameter, Loss, Outlier,
-    ParameterResult, Selection, calibrate,
+    Calibration, CalibrationOptions, Correlation, DroppedParameter, Loss, Outlier, ParameterResult,
+    Selection, calibrate,
 };
 pub use controller_model::{ControllerModel, ControllerParameter, identify_controller_model};
 pub use observation::{Observation, by_region, limits_warning, observations, outside_limits};

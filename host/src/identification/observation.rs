@@ -120,7 +120,11 @@ pub fn limits_warning(model: &RobotModelFile, observations: &[Observation]) -> O
         .iter()
         .take(10)
         .map(|(i, line, joints)| {
-            let at = if *line > 0 { format!("line {line}") } else { format!("point {i}") };
+            let at = if *line > 0 {
+                format!("line {line}")
+            } else {
+                format!("point {i}")
+            };
             let q: Vec<String> = joints.iter().map(|k| format!("q{k}")).collect();
             format!("{at} ({})", q.join(", "))
         })

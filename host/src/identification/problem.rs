@@ -66,7 +66,11 @@ impl<'a> IdentificationProblem<'a> {
     /// # Panics
     /// When `weights` is not one entry per observation.
     pub fn with_weights(mut self, weights: Vec<([f64; 3], f64)>) -> Self {
-        assert_eq!(weights.len(), self.observations.len(), "one weight per point");
+        assert_eq!(
+            weights.len(),
+            self.observations.len(),
+            "one weight per point"
+        );
         self.weights = weights;
         self
     }

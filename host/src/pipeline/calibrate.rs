@@ -9,8 +9,8 @@ use super::acquire::Acquisition;
 use super::observer::Observer;
 use crate::identification::controller_model::{controller_observation, controller_parameters};
 use crate::identification::{
-    Calibration, ControllerModel, ErrorStats, calibrate,
-    identify_controller_model, position_errors, seed_base,
+    Calibration, ControllerModel, ErrorStats, calibrate, identify_controller_model,
+    position_errors, seed_base,
 };
 use crate::job::Job;
 use crate::plan::{Plan, Role};

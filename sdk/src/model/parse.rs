@@ -74,8 +74,16 @@ pub(super) fn parse(text: &str, name: &str) -> Result<RobotModelFile, ModelError
     let mut priors = super::PriorDefaults::default();
     if let Some(p) = &raw.priors {
         let p = p.get_ref();
-        priors.length = p.length.as_ref().map(|v| prior_sigma(&src, v, "mm")).transpose()?;
-        priors.angle = p.angle.as_ref().map(|v| prior_sigma(&src, v, "deg")).transpose()?;
+        priors.length = p
+            .length
+            .as_ref()
+            .map(|v| prior_sigma(&src, v, "mm"))
+            .transpose()?;
+        priors.angle = p
+            .angle
+            .as_ref()
+            .map(|v| prior_sigma(&src, v, "deg"))
+            .transpose()?;
     }
     let mut model =
         RobotModelFile::from_parts(raw.name.into_inner(), raw.description, links, mapping);
