@@ -274,6 +274,37 @@ fn unit_covariance(j: &DMatrix<f64>) -> DMatrix<f64> {
     c
 }
 
+/// The selection criterion for parameters with a prior: of `free`, those whose posterior σ
+/// (from `jacobian`, rows scaled to `sigma_ref`) is below `max_prior_ratio` × prior σ are kept;
+/// the others are returned as dropped with their ratio.
+fn prior_selection(
+    jacobian: &DMatrix<f64>,
+    free: &[usize],
+    priors: &[Option<f64>],
+    names: &[String],
+    sigma_ref: f64,
+    sel: Selection,
+) -> (Vec<usize>, Vec<DroppedParameter>) {
+    let cov = unit_covariance(&jacobian.select_columns(free));
+    let mut keep = Vec::new();
+    let mut dropped = Vec::new();
+    for (k, &i) in free.iter().enumerate() {
+        let post = sigma_ref * cov[(k, k)].sqrt();
+        match priors[i] {
+            Some(p) if post >= sel.max_prior_ratio * p => dropped.push(DroppedParameter {
+                name: names[i].clone(),
+                reason: format!(
+                    "posterior σ is {:.3} of its prior σ, not below {} (max_prior_ratio)",
+                    post / p,
+                    sel.max_prior_ratio
+                ),
+            }),
+            _ => keep.push(i),
+        }
+    }
+    (keep, dropped)
+}
+
 /// One solve of `problem`, failing on an unconverged stop unless accepted.
 fn solve(
     problem: &mut IdentificationProblem<'_>,
@@ -388,7 +419,8 @@ pub fn calibrate(
 
     // Free set: directions the data and priors determine; then rounds of reweighting.
     let mut dropped: Vec<DroppedParameter> = Vec::new();
-    let augmented = problem_at(&delta, sigma_ref, &robust, true).evaluate_at(&delta);
+    let augmented =
+        problem_at(&reference_delta, sigma_ref, &robust, true).evaluate_at(&reference_delta);
     let (mut free, weak) =
         minimal_set_with_tolerance(&augmented.jacobian, &names, sel.min_singular_ratio);
     for name in weak {
@@ -400,53 +432,72 @@ pub fn calibrate(
             name,
         });
     }
+    // Parameters with a prior the data would barely inform stay at nominal from the start.
+    let (keep, more) = prior_selection(&augmented.jacobian, &free, &priors, &names, sigma_ref, sel);
+    dropped.extend(more);
+    free = keep;
     let mut rounds = 0;
     let mut converged = converged_first;
     let mut solution;
+    // The previous round's solution of the same free set (for a reweighting round).
+    let mut last: Option<robcal_sdk::Solution> = None;
+    let mut stalled;
     let mut reselected = false;
     loop {
         let mut problem = problem_at(&delta, sigma_ref, &robust, true).restrict(free.clone());
-        solution = solve(&mut problem, solver, options.accept_unconverged, free.len())?;
-        delta = problem.full_delta(&solution.x);
-        converged &= solution.stop.is_converged();
+        match (
+            solve(&mut problem, solver, options.accept_unconverged, free.len()),
+            last.take(),
+        ) {
+            (Ok(s), _) => {
+                solution = s;
+                stalled = false;
+            }
+            // A reweighting round starts at the previous round's converged point; a solver
+            // that finds no lower cost from there leaves that point as the answer.
+            (Err(e), Some(previous)) => {
+                tracing::warn!("reweighting round {rounds} kept the previous round's fit: {e}");
+                solution = previous;
+                stalled = true;
+            }
+            (Err(e), None) => return Err(e),
+        }
         rounds += 1;
         let mut changed = 0.0f64;
-        if let Loss::Huber(k) = options.loss {
-            let t = standardised(chain, &delta, observations, sigma_ref);
-            for (w, ti) in robust.iter_mut().zip(&t) {
-                let new = if *ti <= k { 1.0 } else { k / ti };
-                changed = changed.max((new - *w).abs());
-                *w = new;
-            }
-            if scale_estimated {
-                let errors = position_errors(chain, &delta, observations);
-                sigma_ref = robust_scale(&errors, free.len()).max(1e-9);
+        if !stalled {
+            delta = problem.full_delta(&solution.x);
+            converged &= solution.stop.is_converged();
+            last = Some(solution.clone());
+            if let Loss::Huber(k) = options.loss {
+                let t = standardised(chain, &delta, observations, sigma_ref);
+                for (w, ti) in robust.iter_mut().zip(&t) {
+                    // Huber, and points beyond the outlier threshold left out altogether.
+                    let new = if *ti > options.outlier_threshold {
+                        0.0
+                    } else if *ti <= k {
+                        1.0
+                    } else {
+                        k / ti
+                    };
+                    changed = changed.max((new - *w).abs());
+                    *w = new;
+                }
+                if scale_estimated {
+                    let errors = position_errors(chain, &delta, observations);
+                    sigma_ref = robust_scale(&errors, free.len()).max(1e-9);
+                }
             }
         }
-        if changed > 1e-3 && rounds < MAX_ROUNDS {
+        if changed > 1e-2 && rounds < MAX_ROUNDS {
             continue;
         }
         if reselected {
             break;
         }
-        // The stated criterion for parameters with a prior: the data must shrink σ.
+        // The stated criterion again at the solution (the Jacobian has moved).
         let eval = problem_at(&delta, sigma_ref, &robust, true).evaluate_at(&delta);
-        let cov = unit_covariance(&eval.jacobian.select_columns(&free));
-        let mut keep = Vec::new();
-        for (k, &i) in free.iter().enumerate() {
-            let post = sigma_ref * cov[(k, k)].sqrt();
-            match priors[i] {
-                Some(p) if post >= sel.max_prior_ratio * p => dropped.push(DroppedParameter {
-                    name: names[i].clone(),
-                    reason: format!(
-                        "posterior σ {:.3} of prior σ, not below {} (max_prior_ratio)",
-                        post / p,
-                        sel.max_prior_ratio
-                    ),
-                }),
-                _ => keep.push(i),
-            }
-        }
+        let (keep, more) = prior_selection(&eval.jacobian, &free, &priors, &names, sigma_ref, sel);
+        dropped.extend(more);
         reselected = true;
         if keep.len() == free.len() {
             break;
@@ -457,6 +508,7 @@ pub fn calibrate(
             }
         }
         free = keep;
+        last = None;
         if free.is_empty() {
             anyhow::bail!(
                 "no parameter left to fit: {}",

@@ -71,13 +71,11 @@ pub fn base_of(model: &RobotModelFile, delta: &[f64]) -> Isometry3<f64> {
     base.forward(&[], &d)
 }
 
-/// Indices into δ of the tool point: the identified translation steps of the last link, when
-/// that link holds no joint (a tool flange offset). The TCP position is affine in them.
+/// Indices into δ of the tool point: the identified translation steps of the last link. The
+/// TCP position is affine in them (a translation step's δ moves the TCP by a fixed rotation
+/// of its axis at each pose).
 pub fn tool_point_parameters(chain: &Chain) -> Vec<usize> {
     let last = chain.links.len().saturating_sub(1);
-    if chain.links.get(last).is_none_or(|l| l.joint.is_some()) {
-        return Vec::new();
-    }
     chain
         .error_parameters()
         .iter()
@@ -88,7 +86,8 @@ pub fn tool_point_parameters(chain: &Chain) -> Vec<usize> {
 }
 
 /// Registration of an unknown base and tool point (closed form, alternated): Kabsch for the
-/// base, then linear least squares for the tool point (the TCP is affine in it), five times.
+/// base, then linear least squares for the tool point (the TCP is affine in it), until the
+/// tool point moves less than 1 µm (at most 100 times).
 /// Returns δ with only those parameters changed; `None` when the base is not free.
 pub fn seed_base_and_tool(
     chain: &Chain,
@@ -100,7 +99,7 @@ pub fn seed_base_and_tool(
     if tool.is_empty() {
         return Some(d);
     }
-    for _ in 0..5 {
+    for _ in 0..100 {
         let m = 3 * observations.len();
         let mut j = nalgebra::DMatrix::zeros(m, tool.len());
         let mut r = nalgebra::DVector::zeros(m);
@@ -118,6 +117,9 @@ pub fn seed_base_and_tool(
             d[i] += step[c];
         }
         d = seed_base(chain, observations, &d)?;
+        if step.norm() < 1e-3 {
+            break;
+        }
     }
     Some(d)
 }
