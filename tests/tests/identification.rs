@@ -559,3 +559,64 @@ fn an_iteration_limit_fails_the_identification() {
     let result = calibrate(&model, &obs, lm.as_mut(), &options).unwrap();
     assert!(!result.converged);
 }
+
+/// Per-point σ weights the residuals: half the points measured 25 times worse, saying so in
+/// their σ, pull the weighted fit less than the unweighted one.
+#[test]
+fn per_point_sigma_weights_the_fit() {
+    let model = irb2000();
+    let chain = model.chain().clone();
+    let grid = cube_points(&CENTER, 600.0, CubeLayout::Grid27);
+    let q_cal = joints(&model, &grid, 15f64.to_radians(), 1);
+    let held = random_points_in_cube(CENTER, 600.0, 100, 96);
+    let q_held = joints(&model, &held, 15f64.to_radians(), 4);
+    let sigma = ErrorSigma {
+        length: 0.5,
+        angle: 0.25f64.to_radians(),
+    };
+    let mut errs = (Vec::new(), Vec::new());
+    for seed in 1..=4u64 {
+        let mut good = Scenario::with_random_errors(chain.clone(), sigma, seed, far_base());
+        good.noise_sigma = 0.02;
+        good.seed = 500 + seed;
+        let mut bad = good.clone();
+        bad.noise_sigma = 0.5;
+        let g = observations(&good, &q_cal);
+        let b = observations(&bad, &q_cal);
+        let mut fit: Vec<Observation> = Vec::new();
+        for (i, (og, ob)) in g.into_iter().zip(b).enumerate() {
+            fit.push(if i % 2 == 0 {
+                Observation {
+                    sigma: Some(Vector3::repeat(0.02)),
+                    ..og
+                }
+            } else {
+                Observation {
+                    sigma: Some(Vector3::repeat(0.5)),
+                    ..ob
+                }
+            });
+        }
+        let unweighted: Vec<Observation> = fit
+            .iter()
+            .map(|o| Observation {
+                sigma: None,
+                ..o.clone()
+            })
+            .collect();
+        let mut held_scenario = good.clone();
+        held_scenario.seed = 600 + seed;
+        let test = observations(&held_scenario, &q_held);
+        let mut lm = solver("lm", "");
+        let options = CalibrationOptions {
+            loss: robcal::identification::Loss::Squared,
+            ..CalibrationOptions::default()
+        };
+        let w = calibrate(&model, &fit, lm.as_mut(), &options).unwrap();
+        let u = calibrate(&model, &unweighted, lm.as_mut(), &options).unwrap();
+        errs.0.push(mean(&position_errors(&chain, &w.delta, &test)));
+        errs.1.push(mean(&position_errors(&chain, &u.delta, &test)));
+    }
+    println!("held-out: weighted {:?}, unweighted {:?}", errs.0, errs.1);
+    assert!(mean(&errs.0) < 0.8 * mean(&errs.1), "{errs:?}");
+}

@@ -243,3 +243,54 @@ fn typo_in_a_job_names_the_line() {
         "{err}"
     );
 }
+
+/// A solve that hits its iteration limit fails the job's calibrate stage with the reason, and
+/// `[identification] accept_unconverged` lets the job finish, marked in the report.
+#[test]
+fn an_unconverged_fit_fails_the_job_unless_accepted() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    let job = job_variant(
+        dir.path(),
+        "lambda = 5.0",
+        "lambda = 5.0\nmax_iterations = 2",
+    );
+    let o = robcal(&[
+        "run",
+        job.to_str().unwrap(),
+        "--quiet",
+        "--output",
+        out.to_str().unwrap(),
+    ]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success(), "{err}");
+    assert!(
+        err.contains("did not converge") && err.contains("iteration-limit"),
+        "{err}"
+    );
+    assert!(!out.join("calibrated.toml").exists());
+
+    let text = std::fs::read_to_string(&job).unwrap();
+    let accepted = dir.path().join("accepted.toml");
+    std::fs::write(
+        &accepted,
+        text.replacen(
+            "[solver]",
+            "[identification]\naccept_unconverged = true\n\n[solver]",
+            1,
+        ),
+    )
+    .unwrap();
+    let out2 = dir.path().join("out2");
+    let o = robcal(&[
+        "run",
+        accepted.to_str().unwrap(),
+        "--quiet",
+        "--output",
+        out2.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let report: Value =
+        serde_json::from_str(&std::fs::read_to_string(out2.join("report.json")).unwrap()).unwrap();
+    assert_eq!(report["calibration"]["converged"], false);
+}

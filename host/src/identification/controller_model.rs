@@ -61,10 +61,29 @@ pub fn identify_controller_model(
     params: &[String],
     solver: &mut dyn robcal_sdk::Solver,
 ) -> anyhow::Result<ControllerModel> {
+    identify_controller_model_with(
+        model,
+        observations,
+        params,
+        solver,
+        &CalibrationOptions::default(),
+    )
+}
+
+/// [`identify_controller_model`] with the settings of `options` (its base and tool seeding
+/// aside: the base stays nominal).
+pub fn identify_controller_model_with(
+    model: &RobotModelFile,
+    observations: &[Observation],
+    params: &[String],
+    solver: &mut dyn robcal_sdk::Solver,
+    options: &CalibrationOptions,
+) -> anyhow::Result<ControllerModel> {
     let restricted = model.with_identified(params).context("--params")?;
     let options = CalibrationOptions {
         seed_base: false,
-        ..CalibrationOptions::default()
+        seed_tool: false,
+        ..*options
     };
     let calibration = calibrate(&restricted, observations, solver, &options)?;
     let parameters = calibration

@@ -16,7 +16,9 @@ pub use calibration::{
     Calibration, CalibrationOptions, Correlation, DroppedParameter, Loss, Outlier, ParameterResult,
     Selection, calibrate,
 };
-pub use controller_model::{ControllerModel, ControllerParameter, identify_controller_model};
+pub use controller_model::{
+    ControllerModel, ControllerParameter, identify_controller_model, identify_controller_model_with,
+};
 pub use observation::{Observation, by_region, limits_warning, observations, outside_limits};
 pub use problem::IdentificationProblem;
 pub use refit::refit_parameters;

@@ -9,7 +9,7 @@ use super::acquire::Acquisition;
 use super::observer::Observer;
 use crate::identification::controller_model::{controller_observation, controller_parameters};
 use crate::identification::{
-    Calibration, ControllerModel, ErrorStats, calibrate, identify_controller_model,
+    Calibration, ControllerModel, ErrorStats, calibrate, identify_controller_model_with,
     position_errors, seed_base,
 };
 use crate::job::Job;
@@ -43,6 +43,7 @@ pub fn calibrate_regions(
     solver: &mut dyn Solver,
     observer: &mut dyn Observer,
 ) -> anyhow::Result<Calibrated> {
+    let options = job.identification.options(job.plan.orientation_weight)?;
     let controller_model = match &job.controller_model {
         Some(section) => Some(controller_model_step(
             model,
@@ -50,10 +51,10 @@ pub fn calibrate_regions(
             plan,
             acquisition,
             solver,
+            &options,
         )?),
         None => None,
     };
-    let options = job.identification.options(job.plan.orientation_weight)?;
     let chain = model.chain();
     let all = acquisition.observations(model, plan, Role::Calibration, None);
     // "Before calibration": the nominal model with only its base placement fitted, once for
@@ -110,6 +111,7 @@ fn controller_model_step(
     plan: &Plan,
     acquisition: &Acquisition,
     solver: &mut dyn Solver,
+    options: &crate::identification::CalibrationOptions,
 ) -> anyhow::Result<ControllerModel> {
     let params = controller_parameters(model, params, "[controller_model] params")?;
     let observations = acquisition
@@ -125,5 +127,6 @@ fn controller_model_step(
             )
         })
         .collect::<anyhow::Result<Vec<_>>>()?;
-    identify_controller_model(model, &observations, &params, solver).context("[controller_model]")
+    identify_controller_model_with(model, &observations, &params, solver, options)
+        .context("[controller_model]")
 }
