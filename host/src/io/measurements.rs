@@ -324,4 +324,21 @@ mod tests {
         let err = read("q1,q2,x,y,z\n").unwrap_err().to_string();
         assert!(err.contains("no data rows"), "{err}");
     }
+
+    #[test]
+    fn reads_per_point_sigma_and_rejects_a_non_positive_one() {
+        let set = read("q1,q2,x,y,z,sx,sy,sz\n1,2,3,4,5,0.1,0.2,0.3\n").unwrap();
+        assert_eq!(set.points[0].sigma, Some(Vector3::new(0.1, 0.2, 0.3)));
+        assert_eq!(set.points[0].line, 2);
+        let mut out = Vec::new();
+        set.to_writer(&mut out).unwrap();
+        assert_eq!(read(std::str::from_utf8(&out).unwrap()).unwrap(), set);
+        let err = read("q1,q2,x,y,z,sx,sy,sz\n1,2,3,4,5,0.1,0,0.3\n")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.contains("m.csv:2") && err.contains("not positive"),
+            "{err}"
+        );
+    }
 }

@@ -317,3 +317,47 @@ fn toml_only_robots_jacobians_match_central_differences() {
 fn irb2000_file_jacobians_match_central_differences() {
     crate::kinematics::tests::check_jacobians(irb2000().chain(), 33);
 }
+
+#[test]
+fn priors_per_step_per_link_and_by_kind_round_trip() {
+    let text = "name = \"p\"\n[priors]\nlength = 0.5\nangle = 0.1\n\
+        [[links]]\nname = \"B\"\nconvention = \"frame\"\nidentify = [\"Tx\", \"Rz\"]\n\
+        [[links]]\nname = \"1\"\nconvention = \"dh\"\ntheta = 0.0\nd = 100.0\nl = 10.0\nalpha = 0.0\n\
+        identify = [\"d\", \"l\", \"alpha\"]\npriors = { d = 2.0 }\njoint = { kind = \"revolute\", limits = [-90, 90] }\n\
+        [[links]]\nname = \"T\"\nconvention = \"steps\"\n\
+        steps = [{ kind = \"Tz\", value = 50.0, identify = true, prior = 3.0 }, { kind = \"Rx\", value = 0.0, identify = true }]\n";
+    let m = RobotModelFile::from_toml(text, "p.toml").unwrap();
+    let p = m.prior_sigmas();
+    // B.Tx, B.Rz (base: no default), 1.d (own), 1.l (length default), 1.alpha (angle
+    // default, rad), T.Tz (own), T.Rx (angle default).
+    assert_eq!(p.len(), 7);
+    assert_eq!((p[0], p[1]), (None, None));
+    assert_eq!((p[2], p[3], p[5]), (Some(2.0), Some(0.5), Some(3.0)));
+    assert!((p[4].unwrap() - 0.1f64.to_radians()).abs() < 1e-15);
+    assert!((p[6].unwrap() - 0.1f64.to_radians()).abs() < 1e-15);
+    let again = RobotModelFile::from_toml(&m.to_toml(), "w.toml").unwrap();
+    assert_eq!(again.prior_sigmas(), p);
+    assert_eq!(again.prior_defaults(), m.prior_defaults());
+}
+
+#[test]
+fn error_prior_not_positive() {
+    let text = format!(
+        "{HEAD}convention = \"steps\"\nsteps = [{{ kind = \"Rz\", value = 0.0, identify = true, prior = -1.0 }}]\njoint = {{ kind = \"revolute\", limits = [0, 1] }}\n"
+    );
+    let err = RobotModelFile::from_toml(&text, "bad.toml")
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.starts_with("bad.toml:5:") && err.contains("prior σ is -1") && err.contains("deg"),
+        "{err}"
+    );
+    let text = "name = \"t\"\n[priors]\nlength = 0.0\n[[links]]\nname = \"1\"\nconvention = \"steps\"\nsteps = [{ kind = \"Rz\", value = 0.0 }]\njoint = { kind = \"revolute\", limits = [0, 1] }\n";
+    let err = RobotModelFile::from_toml(text, "bad.toml")
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.starts_with("bad.toml:3:") && err.contains("mm"),
+        "{err}"
+    );
+}
