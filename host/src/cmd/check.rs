@@ -70,7 +70,8 @@ pub fn run(job: &Job, components: &dyn ComponentSource) -> anyhow::Result<ExitCo
         .filter(|p| p.role == Role::Calibration)
         .map(|p| p.joints.clone())
         .collect();
-    let id = analyze(&stacked_jacobian(chain, &cal, 3), &names);
+    let jacobian = stacked_jacobian(chain, &cal, 3);
+    let id = analyze(&jacobian, &names);
     println!(
         "identifiability (position only, all calibration points): rank {} of {}, condition number {:.3e}",
         id.rank, id.parameters, id.condition_number
@@ -85,5 +86,19 @@ pub fn run(job: &Job, components: &dyn ComponentSource) -> anyhow::Result<ExitCo
             println!("warning: cannot be told apart: {}", group.join(", "));
         }
     }
+    let ratio = job.identification.min_singular_ratio;
+    let (kept, not_fitted) = robcal_sdk::kinematics::identifiability::minimal_set_with_tolerance(
+        &jacobian, &names, ratio,
+    );
+    println!(
+        "identification would fit {} of {} without priors ([identification] min_singular_ratio = {ratio:e}){}",
+        kept.len(),
+        names.len(),
+        if not_fitted.is_empty() {
+            String::new()
+        } else {
+            format!("; not fitted: {}", not_fitted.join(", "))
+        }
+    );
     Ok(ExitCode::SUCCESS)
 }
