@@ -147,6 +147,7 @@ fn a_200_mm_tool_offset_converges_with_defaults_and_registers_an_honest_before()
     assert!(cal["fit_after"]["mean"].as_f64().unwrap() < 0.1, "{cal}");
     // With the tool point registered, "before" is the geometry errors, not the 200 mm.
     let before = cal["fit_before"]["mean"].as_f64().unwrap();
+    println!("{text}");
     assert!(before < 20.0, "before {before} mm");
     let tz = cal["parameters"]
         .as_array()

@@ -247,7 +247,7 @@ pub fn run(args: &IdentifyArgs, components: &dyn ComponentSource) -> anyhow::Res
 }
 
 /// The HTML page of `robcal identify`: per region of the file, the fit before (nominal, base
-/// registered) and after, on the points the parameters were fitted to.
+/// and tool point registered) and after, on the points the parameters were fitted to.
 fn identify_page(
     args: &IdentifyArgs,
     model: &robcal_sdk::model::RobotModelFile,
@@ -302,10 +302,10 @@ fn identify_page(
         points_note: format!(
             "Errors on the points the parameters were fitted to (not held out), per region of \
              the measurement file. \u{201c}Before\u{201d} is the given model{}.",
-            if args.refit.as_deref().is_none_or(|w| w == "base") {
-                " with only its base placement fitted to all points"
-            } else {
-                " as it is"
+            match args.refit.as_deref() {
+                None => " with only its base placement and tool point fitted to all points",
+                Some("base") => " with only its base placement fitted to all points",
+                Some(_) => " as it is",
             }
         ),
         regions,
