@@ -172,7 +172,7 @@ pub struct Calibration {
     /// δ of the reference model: nominal with the base (and tool point, when seeded)
     /// registered (zeros if not seeded).
     pub reference_delta: Vec<f64>,
-    /// The solver's answer (the last solve).
+    /// The solver's answer (the last solve; `iterations` summed over every solve).
     pub solution: robcal_sdk::Solution,
     /// Whether the solver's stop was a convergence (false only with `accept_unconverged`).
     pub converged: bool,
@@ -395,6 +395,7 @@ pub fn calibrate(
     let all_have_sigma = observations.iter().all(|o| o.sigma.is_some());
     let mut delta = reference_delta.clone();
     let mut converged_first = true;
+    let mut iterations = 0;
     let (mut sigma_ref, scale_estimated) = match options.measurement_sigma {
         Some(s) => (s, false),
         None if all_have_sigma => {
@@ -411,6 +412,7 @@ pub fn calibrate(
             let mut p = problem_at(&reference_delta, 1.0, &robust, false).restrict(free.clone());
             let solution = solve(&mut p, solver, options.accept_unconverged, free.len())?;
             converged_first = solution.stop.is_converged();
+            iterations += solution.iterations;
             delta = p.full_delta(&solution.x);
             let errors = position_errors(chain, &delta, observations);
             (robust_scale(&errors, free.len()).max(1e-9), true)
@@ -450,6 +452,7 @@ pub fn calibrate(
             last.take(),
         ) {
             (Ok(s), _) => {
+                iterations += s.iterations;
                 solution = s;
                 stalled = false;
             }
@@ -521,6 +524,8 @@ pub fn calibrate(
         }
     }
 
+    // Report the work of every solve, not only the last reweighting round's.
+    solution.iterations = iterations;
     let eval = problem_at(&delta, sigma_ref, &robust, true).evaluate_at(&delta);
     let j_free = eval.jacobian.select_columns(&free);
     let cov = unit_covariance(&j_free) * (sigma_ref * sigma_ref);
