@@ -16,7 +16,7 @@ pub struct EvaluateArgs {
     /// Measurement CSV.
     #[arg(long)]
     pub data: PathBuf,
-    /// Print JSON instead of a table.
+    /// Print JSON instead of a table (per group: statistics and per-point errors).
     #[arg(long)]
     pub json: bool,
     /// Where to write the evaluation as a self-contained HTML page.

@@ -1,7 +1,7 @@
 //! What an identification fits: model joints and the measured TCP, built from the files'
 //! controller joints (deg / mm) through the model's controller → model mapping.
 
-use nalgebra::{Point3, UnitQuaternion};
+use nalgebra::{Point3, UnitQuaternion, Vector3};
 use robcal_sdk::kinematics::rotation_from_fixed_xyz;
 use robcal_sdk::model::RobotModelFile;
 
@@ -17,6 +17,11 @@ pub struct Observation {
     pub position: Point3<f64>,
     /// Measured TCP orientation, where the device gives one.
     pub orientation: Option<UnitQuaternion<f64>>,
+    /// Measurement σ per axis (mm), when the file states one; otherwise the device's stated
+    /// σ or the scale estimated from the data applies.
+    pub sigma: Option<Vector3<f64>>,
+    /// Line of the point in its measurement file (1 is the header); 0 when it has none.
+    pub line: u64,
 }
 
 impl Observation {
@@ -34,6 +39,8 @@ impl Observation {
             orientation: orientation_deg.map(|[a, b, c]| {
                 rotation_from_fixed_xyz(a.to_radians(), b.to_radians(), c.to_radians())
             }),
+            sigma: None,
+            line: 0,
         }
     }
 }
@@ -75,8 +82,10 @@ pub fn outside_limits(model: &RobotModelFile, set: &MeasurementSet, source: &str
 pub fn observations(model: &RobotModelFile, set: &MeasurementSet) -> Vec<Observation> {
     set.points
         .iter()
-        .map(|p| {
-            Observation::from_file(
+        .map(|p| Observation {
+            sigma: p.sigma,
+            line: p.line,
+            ..Observation::from_file(
                 model,
                 &p.joints,
                 p.position,

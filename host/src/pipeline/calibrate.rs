@@ -10,8 +10,8 @@ use super::acquire::Acquisition;
 use super::observer::Observer;
 use crate::identification::controller_model::{controller_observation, controller_parameters};
 use crate::identification::{
-    Calibration, CalibrationOptions, ControllerModel, ErrorStats, calibrate,
-    identify_controller_model, position_errors, registered_controller_frame, seed_base,
+    Calibration, ControllerModel, ErrorStats, calibrate, identify_controller_model_with,
+    position_errors, registered_controller_frame, seed_base,
 };
 use crate::job::Job;
 use crate::plan::{Plan, Role};
@@ -51,6 +51,14 @@ pub fn calibrate_regions(
     solver: &mut dyn Solver,
     observer: &mut dyn Observer,
 ) -> anyhow::Result<Calibrated> {
+    // Orientation residuals: the job's weight, else the devices' stated σ (position over
+    // orientation), else the default.
+    let orientation_weight = job
+        .plan
+        .orientation_weight
+        .or_else(|| acquisition.orientation_weight(plan))
+        .unwrap_or(DEFAULT_ORIENTATION_WEIGHT);
+    let options = job.identification.options(orientation_weight)?;
     let controller_model = match &job.controller_model {
         Some(section) => Some(controller_model_step(
             model,
@@ -58,16 +66,9 @@ pub fn calibrate_regions(
             plan,
             acquisition,
             solver,
+            &options,
         )?),
         None => None,
-    };
-    let options = CalibrationOptions {
-        orientation_weight: job
-            .plan
-            .orientation_weight
-            .or_else(|| acquisition.orientation_weight(plan))
-            .unwrap_or(DEFAULT_ORIENTATION_WEIGHT),
-        seed_base: true,
     };
     let chain = model.chain();
     let all = acquisition.observations(model, plan, Role::Calibration, None);
@@ -137,6 +138,7 @@ fn controller_model_step(
     plan: &Plan,
     acquisition: &Acquisition,
     solver: &mut dyn Solver,
+    options: &crate::identification::CalibrationOptions,
 ) -> anyhow::Result<ControllerModel> {
     let params = controller_parameters(model, params, "[controller_model] params")?;
     let observations = acquisition
@@ -152,5 +154,6 @@ fn controller_model_step(
             )
         })
         .collect::<anyhow::Result<Vec<_>>>()?;
-    identify_controller_model(model, &observations, &params, solver).context("[controller_model]")
+    identify_controller_model_with(model, &observations, &params, solver, options)
+        .context("[controller_model]")
 }

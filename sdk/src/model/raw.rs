@@ -21,6 +21,7 @@ pub(crate) struct RawModel {
     pub controller_frame: Option<Spanned<RawControllerFrame>>,
     #[serde(default)]
     pub position_only: bool,
+    pub priors: Option<Spanned<RawPriors>>,
 }
 
 /// The `[controller_frame]` table: the controller's base frame in the measuring frame.
@@ -29,6 +30,14 @@ pub(crate) struct RawModel {
 pub(crate) struct RawControllerFrame {
     pub position: Spanned<Vec<f64>>,
     pub angles: Spanned<Vec<f64>>,
+}
+
+/// The `[priors]` table: default prior σ by parameter kind (mm, deg).
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(crate) struct RawPriors {
+    pub length: Option<Spanned<f64>>,
+    pub angle: Option<Spanned<f64>>,
 }
 
 /// One `[[links]]` table; which keys are allowed depends on `convention`.
@@ -60,6 +69,7 @@ pub(crate) struct RawLink {
     pub steps: Option<Spanned<Vec<Spanned<RawStep>>>>,
     pub identify: Option<Vec<Spanned<String>>>,
     pub bounds: Option<BTreeMap<Spanned<String>, Spanned<Vec<f64>>>>,
+    pub priors: Option<BTreeMap<Spanned<String>, Spanned<f64>>>,
     pub joint: Option<Spanned<RawJoint>>,
 }
 
@@ -73,6 +83,7 @@ pub(crate) struct RawStep {
     #[serde(default)]
     pub identify: bool,
     pub bounds: Option<Spanned<Vec<f64>>>,
+    pub prior: Option<Spanned<f64>>,
 }
 
 /// A link's `joint = { ... }`.
