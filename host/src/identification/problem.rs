@@ -1,7 +1,7 @@
 //! The least-squares problem of Eqs. 4–5 handed to a solver plugin.
 
 use nalgebra::DMatrix;
-use robcal_sdk::kinematics::{Chain, ErrorParameter};
+use robcal_sdk::kinematics::{Chain, ErrorParameter, so3_right_jacobian_inverse};
 use robcal_sdk::{Evaluation, Problem};
 
 use super::Observation;
@@ -137,10 +137,13 @@ impl<'a> IdentificationProblem<'a> {
             if let Some(measured) = obs.orientation {
                 let err = (measured * pose.rotation.inverse()).scaled_axis();
                 let k = self.orientation_weight * w_rot;
+                // Exact to first order at any residual size, so the solver's predicted
+                // reduction matches the real one near the optimum.
+                let turn = so3_right_jacobian_inverse(&err) * jac.fixed_rows::<3>(3);
                 for axis in 0..3 {
                     residuals.push(k * err[axis]);
                     for j in 0..n {
-                        jacobian[(row + axis, j)] = -k * jac[(3 + axis, j)];
+                        jacobian[(row + axis, j)] = -k * turn[(axis, j)];
                     }
                 }
                 row += 3;

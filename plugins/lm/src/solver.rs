@@ -248,9 +248,10 @@ impl Solver for LevenbergMarquardt {
                         .as_ref()
                         .map_or(f64::INFINITY, |t| t.cost / cost_before),
                 );
-                // A rejected step on the boundary says only that Δ was too large; an
-                // accepted or Gauss–Newton step is a step of the model at its scale.
-                !accepted && mu > 0.0
+                // MINPACK tests every step against Δ (which bounds all later steps) and the
+                // relative reductions, accepted or not: at a minimum the rejected steps shrink
+                // Δ until Δ ≤ xtol·‖Dx‖, which is convergence, not a stall.
+                false
             } else {
                 let curvature = step.dot(&(&jtj * &step));
                 let damping_term: f64 = step

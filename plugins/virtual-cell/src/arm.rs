@@ -1,8 +1,6 @@
 //! The simulated measuring arm.
 
 use nalgebra::{Point3, Vector3};
-use rand::Rng;
-use rand_distr::StandardNormal;
 use robcal_sdk::{Error, Measurement, MeasurementDevice, Result};
 use serde::Deserialize;
 
@@ -94,13 +92,13 @@ impl VirtualArm {
 impl MeasurementDevice for VirtualArm {
     fn measure(&mut self) -> Result<Measurement> {
         let (seed, last) = (self.seed, self.since_move);
-        let (truth, mut rng, moves, count) = self.cell.with(|c| {
+        let (truth, z, moves, count) = self.cell.with(|c| {
             let count = if c.moves() == last.0 { last.1 + 1 } else { 0 };
-            let rng = c.measurement_rng(seed, NOISE_STREAM, count);
-            (c.true_tcp(), rng, c.moves(), count)
+            let z = c.measurement_noise(seed, NOISE_STREAM, count);
+            (c.true_tcp(), z, c.moves(), count)
         })?;
         self.since_move = (moves, count);
-        let noise = Vector3::from_fn(|_, _| rng.sample::<f64, _>(StandardNormal)) * self.sigma;
+        let noise = Vector3::from_fn(|i, _| z[i]) * self.sigma;
         Ok(Measurement {
             position: Point3::from(truth.translation.vector + noise),
             orientation: None,

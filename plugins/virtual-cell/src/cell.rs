@@ -6,9 +6,6 @@ use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::{Arc, Mutex, OnceLock};
 
 use nalgebra::{Isometry3, Translation3};
-use rand::Rng;
-use rand_chacha::ChaCha8Rng;
-use rand_distr::StandardNormal;
 use robcal_sdk::kinematics::{Chain, JointKind};
 use robcal_sdk::model::JointMapping;
 use robcal_sdk::{Error, Result};
@@ -209,15 +206,14 @@ impl Cell {
         self.commanded = target.to_vec();
         self.moves += 1;
         self.refusal = None;
-        let mut rng = crate::draws::at_pose(self.seed, MOTION_STREAM, target, self.repeats);
-        self.held = target
+        let z = crate::draws::normals_at_pose(self.seed, MOTION_STREAM, target, self.repeats);
+        let held = target
             .iter()
             .zip(&self.repeatability)
-            .map(|(&q, &sigma)| {
-                let z: f64 = rng.sample(StandardNormal);
-                q + sigma * z
-            })
+            .zip(z)
+            .map(|((&q, &sigma), z)| q + sigma * z)
             .collect();
+        self.held = held;
         Ok(())
     }
 
@@ -259,10 +255,12 @@ impl Cell {
         pose
     }
 
-    /// A generator for the noise of a device's `count`-th measurement (from 0) since the last
-    /// move, for stream `stream` and seed `seed`: keyed to the commanded joints.
-    pub(crate) fn measurement_rng(&self, seed: u64, stream: u64, count: u64) -> ChaCha8Rng {
-        crate::draws::at_pose(seed, stream, &self.commanded, (self.repeats << 32) ^ count)
+    /// Standard normal draws for the noise of a device's `count`-th measurement (from 0) since
+    /// the last move, for stream `stream` and seed `seed`: a function of the commanded joints.
+    pub(crate) fn measurement_noise(&self, seed: u64, stream: u64, count: u64) -> Vec<f64> {
+        crate::draws::normals_at_pose(seed, stream, &self.commanded, (self.repeats << 32) ^ count)
+            .take(3)
+            .collect()
     }
 
     /// Successful moves since the cell was made.

@@ -17,7 +17,7 @@ mod step;
 pub use chain::{Chain, ErrorParameter, Joint, JointKind, Link};
 pub use rotation::{
     fixed_xyz_from_rotation, intrinsic_xyz_from_rotation, rotation_from_fixed_xyz,
-    rotation_from_intrinsic_xyz,
+    rotation_from_intrinsic_xyz, so3_right_jacobian_inverse,
 };
 pub use step::{ParseStepKindError, Step, StepKind};
 

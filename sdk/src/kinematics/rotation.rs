@@ -1,6 +1,6 @@
 //! Rotation parameterisations used by files and by base registration.
 
-use nalgebra::UnitQuaternion;
+use nalgebra::{Matrix3, UnitQuaternion, Vector3};
 
 /// Rotation from fixed-axis XYZ angles (rad): R = Rz(rz)·Ry(ry)·Rx(rx), the convention of the
 /// `rx,ry,rz` columns of CSV files.
@@ -16,10 +16,24 @@ pub fn fixed_xyz_from_rotation(r: &UnitQuaternion<f64>) -> [f64; 3] {
     [rx, ry, rz]
 }
 
+/// The inverse right Jacobian of SO(3) at the rotation vector `phi` (rad): to first order
+/// `log(exp(φ)·exp(ε)) = φ + J_r⁻¹(φ)·ε`. An orientation residual `r = log(R_m·R_pᵀ)` moves by
+/// `−J_r⁻¹(r)·ω` when the predicted rotation turns by the small world-frame rotation `ω`.
+pub fn so3_right_jacobian_inverse(phi: &Vector3<f64>) -> Matrix3<f64> {
+    let theta = phi.norm();
+    let hat = phi.cross_matrix();
+    // 1/θ² − (1 + cos θ)/(2θ sin θ), which tends to 1/12 as θ → 0.
+    let c = if theta < 1e-4 {
+        1.0 / 12.0 + theta * theta / 720.0
+    } else {
+        1.0 / (theta * theta) - (1.0 + theta.cos()) / (2.0 * theta * theta.sin())
+    };
+    Matrix3::identity() + 0.5 * hat + c * hat * hat
+}
+
 /// Rotation from intrinsic XYZ angles (rad): R = Rx(a)·Ry(b)·Rz(c), the order of the base
 /// link's steps Rx·Ry·Rz.
 pub fn rotation_from_intrinsic_xyz(a: f64, b: f64, c: f64) -> UnitQuaternion<f64> {
-    use nalgebra::Vector3;
     UnitQuaternion::from_axis_angle(&Vector3::x_axis(), a)
         * UnitQuaternion::from_axis_angle(&Vector3::y_axis(), b)
         * UnitQuaternion::from_axis_angle(&Vector3::z_axis(), c)

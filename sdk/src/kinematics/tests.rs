@@ -440,3 +440,26 @@ fn ik_reports_no_convergence_when_out_of_iterations() {
     let reached = chain.forward(&sol, &[]);
     assert!((reached.translation.vector - target.translation.vector).norm() < 1e-6);
 }
+
+#[test]
+fn so3_right_jacobian_inverse_matches_central_differences() {
+    use nalgebra::{UnitQuaternion, Vector3};
+    let phi = Vector3::new(0.4, -0.7, 1.1);
+    let j = super::so3_right_jacobian_inverse(&phi);
+    let r = UnitQuaternion::from_scaled_axis(phi);
+    let h = 1e-6;
+    for k in 0..3 {
+        let mut e = Vector3::zeros();
+        e[k] = h;
+        let plus = (r * UnitQuaternion::from_scaled_axis(e)).scaled_axis();
+        let minus = (r * UnitQuaternion::from_scaled_axis(-e)).scaled_axis();
+        let column = (plus - minus) / (2.0 * h);
+        assert!(
+            (column - j.column(k)).norm() < 1e-7,
+            "column {k}: {column} vs {}",
+            j.column(k)
+        );
+    }
+    let small = super::so3_right_jacobian_inverse(&Vector3::new(1e-9, 0.0, 0.0));
+    assert!((small - nalgebra::Matrix3::identity()).norm() < 1e-8);
+}
