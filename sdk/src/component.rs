@@ -27,17 +27,20 @@ pub enum ComponentKind {
     Compensator,
     /// A simulator serving a device's or controller's protocol ([`Simulator`]).
     Simulator,
+    /// A robot program file format ([`ProgramFormat`]).
+    ProgramFormat,
 }
 
 impl ComponentKind {
     /// Every kind, in a fixed order.
-    pub const ALL: [ComponentKind; 6] = [
+    pub const ALL: [ComponentKind; 7] = [
         ComponentKind::RobotModel,
         ComponentKind::RobotController,
         ComponentKind::MeasurementDevice,
         ComponentKind::Solver,
         ComponentKind::Compensator,
         ComponentKind::Simulator,
+        ComponentKind::ProgramFormat,
     ];
 
     /// The name used in job files and listings (`robot-model`, `controller`, …).
@@ -49,6 +52,7 @@ impl ComponentKind {
             ComponentKind::Solver => "solver",
             ComponentKind::Compensator => "compensator",
             ComponentKind::Simulator => "simulator",
+            ComponentKind::ProgramFormat => "program-format",
         }
     }
 }
@@ -255,4 +259,68 @@ pub trait Simulator: Send {
     fn endpoint(&self) -> Result<String>;
     /// Stops the server and returns the first error it ended with (`Ok` once stopped).
     fn stop(&mut self) -> Result<()>;
+}
+
+/// A target of a robot program: its index in [`Program::targets`].
+pub type TargetId = usize;
+
+/// A Cartesian target of a robot program, as its file states it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ProgramTarget {
+    /// Its name in the program (a declared variable), or the instruction it is written in
+    /// (`MoveL`) for an inline target.
+    pub name: String,
+    /// Line of the target's value in the file (1-based).
+    pub line: usize,
+    /// Column of the target's value in its line (1-based, in characters).
+    pub column: usize,
+    /// Byte ranges `[start, end)` of the numbers of its pose in the file text, in the order the
+    /// file writes them; a writer replaces these bytes and no others.
+    pub spans: Vec<(usize, usize)>,
+    /// The pose as written (mm; the format's rotation converted), in the frame of its work
+    /// object: the TCP of its tool.
+    pub pose: Isometry3<f64>,
+    /// The configuration data (axis quadrants, status and turn bits, external axes), as written:
+    /// opaque, kept unchanged.
+    pub configuration: String,
+    /// The tool the program uses with it, by name, where the program says (`None`: the one
+    /// given from outside, e.g. KRL's `$TOOL`).
+    pub tool: Option<String>,
+    /// The work object (base) the program uses with it, by name, where the program says.
+    pub work_object: Option<String>,
+}
+
+/// A named frame a program declares: a tool (TCP on the flange) or a work object (in the
+/// robot's base frame).
+#[derive(Debug, Clone, PartialEq)]
+pub struct ProgramFrame {
+    /// Its name in the program.
+    pub name: String,
+    /// The frame (mm): flange ← TCP for a tool, base ← object for a work object.
+    pub pose: Isometry3<f64>,
+    /// Line of its declaration (1-based).
+    pub line: usize,
+}
+
+/// What a [`ProgramFormat`] reads from a program file.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Program {
+    /// The Cartesian targets, in file order.
+    pub targets: Vec<ProgramTarget>,
+    /// The tools the file declares.
+    pub tools: Vec<ProgramFrame>,
+    /// The work objects the file declares.
+    pub work_objects: Vec<ProgramFrame>,
+}
+
+/// A robot program file format (ABB RAPID, KUKA KRL…): reads the Cartesian targets of a
+/// program and writes new values into the same text.
+pub trait ProgramFormat: Send {
+    /// The targets and frames of `text`; malformed text is an error naming
+    /// `line:column` and what was expected there.
+    fn parse(&self, text: &str) -> Result<Program>;
+    /// `text` with the pose of each listed target (index into [`Program::targets`] of
+    /// [`ProgramFormat::parse`] of the same text; mm, the target's work object frame) written in
+    /// the format's numbers. Only the bytes of the listed targets' number spans change.
+    fn write(&self, text: &str, replacements: &[(TargetId, Isometry3<f64>)]) -> Result<String>;
 }

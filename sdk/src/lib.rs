@@ -3,7 +3,8 @@
 //! Everything a robcal plugin author needs, and nothing of the host:
 //!
 //! - [`component`]: the plain-Rust traits a plugin implements (`RobotModel`, `RobotController`,
-//!   `MeasurementDevice`, `Solver`, `Compensator`, `Simulator`) and the data they exchange.
+//!   `MeasurementDevice`, `Solver`, `Compensator`, `Simulator`, `ProgramFormat`) and the data
+//!   they exchange.
 //! - [`kinematics`]: elementary-transform chains, forward kinematics, analytic Jacobians,
 //!   inverse kinematics and identifiability analysis. Pure math: no files, ports or plugins.
 //! - [`model`]: the robot-model description, the schema of `configs/robots/*.toml`.

@@ -16,21 +16,22 @@ use std::panic::{AssertUnwindSafe, catch_unwind};
 use abi_stable::{
     RMut,
     sabi_trait::TD_Opaque,
-    std_types::{RBox, ROption, RResult, RSlice, RString, RVec},
+    std_types::{RBox, ROption, RResult, RSlice, RStr, RString, RVec},
 };
 use nalgebra::{Isometry3, Point3};
 
 use super::{
     FfiBound, FfiCompensatedTarget, FfiCompensationRequest, FfiCompensator, FfiCompensator_TO,
     FfiControllerStatus, FfiEvaluation, FfiMeasurement, FfiMeasurementDevice,
-    FfiMeasurementDevice_TO, FfiPose, FfiProblem, FfiProblem_TO, FfiRobotController,
-    FfiRobotController_TO, FfiRobotModel, FfiRobotModel_TO, FfiSimulator, FfiSimulator_TO,
-    FfiSolution, FfiSolver, FfiSolver_TO, PluginError,
+    FfiMeasurementDevice_TO, FfiPose, FfiProblem, FfiProblem_TO, FfiProgram, FfiProgramFormat,
+    FfiProgramFormat_TO, FfiReplacement, FfiRobotController, FfiRobotController_TO, FfiRobotModel,
+    FfiRobotModel_TO, FfiSimulator, FfiSimulator_TO, FfiSolution, FfiSolver, FfiSolver_TO,
+    PluginError,
 };
 use crate::{
     CompensatedTarget, CompensationRequest, Compensator, ControllerStatus, Error, Evaluation,
-    Measurement, MeasurementDevice, Problem, Result, RobotController, RobotModel, Simulator,
-    Solution, Solver,
+    Measurement, MeasurementDevice, Problem, Program, ProgramFormat, Result, RobotController,
+    RobotModel, Simulator, Solution, Solver, TargetId,
 };
 
 /// The text of a panic payload (`&str` or `String` payloads; others are named as such).
@@ -199,6 +200,31 @@ impl FfiSimulator for Exported<dyn Simulator> {
     fn stop(&mut self) -> RResult<(), PluginError> {
         let Exported { label, inner } = self;
         ffi(guard(label, "stop", || inner.stop()))
+    }
+}
+
+impl FfiProgramFormat for Exported<dyn ProgramFormat> {
+    fn parse(&self, text: RStr<'_>) -> RResult<FfiProgram, PluginError> {
+        ffi(guard(&self.label, "parse", || {
+            self.inner
+                .parse(text.as_str())
+                .map(|p| FfiProgram::from(&p))
+        }))
+    }
+    fn write(
+        &self,
+        text: RStr<'_>,
+        replacements: RSlice<'_, FfiReplacement>,
+    ) -> RResult<RString, PluginError> {
+        ffi(guard(&self.label, "write", || {
+            let replacements = replacements
+                .iter()
+                .map(FfiReplacement::to_replacement)
+                .collect::<Result<Vec<_>>>()?;
+            self.inner
+                .write(text.as_str(), &replacements)
+                .map(RString::from)
+        }))
     }
 }
 
@@ -371,5 +397,18 @@ impl Simulator for Imported<FfiSimulator_TO<'static, RBox<()>>> {
     }
     fn stop(&mut self) -> Result<()> {
         plain(self.obj.stop())
+    }
+}
+
+impl ProgramFormat for Imported<FfiProgramFormat_TO<'static, RBox<()>>> {
+    fn parse(&self, text: &str) -> Result<Program> {
+        plain(self.obj.parse(text.into()))?
+            .to_program()
+            .map_err(|e| from_peer(&self.label, e))
+    }
+    fn write(&self, text: &str, replacements: &[(TargetId, Isometry3<f64>)]) -> Result<String> {
+        let replacements: Vec<FfiReplacement> =
+            replacements.iter().map(FfiReplacement::from).collect();
+        plain(self.obj.write(text.into(), replacements.as_slice().into())).map(RString::into_string)
     }
 }

@@ -14,7 +14,7 @@ use super::FfiComponentKind;
 
 use crate::{
     CompensatedTarget, CompensationRequest, ControllerStatus, Error, Evaluation, Iteration,
-    Measurement, Result, Solution, StopReason,
+    Measurement, Program, ProgramFrame, ProgramTarget, Result, Solution, StopReason, TargetId,
 };
 
 /// A rigid pose: position (mm) and unit quaternion `[w, x, y, z]`.
@@ -510,5 +510,172 @@ mod tests {
                 .to_string()
                 .contains("expected 4")
         );
+    }
+}
+
+/// [`ProgramTarget`] in FFI-safe form.
+#[repr(C)]
+#[derive(StableAbi, Debug, Clone, PartialEq)]
+pub struct FfiProgramTarget {
+    /// Name, or the instruction of an inline target.
+    pub name: RString,
+    /// Line (1-based).
+    pub line: u64,
+    /// Column (1-based).
+    pub column: u64,
+    /// Byte ranges `[start, end)` of the pose's numbers.
+    pub spans: RVec<[u64; 2]>,
+    /// Pose (mm), work object frame.
+    pub pose: FfiPose,
+    /// Configuration data as written.
+    pub configuration: RString,
+    /// Tool name, where the program names one.
+    pub tool: ROption<RString>,
+    /// Work object name, where the program names one.
+    pub work_object: ROption<RString>,
+}
+
+/// [`ProgramFrame`] in FFI-safe form.
+#[repr(C)]
+#[derive(StableAbi, Debug, Clone, PartialEq)]
+pub struct FfiProgramFrame {
+    /// Name.
+    pub name: RString,
+    /// Frame (mm).
+    pub pose: FfiPose,
+    /// Line of the declaration (1-based).
+    pub line: u64,
+}
+
+/// [`Program`] in FFI-safe form.
+#[repr(C)]
+#[derive(StableAbi, Debug, Clone, PartialEq)]
+pub struct FfiProgram {
+    /// Targets, in file order.
+    pub targets: RVec<FfiProgramTarget>,
+    /// Declared tools.
+    pub tools: RVec<FfiProgramFrame>,
+    /// Declared work objects.
+    pub work_objects: RVec<FfiProgramFrame>,
+}
+
+/// One new target value for [`crate::ProgramFormat::write`].
+#[repr(C)]
+#[derive(StableAbi, Debug, Clone, Copy, PartialEq)]
+pub struct FfiReplacement {
+    /// Index into the parsed program's targets.
+    pub target: u64,
+    /// New pose (mm), work object frame.
+    pub pose: FfiPose,
+}
+
+fn ffi_string(s: &Option<String>) -> ROption<RString> {
+    s.as_deref().map(RString::from).into()
+}
+
+fn plain_string(s: &ROption<RString>) -> Option<String> {
+    s.as_ref().map(|s| s.to_string()).into_option()
+}
+
+fn index(value: u64, what: &str) -> Result<usize> {
+    usize::try_from(value).map_err(|_| Error::Invalid(format!("{what} {value} is out of range")))
+}
+
+impl From<&ProgramFrame> for FfiProgramFrame {
+    fn from(f: &ProgramFrame) -> Self {
+        FfiProgramFrame {
+            name: f.name.as_str().into(),
+            pose: FfiPose::from(&f.pose),
+            line: f.line as u64,
+        }
+    }
+}
+
+impl FfiProgramFrame {
+    /// The plain frame.
+    pub fn to_frame(&self) -> Result<ProgramFrame> {
+        Ok(ProgramFrame {
+            name: self.name.to_string(),
+            pose: self.pose.to_isometry()?,
+            line: index(self.line, "line")?,
+        })
+    }
+}
+
+impl From<&Program> for FfiProgram {
+    fn from(p: &Program) -> Self {
+        FfiProgram {
+            targets: p
+                .targets
+                .iter()
+                .map(|t| FfiProgramTarget {
+                    name: t.name.as_str().into(),
+                    line: t.line as u64,
+                    column: t.column as u64,
+                    spans: t.spans.iter().map(|&(a, b)| [a as u64, b as u64]).collect(),
+                    pose: FfiPose::from(&t.pose),
+                    configuration: t.configuration.as_str().into(),
+                    tool: ffi_string(&t.tool),
+                    work_object: ffi_string(&t.work_object),
+                })
+                .collect(),
+            tools: p.tools.iter().map(FfiProgramFrame::from).collect(),
+            work_objects: p.work_objects.iter().map(FfiProgramFrame::from).collect(),
+        }
+    }
+}
+
+impl FfiProgram {
+    /// The plain program.
+    pub fn to_program(&self) -> Result<Program> {
+        let targets = self
+            .targets
+            .iter()
+            .map(|t| {
+                Ok(ProgramTarget {
+                    name: t.name.to_string(),
+                    line: index(t.line, "line")?,
+                    column: index(t.column, "column")?,
+                    spans: t
+                        .spans
+                        .iter()
+                        .map(|&[a, b]| Ok((index(a, "span start")?, index(b, "span end")?)))
+                        .collect::<Result<_>>()?,
+                    pose: t.pose.to_isometry()?,
+                    configuration: t.configuration.to_string(),
+                    tool: plain_string(&t.tool),
+                    work_object: plain_string(&t.work_object),
+                })
+            })
+            .collect::<Result<_>>()?;
+        Ok(Program {
+            targets,
+            tools: self
+                .tools
+                .iter()
+                .map(FfiProgramFrame::to_frame)
+                .collect::<Result<_>>()?,
+            work_objects: self
+                .work_objects
+                .iter()
+                .map(FfiProgramFrame::to_frame)
+                .collect::<Result<_>>()?,
+        })
+    }
+}
+
+impl From<&(TargetId, Isometry3<f64>)> for FfiReplacement {
+    fn from((target, pose): &(TargetId, Isometry3<f64>)) -> Self {
+        FfiReplacement {
+            target: *target as u64,
+            pose: FfiPose::from(pose),
+        }
+    }
+}
+
+impl FfiReplacement {
+    /// The plain replacement.
+    pub fn to_replacement(&self) -> Result<(TargetId, Isometry3<f64>)> {
+        Ok((index(self.target, "target")?, self.pose.to_isometry()?))
     }
 }

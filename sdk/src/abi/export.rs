@@ -136,7 +136,8 @@ pub extern "C" fn root_module_loader<P: ExportedPlugin>() -> RootModuleResult {
 /// ```
 ///
 /// Each line is `KIND "NAME": "DESCRIPTION" => CONSTRUCTOR`, where `KIND` is one of
-/// `robot_model`, `controller`, `device`, `solver`, `compensator`, `simulator`, and `CONSTRUCTOR` is any
+/// `robot_model`, `controller`, `device`, `solver`, `compensator`, `simulator`,
+/// `program_format`, and `CONSTRUCTOR` is any
 /// function or non-capturing closure `fn(&str) -> robcal_sdk::Result<T>` taking the TOML text of
 /// the component's settings table, with `T` implementing the matching trait. The library
 /// version is the crate's `CARGO_PKG_VERSION`.
@@ -205,10 +206,12 @@ macro_rules! __export_plugin_entry {
     (solver, $($rest:tt)*) => { $crate::__export_plugin_entry!(@entry dyn $crate::Solver, $($rest)*) };
     (compensator, $($rest:tt)*) => { $crate::__export_plugin_entry!(@entry dyn $crate::Compensator, $($rest)*) };
     (simulator, $($rest:tt)*) => { $crate::__export_plugin_entry!(@entry dyn $crate::Simulator, $($rest)*) };
+    (program_format, $($rest:tt)*) => { $crate::__export_plugin_entry!(@entry dyn $crate::ProgramFormat, $($rest)*) };
     ($other:ident, $($rest:tt)*) => {
         compile_error!(concat!(
             "unknown component kind `", stringify!($other),
-            "`; expected robot_model, controller, device, solver, compensator or simulator"
+            "`; expected robot_model, controller, device, solver, compensator, simulator or \
+             program_format"
         ))
     };
 }

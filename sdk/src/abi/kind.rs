@@ -9,12 +9,12 @@ use abi_stable::{StableAbi, sabi_trait::TD_Opaque, std_types::RBox};
 
 use super::adapters::{Exported, Imported};
 use super::traits::{
-    FfiCompensator_TO, FfiMeasurementDevice_TO, FfiRobotController_TO, FfiRobotModel_TO,
-    FfiSimulator_TO, FfiSolver_TO,
+    FfiCompensator_TO, FfiMeasurementDevice_TO, FfiProgramFormat_TO, FfiRobotController_TO,
+    FfiRobotModel_TO, FfiSimulator_TO, FfiSolver_TO,
 };
 use crate::{
-    Compensator, ComponentKind, Error, MeasurementDevice, Result, RobotController, RobotModel,
-    Simulator, Solver,
+    Compensator, ComponentKind, Error, MeasurementDevice, ProgramFormat, Result, RobotController,
+    RobotModel, Simulator, Solver,
 };
 
 /// A component kind, implemented on its plain trait object (`dyn RobotController`, …): its
@@ -153,4 +153,6 @@ component_kinds! {
     Compensator: dyn Compensator => FfiCompensator_TO;
     /// A simulator.
     Simulator: dyn Simulator => FfiSimulator_TO;
+    /// A robot program format.
+    ProgramFormat: dyn ProgramFormat => FfiProgramFormat_TO;
 }

@@ -6,8 +6,9 @@ use nalgebra::{DMatrix, Isometry3, Point3, UnitQuaternion, Vector3};
 use crate::testing::InProcess;
 use crate::{
     CompensatedTarget, CompensationRequest, Compensator, ComponentKind, ControllerStatus, Error,
-    Evaluation, Iteration, Measurement, MeasurementDevice, Problem, Result, RobotController,
-    RobotModel, Simulator, Solution, Solver, StopReason,
+    Evaluation, Iteration, Measurement, MeasurementDevice, Problem, Program, ProgramFormat,
+    ProgramFrame, ProgramTarget, Result, RobotController, RobotModel, Simulator, Solution, Solver,
+    StopReason, TargetId,
 };
 
 struct Tracker {
@@ -182,6 +183,50 @@ impl Simulator for Echo {
     }
 }
 
+/// A format of one number per line, each line a target at x = the number (mm).
+struct Lines;
+impl ProgramFormat for Lines {
+    fn parse(&self, text: &str) -> Result<Program> {
+        let mut targets = Vec::new();
+        let mut start = 0;
+        for (i, line) in text.split_inclusive('\n').enumerate() {
+            let number = line.trim_end();
+            let x: f64 = number
+                .parse()
+                .map_err(|_| Error::Invalid(format!("{}:1: expected a number", i + 1)))?;
+            targets.push(ProgramTarget {
+                name: format!("p{}", i + 1),
+                line: i + 1,
+                column: 1,
+                spans: vec![(start, start + number.len())],
+                pose: Isometry3::translation(x, 0.0, 0.0),
+                configuration: "cf".into(),
+                tool: (i == 0).then(|| "tool0".into()),
+                work_object: None,
+            });
+            start += line.len();
+        }
+        Ok(Program {
+            targets,
+            tools: vec![ProgramFrame {
+                name: "tool0".into(),
+                pose: Isometry3::translation(0.0, 0.0, 100.0),
+                line: 1,
+            }],
+            work_objects: Vec::new(),
+        })
+    }
+    fn write(&self, text: &str, replacements: &[(TargetId, Isometry3<f64>)]) -> Result<String> {
+        let program = self.parse(text)?;
+        let mut out = text.to_owned();
+        for (id, pose) in replacements.iter().rev() {
+            let (a, b) = program.targets[*id].spans[0];
+            out.replace_range(a..b, &pose.translation.vector.x.to_string());
+        }
+        Ok(out)
+    }
+}
+
 crate::export_plugin! {
     name: "abi-selftest",
     device "tracker": "Tracker with a settable offset" => Tracker::from_settings,
@@ -196,6 +241,7 @@ crate::export_plugin! {
         endpoint: s.trim().to_owned(),
         failure: Some(Error::Device("the line went dead".into())),
     }),
+    program_format "lines": "One number per line" => |_: &str| Ok(Lines),
 }
 
 fn expect_err<T>(result: Result<T>) -> Error {
@@ -231,7 +277,7 @@ fn manifest_lists_name_versions_and_components() {
         .iter()
         .map(|c| (c.kind, c.name.as_str()))
         .collect();
-    assert_eq!(names.len(), 9);
+    assert_eq!(names.len(), 10);
     assert!(names.contains(&(ComponentKind::Simulator, "echo")));
     assert!(names.contains(&(ComponentKind::Solver, "one-step")));
     assert_eq!(
@@ -477,4 +523,20 @@ fn a_component_of_the_wrong_kind_is_an_error_naming_both_kinds() {
     // Asking for a kind the name does not have is refused by the library.
     let err = expect_err(plugin.create::<dyn Simulator>("tracker", "")).to_string();
     assert!(err.contains("has no simulator named `tracker`"), "{err}");
+}
+
+#[test]
+fn program_format_parses_and_writes_across_the_abi() {
+    let format = plugin().create::<dyn ProgramFormat>("lines", "").unwrap();
+    let program = format.parse("12.5\n-3\n").unwrap();
+    assert_eq!(program, Lines.parse("12.5\n-3\n").unwrap());
+    assert_eq!(program.targets[1].spans, vec![(5, 7)]);
+    assert_eq!(program.targets[0].tool.as_deref(), Some("tool0"));
+    assert_eq!(program.tools[0].pose.translation.vector.z, 100.0);
+    let text = format
+        .write("12.5\n-3\n", &[(1, Isometry3::translation(7.25, 0.0, 0.0))])
+        .unwrap();
+    assert_eq!(text, "12.5\n7.25\n");
+    let err = format.parse("x\n").unwrap_err().to_string();
+    assert!(err.contains("1:1: expected a number"), "{err}");
 }

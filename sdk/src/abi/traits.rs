@@ -9,12 +9,12 @@
 
 use abi_stable::{
     sabi_trait,
-    std_types::{ROption, RResult, RSlice, RString, RVec},
+    std_types::{ROption, RResult, RSlice, RStr, RString, RVec},
 };
 
 use super::{
     FfiBound, FfiCompensatedTarget, FfiCompensationRequest, FfiControllerStatus, FfiEvaluation,
-    FfiMeasurement, FfiPose, FfiSolution, PluginError,
+    FfiMeasurement, FfiPose, FfiProgram, FfiReplacement, FfiSolution, PluginError,
 };
 
 /// [`crate::RobotModel`] across the ABI.
@@ -92,4 +92,17 @@ pub trait FfiSimulator: Send {
     fn endpoint(&self) -> RResult<RString, PluginError>;
     /// Stops the server; the first error it ended with.
     fn stop(&mut self) -> RResult<(), PluginError>;
+}
+
+/// [`crate::ProgramFormat`] across the ABI.
+#[sabi_trait]
+pub trait FfiProgramFormat: Send {
+    /// The program's targets and frames.
+    fn parse(&self, text: RStr<'_>) -> RResult<FfiProgram, PluginError>;
+    /// The text with the listed targets rewritten.
+    fn write(
+        &self,
+        text: RStr<'_>,
+        replacements: RSlice<'_, FfiReplacement>,
+    ) -> RResult<RString, PluginError>;
 }

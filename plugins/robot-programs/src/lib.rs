@@ -1,0 +1,25 @@
+//! Robot program formats: read the Cartesian targets of a program and write compensated values
+//! back into the same text, changing only the bytes of the target numbers.
+//!
+//! - [`Rapid`] (`rapid`): ABB RAPID modules (`.mod`, `.modx`, `.prg`): `robtarget`
+//!   declarations, inline targets of `MoveL`/`MoveJ`/`MoveC`, the `tooldata` and `wobjdata`
+//!   the moves use.
+//! - [`Krl`] (`krl`): KUKA KRL data files (`.dat`): `E6POS`, `POS` and `FRAME` declarations.
+//!
+//! Units: mm; RAPID orientations are quaternions `[q1, q2, q3, q4]` = `[w, x, y, z]`, KRL's
+//! `A, B, C` are degrees with R = Rz(A)·Ry(B)·Rx(C).
+
+mod krl;
+mod rapid;
+mod text;
+
+pub use krl::Krl;
+pub use rapid::Rapid;
+
+robcal_sdk::export_plugin! {
+    name: "robot-programs",
+    program_format "rapid": "ABB RAPID modules: robtarget declarations and inline MoveL/MoveJ/MoveC targets"
+        => |_: &str| Ok(Rapid),
+    program_format "krl": "KUKA KRL .dat files: E6POS, POS and FRAME declarations"
+        => |_: &str| Ok(Krl),
+}

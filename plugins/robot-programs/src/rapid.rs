@@ -1,0 +1,840 @@
+//! ABB RAPID modules: `robtarget`, `tooldata` and `wobjdata` declarations, and the targets of
+//! `MoveL`, `MoveJ` and `MoveC` (inline or by name) with the tool and work object they use.
+
+use std::collections::HashMap;
+
+use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion};
+use robcal_sdk::{Error, Program, ProgramFormat, ProgramFrame, ProgramTarget, Result, TargetId};
+
+use crate::text::{check_replacements, error_at, format_number, number_text, splice};
+
+/// Decimals written for positions (mm) and quaternion components.
+const POSITION_DECIMALS: usize = 3;
+const QUATERNION_DECIMALS: usize = 9;
+/// How far from 1 a quaternion's norm may be before it is refused as not a rotation.
+const QUATERNION_NORM_TOLERANCE: f64 = 1e-3;
+
+/// The `rapid` program format (see the crate docs).
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Rapid;
+
+impl ProgramFormat for Rapid {
+    fn parse(&self, text: &str) -> Result<Program> {
+        Ok(parse(text)?.program)
+    }
+
+    fn write(&self, text: &str, replacements: &[(TargetId, Isometry3<f64>)]) -> Result<String> {
+        let parsed = parse(text)?;
+        check_replacements(replacements.iter().map(|(id, _)| *id), parsed.values.len())?;
+        let mut edits = Vec::new();
+        for (id, pose) in replacements {
+            let target = &parsed.program.targets[*id];
+            let old = &parsed.values[*id];
+            let p = pose.translation.vector;
+            for (k, new) in [p.x, p.y, p.z].into_iter().enumerate() {
+                let span = target.spans[k];
+                let old_text = &text[span.0..span.1];
+                edits.push((span, number_text(old_text, old[k], new, POSITION_DECIMALS)));
+            }
+            // An orientation the compensation left as it was keeps its bytes, whatever
+            // precision and normalisation it was written with.
+            if pose.rotation.angle_to(&target.pose.rotation) > 1e-12 {
+                let mut q = *pose.rotation.quaternion();
+                if q.coords.dot(&target.pose.rotation.quaternion().coords) < 0.0 {
+                    q = -q;
+                }
+                for (k, new) in [q.w, q.i, q.j, q.k].into_iter().enumerate() {
+                    edits.push((target.spans[3 + k], format_number(new, QUATERNION_DECIMALS)));
+                }
+            }
+        }
+        splice(text, edits)
+    }
+}
+
+/// A parsed module: the program and each target's numbers as written.
+struct Parsed {
+    program: Program,
+    values: Vec<[f64; 7]>,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Tok {
+    Ident,
+    Number,
+    Str,
+    Assign,
+    Punct(char),
+}
+
+#[derive(Debug, Clone, Copy)]
+struct Token {
+    kind: Tok,
+    start: usize,
+    end: usize,
+}
+
+/// Splits `text` into tokens; comments (`!` to the end of the line) are dropped.
+fn lex(text: &str) -> Result<Vec<Token>> {
+    let bytes = text.as_bytes();
+    let mut tokens = Vec::new();
+    let mut i = 0;
+    while i < bytes.len() {
+        let c = bytes[i];
+        let start = i;
+        let kind = if c.is_ascii_whitespace() {
+            i += 1;
+            continue;
+        } else if c == b'!' {
+            while i < bytes.len() && bytes[i] != b'\n' {
+                i += 1;
+            }
+            continue;
+        } else if c.is_ascii_alphabetic() || c == b'_' {
+            while i < bytes.len() && (bytes[i].is_ascii_alphanumeric() || bytes[i] == b'_') {
+                i += 1;
+            }
+            Tok::Ident
+        } else if c.is_ascii_digit()
+            || (c == b'.' && bytes.get(i + 1).is_some_and(u8::is_ascii_digit))
+        {
+            while i < bytes.len() && (bytes[i].is_ascii_digit() || bytes[i] == b'.') {
+                i += 1;
+            }
+            if i < bytes.len() && (bytes[i] == b'e' || bytes[i] == b'E') {
+                let mut j = i + 1;
+                if j < bytes.len() && (bytes[j] == b'+' || bytes[j] == b'-') {
+                    j += 1;
+                }
+                if j < bytes.len() && bytes[j].is_ascii_digit() {
+                    i = j;
+                    while i < bytes.len() && bytes[i].is_ascii_digit() {
+                        i += 1;
+                    }
+                }
+            }
+            Tok::Number
+        } else if c == b'"' {
+            i += 1;
+            loop {
+                match bytes.get(i) {
+                    None | Some(b'\n') => {
+                        return Err(error_at(text, start, "unterminated string (expected `\"`)"));
+                    }
+                    // `""` and `\"`-free RAPID strings: a doubled quote stays inside.
+                    Some(b'"') if bytes.get(i + 1) == Some(&b'"') => i += 2,
+                    Some(b'"') => {
+                        i += 1;
+                        break;
+                    }
+                    Some(_) => i += 1,
+                }
+            }
+            Tok::Str
+        } else if c == b':' && bytes.get(i + 1) == Some(&b'=') {
+            i += 2;
+            Tok::Assign
+        } else {
+            let ch = text[i..].chars().next().unwrap_or('?');
+            i += ch.len_utf8();
+            Tok::Punct(ch)
+        };
+        tokens.push(Token {
+            kind,
+            start,
+            end: i,
+        });
+    }
+    Ok(tokens)
+}
+
+/// A value of a RAPID aggregate: a list, a number (with its sign), or any other single token.
+#[derive(Debug, Clone)]
+enum Value {
+    List {
+        items: Vec<Value>,
+        start: usize,
+        end: usize,
+    },
+    Number {
+        value: f64,
+        start: usize,
+        end: usize,
+    },
+    Other {
+        start: usize,
+        end: usize,
+    },
+}
+
+impl Value {
+    fn start(&self) -> usize {
+        match self {
+            Value::List { start, .. }
+            | Value::Number { start, .. }
+            | Value::Other { start, .. } => *start,
+        }
+    }
+
+    fn end(&self) -> usize {
+        match self {
+            Value::List { end, .. } | Value::Number { end, .. } | Value::Other { end, .. } => *end,
+        }
+    }
+}
+
+struct Parser<'a> {
+    text: &'a str,
+    tokens: Vec<Token>,
+    i: usize,
+}
+
+impl<'a> Parser<'a> {
+    fn peek(&self) -> Option<Token> {
+        self.tokens.get(self.i).copied()
+    }
+
+    fn token_text(&self, t: Token) -> &'a str {
+        &self.text[t.start..t.end]
+    }
+
+    fn here(&self) -> usize {
+        self.peek().map_or(self.text.len(), |t| t.start)
+    }
+
+    fn found(&self) -> String {
+        match self.peek() {
+            None => "the end of the file".into(),
+            Some(t) => format!("`{}`", self.token_text(t)),
+        }
+    }
+
+    fn expected(&self, what: &str) -> Error {
+        error_at(
+            self.text,
+            self.here(),
+            format!("expected {what}, found {}", self.found()),
+        )
+    }
+
+    fn expect_punct(&mut self, c: char) -> Result<()> {
+        if self.peek().is_some_and(|t| t.kind == Tok::Punct(c)) {
+            self.i += 1;
+            Ok(())
+        } else {
+            Err(self.expected(&format!("`{c}`")))
+        }
+    }
+
+    fn value(&mut self) -> Result<Value> {
+        let Some(t) = self.peek() else {
+            return Err(self.expected("a value"));
+        };
+        match t.kind {
+            Tok::Punct('[') => {
+                let open = t;
+                self.i += 1;
+                let mut items = Vec::new();
+                if self.peek().is_some_and(|t| t.kind == Tok::Punct(']')) {
+                    return Err(self.expected("a value"));
+                }
+                loop {
+                    items.push(self.value()?);
+                    match self.peek() {
+                        Some(t) if t.kind == Tok::Punct(',') => self.i += 1,
+                        Some(t) if t.kind == Tok::Punct(']') => {
+                            self.i += 1;
+                            return Ok(Value::List {
+                                items,
+                                start: open.start,
+                                end: t.end,
+                            });
+                        }
+                        _ => return Err(self.expected("`,` or `]`")),
+                    }
+                }
+            }
+            Tok::Punct(sign @ ('-' | '+')) => {
+                self.i += 1;
+                match self.peek() {
+                    Some(n) if n.kind == Tok::Number => {
+                        self.i += 1;
+                        let magnitude = self.number(n)?;
+                        let value = if sign == '-' { -magnitude } else { magnitude };
+                        Ok(Value::Number {
+                            value,
+                            start: t.start,
+                            end: n.end,
+                        })
+                    }
+                    _ => Err(self.expected("a number after the sign")),
+                }
+            }
+            Tok::Number => {
+                self.i += 1;
+                Ok(Value::Number {
+                    value: self.number(t)?,
+                    start: t.start,
+                    end: t.end,
+                })
+            }
+            Tok::Ident | Tok::Str => {
+                self.i += 1;
+                Ok(Value::Other {
+                    start: t.start,
+                    end: t.end,
+                })
+            }
+            _ => Err(self.expected("a value")),
+        }
+    }
+
+    fn number(&self, t: Token) -> Result<f64> {
+        let s = self.token_text(t);
+        s.parse::<f64>()
+            .ok()
+            .filter(|v| v.is_finite())
+            .ok_or_else(|| error_at(self.text, t.start, format!("`{s}` is not a number")))
+    }
+
+    /// Skips to just after the next `;`.
+    fn skip_statement(&mut self) {
+        while let Some(t) = self.peek() {
+            self.i += 1;
+            if t.kind == Tok::Punct(';') {
+                break;
+            }
+        }
+    }
+}
+
+/// A robtarget value: pose, number spans, numbers and configuration text.
+struct TargetValue {
+    pose: Isometry3<f64>,
+    spans: Vec<(usize, usize)>,
+    values: [f64; 7],
+    configuration: String,
+}
+
+fn numbers<const N: usize>(
+    text: &str,
+    value: &Value,
+    what: &str,
+) -> Result<([f64; N], [(usize, usize); N])> {
+    let Value::List { items, .. } = value else {
+        return Err(error_at(
+            text,
+            value.start(),
+            format!("expected {what} (a list of {N} numbers)"),
+        ));
+    };
+    if items.len() != N {
+        return Err(error_at(
+            text,
+            value.start(),
+            format!("expected {what} of {N} numbers, found {}", items.len()),
+        ));
+    }
+    let mut values = [0.0; N];
+    let mut spans = [(0, 0); N];
+    for (k, item) in items.iter().enumerate() {
+        match item {
+            Value::Number { value, start, end } => {
+                values[k] = *value;
+                spans[k] = (*start, *end);
+            }
+            other => {
+                return Err(error_at(
+                    text,
+                    other.start(),
+                    format!("expected a number in {what}"),
+                ));
+            }
+        }
+    }
+    Ok((values, spans))
+}
+
+fn list<'v>(text: &str, value: &'v Value, len: usize, what: &str) -> Result<&'v [Value]> {
+    match value {
+        Value::List { items, .. } if items.len() == len => Ok(items),
+        Value::List { items, .. } => Err(error_at(
+            text,
+            value.start(),
+            format!("expected {what} of {len} items, found {}", items.len()),
+        )),
+        _ => Err(error_at(
+            text,
+            value.start(),
+            format!("expected {what} (a list of {len} items)"),
+        )),
+    }
+}
+
+/// `[[x, y, z], [q1, q2, q3, q4]]` (a `pose`) from its two items.
+fn pose(
+    text: &str,
+    position: &Value,
+    orientation: &Value,
+) -> Result<(Isometry3<f64>, [f64; 7], Vec<(usize, usize)>)> {
+    let (p, p_spans) = numbers::<3>(text, position, "the position [x, y, z] (mm)")?;
+    let (q, q_spans) = numbers::<4>(text, orientation, "the orientation [q1, q2, q3, q4]")?;
+    let quaternion = Quaternion::new(q[0], q[1], q[2], q[3]);
+    let norm = quaternion.norm();
+    if (norm - 1.0).abs() > QUATERNION_NORM_TOLERANCE {
+        return Err(error_at(
+            text,
+            orientation.start(),
+            format!("the orientation quaternion has norm {norm:.6}, expected a unit quaternion"),
+        ));
+    }
+    let pose = Isometry3::from_parts(
+        Translation3::new(p[0], p[1], p[2]),
+        UnitQuaternion::from_quaternion(quaternion),
+    );
+    let values = [p[0], p[1], p[2], q[0], q[1], q[2], q[3]];
+    Ok((pose, values, p_spans.into_iter().chain(q_spans).collect()))
+}
+
+fn robtarget(text: &str, value: &Value) -> Result<TargetValue> {
+    let what = "a robtarget [[x,y,z],[q1,q2,q3,q4],[cf1,cf4,cf6,cfx],[eax_a,..,eax_f]]";
+    let items = list(text, value, 4, what)?;
+    let (pose, values, spans) = pose(text, &items[0], &items[1])?;
+    list(text, &items[2], 4, "the configuration [cf1, cf4, cf6, cfx]")?;
+    list(text, &items[3], 6, "the external axes [eax_a, .., eax_f]")?;
+    let configuration = text[items[2].start()..items[3].end()].to_owned();
+    Ok(TargetValue {
+        pose,
+        spans,
+        values,
+        configuration,
+    })
+}
+
+/// `tooldata` `[robhold, [[x,y,z],[q]], tload]`: the TCP frame on the flange.
+fn tooldata(text: &str, value: &Value) -> Result<Isometry3<f64>> {
+    let items = list(text, value, 3, "a tooldata [robhold, tframe, tload]")?;
+    let frame = list(text, &items[1], 2, "the tframe [[x,y,z],[q1,q2,q3,q4]]")?;
+    Ok(pose(text, &frame[0], &frame[1])?.0)
+}
+
+/// `wobjdata` `[robhold, ufprog, ufmec, uframe, oframe]`: the object frame uframe · oframe.
+fn wobjdata(text: &str, value: &Value) -> Result<Isometry3<f64>> {
+    let items = list(
+        text,
+        value,
+        5,
+        "a wobjdata [robhold, ufprog, ufmec, uframe, oframe]",
+    )?;
+    let user = list(text, &items[3], 2, "the uframe [[x,y,z],[q1,q2,q3,q4]]")?;
+    let object = list(text, &items[4], 2, "the oframe [[x,y,z],[q1,q2,q3,q4]]")?;
+    Ok(pose(text, &user[0], &user[1])?.0 * pose(text, &object[0], &object[1])?.0)
+}
+
+/// A use of a named robtarget by a move: tool, work object, and where.
+struct Use {
+    tool: String,
+    work_object: String,
+    offset: usize,
+}
+
+fn parse(text: &str) -> Result<Parsed> {
+    let mut parser = Parser {
+        text,
+        tokens: lex(text)?,
+        i: 0,
+    };
+    let mut program = Program::default();
+    let mut values = Vec::new();
+    // Declared robtargets by lower-case name (RAPID names are case-insensitive): target index.
+    let mut declared: HashMap<String, usize> = HashMap::new();
+    let mut uses: HashMap<String, Vec<Use>> = HashMap::new();
+
+    while let Some(t) = parser.peek() {
+        let word = parser.token_text(t);
+        if t.kind == Tok::Ident
+            && ["CONST", "PERS", "VAR"]
+                .iter()
+                .any(|w| word.eq_ignore_ascii_case(w))
+        {
+            declaration(&mut parser, &mut program, &mut values, &mut declared)?;
+        } else if t.kind == Tok::Ident
+            && ["MoveL", "MoveJ", "MoveC"]
+                .iter()
+                .any(|w| word.eq_ignore_ascii_case(w))
+        {
+            instruction(&mut parser, &mut program, &mut values, &mut uses)?;
+        } else {
+            parser.i += 1;
+        }
+    }
+
+    // A named target takes the tool and work object of the moves that use it; one value
+    // cannot be compensated for two of them.
+    for (name, uses) in &uses {
+        let Some(&index) = declared.get(name) else {
+            continue;
+        };
+        let first = &uses[0];
+        if let Some(other) = uses.iter().find(|u| {
+            !u.tool.eq_ignore_ascii_case(&first.tool)
+                || !u.work_object.eq_ignore_ascii_case(&first.work_object)
+        }) {
+            let target = &program.targets[index];
+            let at = |u: &Use| crate::text::line_column(text, u.offset).0;
+            return Err(Error::Invalid(format!(
+                "{}:{}: robtarget `{}` is used with tool `{}` and work object `{}` (line {}) \
+                 and with tool `{}` and work object `{}` (line {}); one value cannot be \
+                 compensated for both (declare one robtarget per tool and work object)",
+                target.line,
+                target.column,
+                target.name,
+                first.tool,
+                first.work_object,
+                at(first),
+                other.tool,
+                other.work_object,
+                at(other)
+            )));
+        }
+        let target = &mut program.targets[index];
+        target.tool = Some(first.tool.clone());
+        target.work_object = Some(first.work_object.clone());
+    }
+    Ok(Parsed { program, values })
+}
+
+/// `CONST|PERS|VAR type name [:= value];` — robtarget, tooldata and wobjdata are read, other
+/// types skipped.
+fn declaration(
+    parser: &mut Parser<'_>,
+    program: &mut Program,
+    values: &mut Vec<[f64; 7]>,
+    declared: &mut HashMap<String, usize>,
+) -> Result<()> {
+    let text = parser.text;
+    let storage = parser.i;
+    let (Some(ty), Some(name)) = (
+        parser.tokens.get(storage + 1).copied(),
+        parser.tokens.get(storage + 2).copied(),
+    ) else {
+        parser.i += 1;
+        return Ok(());
+    };
+    let ty_text = parser.token_text(ty).to_ascii_lowercase();
+    let kind = match ty_text.as_str() {
+        "robtarget" | "tooldata" | "wobjdata" if ty.kind == Tok::Ident => ty_text,
+        // Another type, or a `VAR` parameter of a routine.
+        _ => {
+            parser.i += 1;
+            return Ok(());
+        }
+    };
+    if name.kind != Tok::Ident {
+        // `PROC p(VAR robtarget …)`-like use without a name: not a declaration.
+        parser.i += 1;
+        return Ok(());
+    }
+    parser.i = storage + 3;
+    let name_text = parser.token_text(name).to_owned();
+    match parser.peek() {
+        Some(t) if t.kind == Tok::Punct('{') => {
+            if kind == "robtarget" {
+                return Err(error_at(
+                    text,
+                    t.start,
+                    format!(
+                        "robtarget array `{name_text}` is not supported (declare one robtarget per target)"
+                    ),
+                ));
+            }
+            parser.skip_statement();
+            return Ok(());
+        }
+        Some(t) if t.kind == Tok::Punct(';') => {
+            parser.i += 1;
+            return Ok(());
+        }
+        // A routine parameter (`VAR robtarget p)` or `, …`).
+        Some(t) if t.kind != Tok::Assign => {
+            return Ok(());
+        }
+        None => return Err(parser.expected("`:=` or `;`")),
+        Some(_) => parser.i += 1,
+    }
+    let value_start = parser.here();
+    let value = parser.value()?;
+    parser.expect_punct(';')?;
+    let context = |e: Error| match e {
+        Error::Invalid(m) => Error::Invalid(format!("{m} (in {kind} `{name_text}`)")),
+        other => other,
+    };
+    let (line, column) = crate::text::line_column(text, value_start);
+    match kind.as_str() {
+        "robtarget" => {
+            let target = robtarget(text, &value).map_err(context)?;
+            declared.insert(name_text.to_ascii_lowercase(), program.targets.len());
+            program.targets.push(ProgramTarget {
+                name: name_text,
+                line,
+                column,
+                spans: target.spans,
+                pose: target.pose,
+                configuration: target.configuration,
+                tool: None,
+                work_object: None,
+            });
+            values.push(target.values);
+        }
+        "tooldata" => program.tools.push(ProgramFrame {
+            pose: tooldata(text, &value).map_err(context)?,
+            name: name_text,
+            line,
+        }),
+        _ => program.work_objects.push(ProgramFrame {
+            pose: wobjdata(text, &value).map_err(context)?,
+            name: name_text,
+            line,
+        }),
+    }
+    Ok(())
+}
+
+/// `MoveL|MoveJ ToPoint, Speed, Zone, Tool [\WObj:=…];` and `MoveC CirPoint, ToPoint, …`.
+fn instruction(
+    parser: &mut Parser<'_>,
+    program: &mut Program,
+    values: &mut Vec<[f64; 7]>,
+    uses: &mut HashMap<String, Vec<Use>>,
+) -> Result<()> {
+    let text = parser.text;
+    let head_at = parser.i;
+    let head = parser.tokens[head_at];
+    let name = parser.token_text(head).to_owned();
+    let circular = name.eq_ignore_ascii_case("MoveC");
+    parser.i += 1;
+
+    // Split the arguments at top-level commas, up to the `;`.
+    let mut pieces: Vec<(usize, usize)> = Vec::new();
+    let mut piece_start = parser.i;
+    let mut depth = 0i32;
+    loop {
+        let Some(t) = parser.peek() else {
+            return Err(error_at(
+                text,
+                head.start,
+                format!("`{name}` is not ended by `;`"),
+            ));
+        };
+        match t.kind {
+            Tok::Punct('[' | '(' | '{') => depth += 1,
+            Tok::Punct(']' | ')' | '}') => depth -= 1,
+            Tok::Punct(',') if depth == 0 => {
+                pieces.push((piece_start, parser.i));
+                piece_start = parser.i + 1;
+            }
+            Tok::Punct(';') if depth <= 0 => {
+                pieces.push((piece_start, parser.i));
+                break;
+            }
+            _ => {}
+        }
+        parser.i += 1;
+    }
+    let end = parser.i;
+    parser.i += 1;
+
+    // Optional arguments (`\Conc`, `\ID:=…`) stand alone; `v100 \T:=5` keeps its positional part.
+    let positional: Vec<(usize, usize)> = pieces
+        .into_iter()
+        .filter(|&(a, b)| a < b && parser.tokens[a].kind != Tok::Punct('\\'))
+        .collect();
+    let target_count = if circular { 2 } else { 1 };
+    let tool_index = target_count + 2;
+    let Some(&(tool_at, _)) = positional.get(tool_index) else {
+        return Err(error_at(
+            text,
+            head.start,
+            format!(
+                "`{name}`: expected {} then speed, zone and tool, found {} arguments",
+                if circular {
+                    "CirPoint, ToPoint"
+                } else {
+                    "ToPoint"
+                },
+                positional.len()
+            ),
+        ));
+    };
+    let tool_token = parser.tokens[tool_at];
+    if tool_token.kind != Tok::Ident {
+        return Err(error_at(
+            text,
+            tool_token.start,
+            format!("`{name}`: expected the tool's name"),
+        ));
+    }
+    let tool = parser.token_text(tool_token).to_owned();
+    let mut work_object = "wobj0".to_owned();
+    let body = &parser.tokens[head_at..end];
+    for w in body.windows(4) {
+        if w[0].kind == Tok::Punct('\\')
+            && parser.token_text(w[1]).eq_ignore_ascii_case("WObj")
+            && w[2].kind == Tok::Assign
+            && w[3].kind == Tok::Ident
+        {
+            work_object = parser.token_text(w[3]).to_owned();
+        }
+    }
+
+    for &(a, b) in &positional[..target_count] {
+        let first = parser.tokens[a];
+        match first.kind {
+            Tok::Punct('[') => {
+                let saved = parser.i;
+                parser.i = a;
+                let value = parser.value()?;
+                let after = parser.i;
+                parser.i = saved;
+                if after < b && parser.tokens[after].kind != Tok::Punct('\\') {
+                    let t = parser.tokens[after];
+                    return Err(error_at(
+                        text,
+                        t.start,
+                        format!("`{name}`: expected `,` after the target"),
+                    ));
+                }
+                let target = robtarget(text, &value).map_err(|e| match e {
+                    Error::Invalid(m) => Error::Invalid(format!("{m} (in `{name}`)")),
+                    other => other,
+                })?;
+                let (line, column) = crate::text::line_column(text, first.start);
+                program.targets.push(ProgramTarget {
+                    name: name.clone(),
+                    line,
+                    column,
+                    spans: target.spans,
+                    pose: target.pose,
+                    configuration: target.configuration,
+                    tool: Some(tool.clone()),
+                    work_object: Some(work_object.clone()),
+                });
+                values.push(target.values);
+            }
+            // A named robtarget (alone, or with its optional `\ID`-like arguments).
+            Tok::Ident if b == a + 1 || parser.tokens[a + 1].kind == Tok::Punct('\\') => {
+                uses.entry(parser.token_text(first).to_ascii_lowercase())
+                    .or_default()
+                    .push(Use {
+                        tool: tool.clone(),
+                        work_object: work_object.clone(),
+                        offset: first.start,
+                    });
+            }
+            // An expression (`Offs(p10, 0, 0, 50)`, `RelTool(…)`): not a target of its own.
+            _ => {}
+        }
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const MODULE: &str = "MODULE M\n  ! a comment with MoveL p1, v1, z1, tool0;\n  PERS tooldata tGun:=[TRUE,[[0,0,200],[1,0,0,0]],[1,[0,0,1],[1,0,0,0],0,0,0]];\n  TASK PERS wobjdata wTable := [FALSE, TRUE, \"\", [[100, 0, 0], [1, 0, 0, 0]], [[0, 50, 0], [0.70710678, 0, 0, 0.70710678]]];\n  CONST robtarget p10:=[[1000,-20.5,1200],[0,0,1,0],[0,0,0,0],[9E9,9E9,9E9,9E9,9E9,9E9]];\n  VAR num n := 3;\n  PROC main()\n    MoveJ p10, v1000, z50, tGun\\WObj:=wTable;\n    MoveL [[900, 0, 1100], [0, 0.7071068, 0.7071068, 0], [0, -1, 0, 1], [9E+09, 9E+09, 9E+09, 9E+09, 9E+09, 9E+09]], v100 \\T:=3, fine, tool0;\n    MoveL Offs(p10, 0, 0, 50), v100, fine, tGun\\WObj:=wTable;\n  ENDPROC\nENDMODULE\n";
+
+    #[test]
+    fn reads_declared_and_inline_targets_with_their_frames() {
+        let program = Rapid.parse(MODULE).unwrap();
+        assert_eq!(program.targets.len(), 2);
+        let p10 = &program.targets[0];
+        assert_eq!(p10.name, "p10");
+        assert_eq!(p10.line, 5);
+        assert_eq!(p10.tool.as_deref(), Some("tGun"));
+        assert_eq!(p10.work_object.as_deref(), Some("wTable"));
+        assert_eq!(p10.pose.translation.vector.y, -20.5);
+        assert_eq!(&MODULE[p10.spans[1].0..p10.spans[1].1], "-20.5");
+        assert_eq!(p10.configuration, "[0,0,0,0],[9E9,9E9,9E9,9E9,9E9,9E9]");
+        let inline = &program.targets[1];
+        assert_eq!(inline.name, "MoveL");
+        assert_eq!(inline.line, 9);
+        assert_eq!(inline.tool.as_deref(), Some("tool0"));
+        assert_eq!(inline.work_object.as_deref(), Some("wobj0"));
+        assert_eq!(program.tools[0].pose.translation.vector.z, 200.0);
+        let w = program.work_objects[0].pose;
+        assert!((w.translation.vector - nalgebra::Vector3::new(50.0, 0.0, 0.0)).norm() > 1.0);
+        // uframe · oframe: the object's 50 mm in y is turned 90° about z by nothing (uframe has
+        // no rotation), so it lands at (100, 50, 0).
+        assert!((w.translation.vector - nalgebra::Vector3::new(100.0, 50.0, 0.0)).norm() < 1e-9);
+    }
+
+    #[test]
+    fn writes_only_the_number_spans() {
+        let program = Rapid.parse(MODULE).unwrap();
+        let mut moved = program.targets[0].pose;
+        moved.translation.vector.x += 0.25;
+        let out = Rapid.write(MODULE, &[(0, moved)]).unwrap();
+        assert_eq!(out, MODULE.replacen("[[1000,", "[[1000.25,", 1));
+        let again = Rapid.parse(&out).unwrap();
+        assert_eq!(again.targets[0].pose.translation.vector.x, 1000.25);
+        // A new orientation is written with the quaternion's sign kept.
+        let turned = Isometry3::from_parts(
+            program.targets[1].pose.translation,
+            program.targets[1].pose.rotation * UnitQuaternion::from_euler_angles(0.0, 0.0, 0.01),
+        );
+        let out = Rapid.write(MODULE, &[(1, turned)]).unwrap();
+        let back = Rapid.parse(&out).unwrap().targets[1].pose;
+        assert!(back.rotation.angle_to(&turned.rotation) < 1e-8);
+    }
+
+    #[test]
+    fn malformed_targets_name_line_column_and_what_was_expected() {
+        let cases = [
+            (
+                "CONST robtarget p:=[[1,2],[1,0,0,0],[0,0,0,0],[0,0,0,0,0,0]];",
+                "1:21: expected the position [x, y, z] (mm) of 3 numbers, found 2 (in robtarget `p`)",
+            ),
+            (
+                "CONST robtarget p:=[[1,2,x],[1,0,0,0],[0,0,0,0],[0,0,0,0,0,0]];",
+                "1:26: expected a number in the position",
+            ),
+            (
+                "CONST robtarget p:=[[1,2,3],[2,0,0,0],[0,0,0,0],[0,0,0,0,0,0]];",
+                "1:29: the orientation quaternion has norm 2.000000",
+            ),
+            (
+                "CONST robtarget p:=[[1,2,3],[1,0,0,0],[0,0,0,0]];",
+                "1:20: expected a robtarget",
+            ),
+            (
+                "CONST robtarget p:=[[1,2,3],[1,0,0,0],[0,0,0,0],[0,0,0,0,0,0]]",
+                "expected `;`, found the end of the file",
+            ),
+            (
+                "\n  MoveL [[1,2,3],[1,0,0,0],[0,0,0,0],[0,0,0,0,0,0]], v100, fine;",
+                "2:3: `MoveL`: expected ToPoint then speed, zone and tool, found 3 arguments",
+            ),
+            (
+                "CONST robtarget p{2}:=[];",
+                "1:18: robtarget array `p` is not supported",
+            ),
+            ("VAR string s := \"open", "1:17: unterminated string"),
+            (
+                "CONST robtarget p:=[[1,2,3],[1,0,0,0],[0,0,0,0],[0,0,0,0,0,0]];\nMoveL p, v1, z1, t1;\nMoveL p, v1, z1, t2;",
+                "1:20: robtarget `p` is used with tool `t1` and work object `wobj0` (line 2) and with tool `t2`",
+            ),
+        ];
+        for (text, expected) in cases {
+            let err = Rapid.parse(text).unwrap_err().to_string();
+            assert!(err.contains(expected), "{text}\n{err}");
+        }
+    }
+
+    #[test]
+    fn bad_replacements_are_refused() {
+        assert!(Rapid.write(MODULE, &[(2, Isometry3::identity())]).is_err());
+        let twice = [(0, Isometry3::identity()), (0, Isometry3::identity())];
+        assert!(Rapid.write(MODULE, &twice).is_err());
+    }
+}
