@@ -2,7 +2,7 @@
 //! The `robcal` binary is a thin layer over this library ([`cmd::main`]).
 //!
 //! Layers, each knowing only those below it: `cmd` (arguments and printing) → `pipeline`
-//! (a job's stages) → `identification`, `plan`, `report`, `html` → `io` (files), `components`,
+//! (a job's stages) → `identification`, `plan`, `program`, `report`, `html` → `io` (files), `components`,
 //! `plugins`, `simulator`.
 
 pub mod cmd;
@@ -14,6 +14,7 @@ pub mod job;
 pub mod pipeline;
 pub mod plan;
 pub mod plugins;
+pub mod program;
 pub mod report;
 pub mod serial_trace;
 pub mod simulator;

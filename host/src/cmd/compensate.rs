@@ -1,5 +1,6 @@
 //! `robcal compensate`: compensated targets for a CSV of desired TCP poses (pose redefinition,
-//! Eq. 7), written row for row to a CSV the controller side can use.
+//! Eq. 7), written row for row to a CSV the controller side can use; or, with `--program`, a
+//! robot program file compensated in place ([`crate::program`]).
 
 use std::fmt::Write as _;
 use std::path::PathBuf;
@@ -14,6 +15,7 @@ use robcal_sdk::{CompensationRequest, Compensator};
 use crate::io::targets::POSE_COLUMNS;
 use crate::io::units::model_joints_from_file;
 use crate::io::{read_robot, read_targets};
+use crate::program::{FrameArg, ProgramCompensation, ProgramFrames};
 
 /// Exit code when every row was read but some targets could not be compensated.
 pub const EXIT_SOME_TARGETS_FAILED: u8 = 2;
@@ -30,15 +32,59 @@ pub struct CompensateArgs {
     pub calibrated: PathBuf,
     /// Desired TCP poses: CSV with header `x,y,z,rx,ry,rz` (mm; deg, fixed-axis XYZ
     /// R = Rz(rz)·Ry(ry)·Rx(rx)), in the frame `--frame` names; other columns are ignored.
-    #[arg(long, value_name = "FILE")]
-    pub targets: PathBuf,
+    #[arg(long, value_name = "FILE", required_unless_present = "program")]
+    pub targets: Option<PathBuf>,
+    /// A robot program to compensate instead of a CSV (RAPID `.mod`/`.modx`/`.prg`, KRL
+    /// `.dat`): its targets are written back into `--output`, every other byte kept.
+    #[arg(long, value_name = "FILE", conflicts_with = "targets")]
+    pub program: Option<PathBuf>,
+    /// The program's format component (default: from the extension: `.mod`, `.modx`, `.prg`
+    /// → `rapid`, `.dat` → `krl`).
+    #[arg(long, value_name = "NAME", requires = "program")]
+    pub format: Option<String>,
+    /// A program's tool: `NAME` (declared in the program) or `x,y,z,rx,ry,rz` (mm, deg) for
+    /// the targets whose program names none (KRL's `$TOOL`), or `NAME=x,y,z,rx,ry,rz` for a
+    /// tool the program uses but does not declare. Repeatable.
+    #[arg(
+        long,
+        value_name = "TOOL",
+        allow_hyphen_values = true,
+        requires = "program"
+    )]
+    pub tool: Vec<FrameArg>,
+    /// A program's work object, as `--tool` (KRL's `$BASE`; default: the robot's base frame).
+    #[arg(
+        long,
+        value_name = "WOBJ",
+        allow_hyphen_values = true,
+        requires = "program"
+    )]
+    pub wobj: Vec<FrameArg>,
+    /// The tool the model's tool link stands for, as `--tool` (default: each target's own
+    /// tool, so the program's poses are poses of the model's tool link).
+    #[arg(
+        long,
+        value_name = "TOOL",
+        allow_hyphen_values = true,
+        requires = "program"
+    )]
+    pub model_tool: Option<FrameArg>,
+    /// Per-target report of a program's compensation: JSON for `.json`, CSV otherwise
+    /// (`name,line,correction_mm,predicted_residual_mm,status`).
+    #[arg(long, value_name = "FILE", requires = "program")]
+    pub report: Option<PathBuf>,
+    /// Largest joint change (deg) between the nominal IK of a programmed target and its
+    /// compensated joints; beyond it the target changed configuration and is left as it was.
+    #[arg(long, value_name = "DEG", default_value_t = 10.0)]
+    pub max_joint_change: f64,
     /// The frame the targets are given in: `measuring` (the measuring device's) or
     /// `controller` (the controller's base frame, as an offline program has them).
     #[arg(long, value_enum, default_value_t = TargetFrame::Measuring)]
     pub frame: TargetFrame,
     /// Output CSV, one row per target: compensated `x,y,z,rx,ry,rz` in the controller's base
     /// frame, `q1..qN` (the controller's joints, deg or mm, as `robcal predict` reads them),
-    /// `predicted_residual_mm`, `correction_mm`, `iterations`, `status`.
+    /// `predicted_residual_mm`, `correction_mm`, `iterations`, `status`. With `--program`: the
+    /// compensated program.
     #[arg(long, value_name = "FILE")]
     pub output: PathBuf,
     /// Repeat the correction until the calibrated model lands on the target (default: the
@@ -100,25 +146,16 @@ pub fn run(args: &CompensateArgs, compensator: &mut dyn Compensator) -> anyhow::
     let (calibrated_text, calibrated) = read_robot(&args.calibrated)?;
     let frame = calibrated_controller_frame(&args.calibrated, &calibrated)?;
     let joint_kinds = nominal.chain().joint_kinds();
-    let targets = read_targets(&args.targets)?;
+    let Some(targets_path) = &args.targets else {
+        bail!("--targets FILE or --program FILE is required");
+    };
+    let targets = read_targets(targets_path)?;
     let to_measuring = match args.frame {
         TargetFrame::Measuring => Isometry3::identity(),
         TargetFrame::Controller => frame,
     };
 
-    let seed = match &args.seed {
-        None => Vec::new(),
-        Some(values) => {
-            if values.len() != joint_kinds.len() {
-                bail!(
-                    "--seed: expected {} joint values (deg or mm), found {}",
-                    joint_kinds.len(),
-                    values.len()
-                );
-            }
-            model_joints_from_file(&nominal, values)
-        }
-    };
+    let seed = seed(args, &nominal)?;
     let request = CompensationRequest {
         nominal: nominal_text,
         calibrated: calibrated_text,
@@ -178,7 +215,7 @@ pub fn run(args: &CompensateArgs, compensator: &mut dyn Compensator) -> anyhow::
             }
             Err(err) => {
                 failed += 1;
-                eprintln!("{}:{}: {err}", args.targets.display(), row.line);
+                eprintln!("{}:{}: {err}", targets_path.display(), row.line);
                 let mut fields = vec![String::new(); header.len() - 1];
                 fields.push(format!("error: {err}"));
                 fields
@@ -198,6 +235,103 @@ pub fn run(args: &CompensateArgs, compensator: &mut dyn Compensator) -> anyhow::
         Ok(ExitCode::from(EXIT_SOME_TARGETS_FAILED))
     } else {
         Ok(ExitCode::SUCCESS)
+    }
+}
+
+/// The IK seed `--seed` gives, in model joints (empty: none given).
+fn seed(args: &CompensateArgs, nominal: &RobotModelFile) -> anyhow::Result<Vec<f64>> {
+    let joint_count = nominal.chain().joint_count();
+    match &args.seed {
+        None => Ok(Vec::new()),
+        Some(values) if values.len() != joint_count => bail!(
+            "--seed: expected {joint_count} joint values (deg or mm), found {}",
+            values.len()
+        ),
+        Some(values) => Ok(model_joints_from_file(nominal, values)),
+    }
+}
+
+/// The program format `--format` names, or the one the program's extension implies.
+pub fn program_format(args: &CompensateArgs) -> anyhow::Result<String> {
+    if let Some(format) = &args.format {
+        return Ok(format.clone());
+    }
+    let Some(path) = &args.program else {
+        bail!("--format is only used with --program");
+    };
+    let extension = path
+        .extension()
+        .and_then(|e| e.to_str())
+        .unwrap_or("")
+        .to_ascii_lowercase();
+    match extension.as_str() {
+        "mod" | "modx" | "prg" => Ok("rapid".into()),
+        "dat" => Ok("krl".into()),
+        _ => bail!(
+            "{}: cannot tell the program format from the extension `{extension}` (.mod, .modx, \
+             .prg: rapid; .dat: krl); give --format",
+            path.display()
+        ),
+    }
+}
+
+/// Runs `robcal compensate --program`: the program's targets compensated through
+/// `compensator` and written back by `format` into `--output`. Success when every target was
+/// compensated, [`EXIT_SOME_TARGETS_FAILED`] when some were left as they were (each reported
+/// on stderr as `file:line: name: reason`).
+pub fn run_program(
+    args: &CompensateArgs,
+    compensator: &mut dyn Compensator,
+    format: &dyn robcal_sdk::ProgramFormat,
+) -> anyhow::Result<ExitCode> {
+    let Some(path) = &args.program else {
+        bail!("--program FILE is required");
+    };
+    if !(args.max_joint_change.is_finite() && args.max_joint_change > 0.0) {
+        bail!(
+            "--max-joint-change: expected a positive angle (deg), got {}",
+            args.max_joint_change
+        );
+    }
+    let (nominal_text, nominal) = read_robot(&args.nominal)?;
+    let (calibrated_text, calibrated) = read_robot(&args.calibrated)?;
+    let controller_frame = calibrated_controller_frame(&args.calibrated, &calibrated)?;
+    let text = std::fs::read_to_string(path)
+        .with_context(|| format!("cannot read program {}", path.display()))?;
+    let frames = ProgramFrames {
+        tools: args.tool.clone(),
+        work_objects: args.wobj.clone(),
+        model_tool: args.model_tool.clone(),
+    };
+    let compensation = ProgramCompensation {
+        nominal_text: &nominal_text,
+        nominal: nominal.chain(),
+        calibrated_text: &calibrated_text,
+        controller_frame,
+        seed: seed(args, &nominal)?,
+        max_joint_change: args.max_joint_change.to_radians(),
+    };
+    let result =
+        crate::program::compensate_program(format, &text, &frames, &compensation, compensator)
+            .map_err(|e| anyhow::anyhow!("{}:{e:#}", path.display()))?;
+    std::fs::write(&args.output, &result.text)
+        .with_context(|| format!("cannot write {}", args.output.display()))?;
+    if let Some(report) = &args.report {
+        crate::program::write_report(report, &result.targets)?;
+    }
+    let failed: Vec<_> = result.targets.iter().filter(|t| !t.ok()).collect();
+    for t in &failed {
+        eprintln!("{}:{}: {}: {}", path.display(), t.line, t.name, t.status);
+    }
+    if failed.is_empty() {
+        Ok(ExitCode::SUCCESS)
+    } else {
+        eprintln!(
+            "{} of {} targets could not be compensated and were left as they were",
+            failed.len(),
+            result.targets.len()
+        );
+        Ok(ExitCode::from(EXIT_SOME_TARGETS_FAILED))
     }
 }
 
@@ -274,7 +408,14 @@ mod tests {
         CompensateArgs {
             nominal: s.write("nominal.toml", nominal),
             calibrated: s.write("calibrated.toml", &calibrated_model(nominal).to_toml()),
-            targets: s.write("targets.csv", targets),
+            targets: Some(s.write("targets.csv", targets)),
+            program: None,
+            format: None,
+            tool: Vec::new(),
+            wobj: Vec::new(),
+            model_tool: None,
+            report: None,
+            max_joint_change: 10.0,
             output: s.0.join("out.csv"),
             frame: TargetFrame::Measuring,
             iterate,
@@ -382,7 +523,7 @@ mod tests {
         let mut compensator =
             PoseRedefinition::from_settings(&args.settings_toml().unwrap()).unwrap();
         let err = run(&args, &mut compensator).unwrap_err().to_string();
-        let file = args.targets.display().to_string();
+        let file = args.targets.as_ref().unwrap().display().to_string();
         assert!(
             err.contains(&format!("{file}:3:2: `y` is `abc`, expected a number (mm)")),
             "{err}"

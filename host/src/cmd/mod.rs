@@ -45,7 +45,7 @@ pub enum Command {
     Evaluate(evaluate::EvaluateArgs),
     /// Identify the controller's own nominal model from its reported TCP (Table 2).
     ControllerModel(WithPlugins<controller_model::ControllerModelArgs>),
-    /// Compensate a CSV of target poses by pose redefinition (Eq. 7).
+    /// Compensate a CSV of target poses or a robot program by pose redefinition (Eq. 7).
     Compensate(WithPlugins<CompensateCommand>),
     /// TCP poses of a robot model for a CSV of joint values.
     Predict(predict::PredictArgs),
@@ -119,6 +119,18 @@ fn dispatch(command: &Command) -> anyhow::Result<std::process::ExitCode> {
                 &w.args.args.settings_toml()?,
                 "command line",
             )?;
+            if w.args.args.program.is_some() {
+                let format = registry.create::<dyn robcal_sdk::ProgramFormat>(
+                    &compensate::program_format(&w.args.args)?,
+                    "",
+                    "command line",
+                )?;
+                return compensate::run_program(
+                    &w.args.args,
+                    compensator.as_mut(),
+                    format.as_ref(),
+                );
+            }
             compensate::run(&w.args.args, compensator.as_mut())
         }
         Command::Predict(args) => predict::run(args),

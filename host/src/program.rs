@@ -1,0 +1,498 @@
+//! Compensation of a robot program file: its Cartesian targets, read by a [`ProgramFormat`]
+//! component, are placed in the controller's frame with their work object and tool,
+//! compensated by a [`Compensator`], and written back into the same text.
+//!
+//! Convention (docs/programs.md): a program's pose is the TCP of its tool in its work object
+//! frame, so the pose in the controller's base frame is `wobj · target`. The model's tool link
+//! is the tool `model_tool` (flange ← TCP); a target using tool `T` is a pose of the model's
+//! tool link `wobj · target · T⁻¹ · model_tool`. Without a `model_tool`, the model's tool link
+//! is each target's own tool: `wobj · target`.
+
+use std::collections::HashMap;
+
+use anyhow::{Context, bail};
+use nalgebra::{Isometry3, Translation3};
+use robcal_sdk::kinematics::ik::{IkOptions, inverse_kinematics};
+use robcal_sdk::kinematics::{Chain, rotation_from_fixed_xyz};
+use robcal_sdk::{
+    CompensationRequest, Compensator, Error, Program, ProgramFormat, ProgramFrame, ProgramTarget,
+};
+
+/// A frame on the command line: a name the program declares (`tSMR`), a value
+/// `x,y,z,rx,ry,rz` (mm; deg, R = Rz(rz)·Ry(ry)·Rx(rx)), or a named value `NAME=x,y,z,rx,ry,rz`
+/// that defines or overrides the program's declaration.
+#[derive(Debug, Clone, PartialEq)]
+pub enum FrameArg {
+    /// A frame by name.
+    Name(String),
+    /// A frame by value.
+    Value(Isometry3<f64>),
+    /// A named frame with its value.
+    Named(String, Isometry3<f64>),
+}
+
+impl std::str::FromStr for FrameArg {
+    type Err = String;
+
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        let value = |v: &str| -> Result<Isometry3<f64>, String> {
+            let numbers: Vec<f64> = v
+                .split(',')
+                .map(|f| f.trim().parse::<f64>().ok().filter(|x| x.is_finite()))
+                .collect::<Option<_>>()
+                .ok_or_else(|| format!("`{v}`: expected x,y,z,rx,ry,rz (mm, deg)"))?;
+            let [x, y, z, rx, ry, rz] = numbers[..] else {
+                return Err(format!(
+                    "`{v}`: expected 6 numbers x,y,z,rx,ry,rz (mm, deg), found {}",
+                    numbers.len()
+                ));
+            };
+            Ok(Isometry3::from_parts(
+                Translation3::new(x, y, z),
+                rotation_from_fixed_xyz(rx.to_radians(), ry.to_radians(), rz.to_radians()),
+            ))
+        };
+        let is_name = |n: &str| {
+            !n.is_empty()
+                && n.chars()
+                    .all(|c| c.is_alphanumeric() || c == '_' || c == '$')
+                && !n.starts_with(|c: char| c.is_ascii_digit() || c == '-')
+        };
+        if let Some((name, v)) = s.split_once('=') {
+            let name = name.trim();
+            if !is_name(name) {
+                return Err(format!("`{name}` is not a frame name"));
+            }
+            Ok(FrameArg::Named(name.to_owned(), value(v)?))
+        } else if is_name(s.trim()) {
+            Ok(FrameArg::Name(s.trim().to_owned()))
+        } else {
+            value(s).map(FrameArg::Value)
+        }
+    }
+}
+
+/// How a program's targets are placed in the controller's frame.
+#[derive(Debug, Clone, Default)]
+pub struct ProgramFrames {
+    /// `--tool` arguments: named values, and the tool of targets whose program names none
+    /// (KRL's `$TOOL`; the last unnamed or by-name argument; default: the flange).
+    pub tools: Vec<FrameArg>,
+    /// `--wobj` arguments, likewise (KRL's `$BASE`; default: the controller's base frame).
+    pub work_objects: Vec<FrameArg>,
+    /// The tool the model's tool link stands for (`None`: each target's own tool).
+    pub model_tool: Option<FrameArg>,
+}
+
+/// The frames of one kind (tools or work objects): command line first, then the program.
+struct Frames<'a> {
+    what: &'static str,
+    flag: &'static str,
+    identity_name: &'static str,
+    given: HashMap<String, Isometry3<f64>>,
+    declared: &'a [ProgramFrame],
+    default: Option<FrameArg>,
+}
+
+impl<'a> Frames<'a> {
+    fn new(
+        what: &'static str,
+        flag: &'static str,
+        identity_name: &'static str,
+        args: &[FrameArg],
+        declared: &'a [ProgramFrame],
+    ) -> Frames<'a> {
+        let mut given = HashMap::new();
+        let mut default = None;
+        for arg in args {
+            match arg {
+                FrameArg::Named(name, pose) => {
+                    given.insert(name.to_ascii_lowercase(), *pose);
+                }
+                other => default = Some(other.clone()),
+            }
+        }
+        Frames {
+            what,
+            flag,
+            identity_name,
+            given,
+            declared,
+            default,
+        }
+    }
+
+    fn by_name(&self, name: &str) -> anyhow::Result<Isometry3<f64>> {
+        let key = name.to_ascii_lowercase();
+        if let Some(pose) = self.given.get(&key) {
+            return Ok(*pose);
+        }
+        if let Some(frame) = self
+            .declared
+            .iter()
+            .find(|f| f.name.eq_ignore_ascii_case(name))
+        {
+            return Ok(frame.pose);
+        }
+        if name.eq_ignore_ascii_case(self.identity_name) {
+            return Ok(Isometry3::identity());
+        }
+        bail!(
+            "{} `{name}` is neither declared in the program nor given with {} {name}=x,y,z,rx,ry,rz",
+            self.what,
+            self.flag
+        )
+    }
+
+    fn resolve(&self, arg: &FrameArg) -> anyhow::Result<Isometry3<f64>> {
+        match arg {
+            FrameArg::Name(name) => self.by_name(name),
+            FrameArg::Value(pose) | FrameArg::Named(_, pose) => Ok(*pose),
+        }
+    }
+
+    /// The frame a target names, or the default one.
+    fn of(&self, name: Option<&str>) -> anyhow::Result<Isometry3<f64>> {
+        match (name, &self.default) {
+            (Some(name), _) => self.by_name(name),
+            (None, Some(arg)) => self.resolve(arg),
+            (None, None) => Ok(Isometry3::identity()),
+        }
+    }
+}
+
+/// What became of one target.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct TargetReport {
+    /// Its name (or instruction, for an inline target).
+    pub name: String,
+    /// Its line in the program (1-based).
+    pub line: usize,
+    /// Size of the position correction written (mm), when compensated.
+    pub correction_mm: Option<f64>,
+    /// Position error the calibrated model predicts for the written target (mm), when
+    /// compensated.
+    pub predicted_residual_mm: Option<f64>,
+    /// `ok`, or why the target was left as it was.
+    pub status: String,
+}
+
+impl TargetReport {
+    /// Whether it was compensated.
+    pub fn ok(&self) -> bool {
+        self.status == "ok"
+    }
+}
+
+/// The compensated program text and a report per target, in program order.
+#[derive(Debug, Clone)]
+pub struct CompensatedProgram {
+    /// The program with every compensated target rewritten; the others as they were.
+    pub text: String,
+    /// One report per target.
+    pub targets: Vec<TargetReport>,
+}
+
+/// The models and settings a program is compensated with.
+#[derive(Debug, Clone)]
+pub struct ProgramCompensation<'a> {
+    /// Nominal model (robot TOML text) and its chain (the controller's, in its base frame).
+    pub nominal_text: &'a str,
+    /// The nominal chain.
+    pub nominal: &'a Chain,
+    /// Calibrated model (robot TOML text; the real robot in the measuring frame).
+    pub calibrated_text: &'a str,
+    /// Measuring ← controller.
+    pub controller_frame: Isometry3<f64>,
+    /// IK seed (model joints, rad / mm; empty: zero).
+    pub seed: Vec<f64>,
+    /// Largest joint change (rad) between the nominal IK of the programmed target and the
+    /// compensated target's joints before it counts as a configuration change.
+    pub max_joint_change: f64,
+}
+
+/// Compensates every target of `text` (a program in `format`) with `compensator`.
+///
+/// A target that cannot be compensated (unreachable, a correction beyond the compensator's
+/// limit, a configuration change) is left as it was and reported; an unreadable program, or
+/// a frame it uses that is not known, is an error.
+pub fn compensate_program(
+    format: &dyn ProgramFormat,
+    text: &str,
+    frames: &ProgramFrames,
+    compensation: &ProgramCompensation<'_>,
+    compensator: &mut dyn Compensator,
+) -> anyhow::Result<CompensatedProgram> {
+    let program: Program = format.parse(text).map_err(located)?;
+    let tools = Frames::new("tool", "--tool", "tool0", &frames.tools, &program.tools);
+    let work_objects = Frames::new(
+        "work object",
+        "--wobj",
+        "wobj0",
+        &frames.work_objects,
+        &program.work_objects,
+    );
+    let model_tool = frames
+        .model_tool
+        .as_ref()
+        .map(|arg| tools.resolve(arg))
+        .transpose()
+        .context("--model-tool")?;
+
+    // Per target: controller ← model tool link, and its inverse mapping back to the program.
+    struct Placement {
+        wobj: Isometry3<f64>,
+        // tool⁻¹ · model_tool: program TCP → model tool link.
+        tool_to_model: Isometry3<f64>,
+    }
+    let placements: Vec<Placement> = program
+        .targets
+        .iter()
+        .map(|t| {
+            let at = |e: anyhow::Error| e.context(format!("line {}: target `{}`", t.line, t.name));
+            let wobj = work_objects.of(t.work_object.as_deref()).map_err(at)?;
+            let tool_to_model = match &model_tool {
+                None => Isometry3::identity(),
+                Some(model) => tools.of(t.tool.as_deref()).map_err(at)?.inverse() * model,
+            };
+            Ok(Placement {
+                wobj,
+                tool_to_model,
+            })
+        })
+        .collect::<anyhow::Result<_>>()?;
+    let in_controller: Vec<Isometry3<f64>> = program
+        .targets
+        .iter()
+        .zip(&placements)
+        .map(|(t, p)| p.wobj * t.pose * p.tool_to_model)
+        .collect();
+
+    let request = CompensationRequest {
+        nominal: compensation.nominal_text.to_owned(),
+        calibrated: compensation.calibrated_text.to_owned(),
+        targets: in_controller
+            .iter()
+            .map(|p| compensation.controller_frame * p)
+            .collect(),
+        seed: compensation.seed.clone(),
+        controller_frame: Some(compensation.controller_frame),
+    };
+    let results = compensator
+        .compensate(&request)
+        .context("compensation failed")?;
+    if results.len() != program.targets.len() {
+        bail!(
+            "the compensator returned {} results for {} targets",
+            results.len(),
+            program.targets.len()
+        );
+    }
+
+    let nominal_joints = nominal_ik(compensation, &in_controller);
+    let mut replacements = Vec::new();
+    let mut reports = Vec::with_capacity(results.len());
+    for (id, (((target, placement), result), nominal)) in program
+        .targets
+        .iter()
+        .zip(&placements)
+        .zip(results)
+        .zip(&nominal_joints)
+        .enumerate()
+    {
+        let outcome = result.map_err(|e| e.to_string()).and_then(|c| {
+            configuration_kept(target, nominal.as_deref(), &c.joints, compensation)?;
+            Ok(c)
+        });
+        let report = match outcome {
+            Ok(c) => {
+                replacements.push((
+                    id,
+                    placement.wobj.inverse() * c.pose * placement.tool_to_model.inverse(),
+                ));
+                TargetReport {
+                    name: target.name.clone(),
+                    line: target.line,
+                    correction_mm: Some(c.correction),
+                    predicted_residual_mm: Some(c.predicted_residual),
+                    status: "ok".into(),
+                }
+            }
+            Err(reason) => TargetReport {
+                name: target.name.clone(),
+                line: target.line,
+                correction_mm: None,
+                predicted_residual_mm: None,
+                status: reason,
+            },
+        };
+        reports.push(report);
+    }
+    let text = format.write(text, &replacements).map_err(located)?;
+    Ok(CompensatedProgram {
+        text,
+        targets: reports,
+    })
+}
+
+/// The nominal IK of each programmed target (controller frame), warm-started from the previous
+/// one as the compensator does, `None` where it fails.
+fn nominal_ik(
+    compensation: &ProgramCompensation<'_>,
+    targets: &[Isometry3<f64>],
+) -> Vec<Option<Vec<f64>>> {
+    let n = compensation.nominal.joint_count();
+    let seed = if compensation.seed.len() == n {
+        compensation.seed.clone()
+    } else {
+        vec![0.0; n]
+    };
+    let options = IkOptions::default();
+    let mut warm = seed.clone();
+    targets
+        .iter()
+        .map(|t| {
+            let q = inverse_kinematics(compensation.nominal, t, &warm, &[], &options)
+                .or_else(|_| inverse_kinematics(compensation.nominal, t, &seed, &[], &options))
+                .ok();
+            if let Some(q) = &q {
+                warm.clone_from(q);
+            }
+            q
+        })
+        .collect()
+}
+
+/// A configuration change: a joint of the compensated target moves more than the limit from
+/// the nominal IK of the programmed one (a small correction moves joints little; a jump is
+/// another wrist, elbow or shoulder solution).
+fn configuration_kept(
+    target: &ProgramTarget,
+    nominal: Option<&[f64]>,
+    compensated: &[f64],
+    compensation: &ProgramCompensation<'_>,
+) -> Result<(), String> {
+    let Some(nominal) = nominal else {
+        return Ok(());
+    };
+    let kinds = compensation.nominal.joint_kinds();
+    for (j, ((a, b), kind)) in nominal.iter().zip(compensated).zip(kinds).enumerate() {
+        if kind == robcal_sdk::kinematics::JointKind::Revolute
+            && (a - b).abs() > compensation.max_joint_change
+        {
+            return Err(format!(
+                "configuration change: joint {} moves {:.1}° from the programmed target's \
+                 ({:.1}° → {:.1}°; limit {:.1}°, configuration {})",
+                j + 1,
+                (b - a).abs().to_degrees(),
+                a.to_degrees(),
+                b.to_degrees(),
+                compensation.max_joint_change.to_degrees(),
+                target.configuration
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// A format's `line:column: …` error as it reads after the file name.
+fn located(e: Error) -> anyhow::Error {
+    match e {
+        Error::Invalid(m) => anyhow::anyhow!("{m}"),
+        other => anyhow::anyhow!("{other}"),
+    }
+}
+
+/// Writes the per-target report: JSON for a `.json` path, CSV otherwise.
+pub fn write_report(path: &std::path::Path, targets: &[TargetReport]) -> anyhow::Result<()> {
+    let is_json = path
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("json"));
+    if is_json {
+        let text = serde_json::to_string_pretty(targets)?;
+        std::fs::write(path, text + "\n")
+            .with_context(|| format!("cannot write {}", path.display()))?;
+        return Ok(());
+    }
+    let mut writer = csv::Writer::from_path(path)
+        .with_context(|| format!("cannot create {}", path.display()))?;
+    writer.write_record([
+        "name",
+        "line",
+        "correction_mm",
+        "predicted_residual_mm",
+        "status",
+    ])?;
+    let number = |v: Option<f64>| v.map_or(String::new(), |v| format!("{v:.6}"));
+    for t in targets {
+        writer.write_record([
+            t.name.clone(),
+            t.line.to_string(),
+            number(t.correction_mm),
+            number(t.predicted_residual_mm),
+            t.status.clone(),
+        ])?;
+    }
+    writer
+        .flush()
+        .with_context(|| format!("cannot write {}", path.display()))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn frame_arguments_are_names_values_or_both() {
+        assert_eq!(
+            "tSMR".parse::<FrameArg>(),
+            Ok(FrameArg::Name("tSMR".into()))
+        );
+        let FrameArg::Value(v) = "1,2,3,0,90,0".parse::<FrameArg>().unwrap() else {
+            panic!("a value")
+        };
+        assert_eq!(v.translation.vector.z, 3.0);
+        let FrameArg::Named(name, pose) = "t1=0,0,100,0,0,0".parse::<FrameArg>().unwrap() else {
+            panic!("a named value")
+        };
+        assert_eq!((name.as_str(), pose.translation.vector.z), ("t1", 100.0));
+        let err = "1,2,3".parse::<FrameArg>().unwrap_err();
+        assert!(err.contains("expected 6 numbers"), "{err}");
+        assert!("t=1,x,3,0,0,0".parse::<FrameArg>().is_err());
+    }
+
+    #[test]
+    fn frames_come_from_the_command_line_then_the_program() {
+        let declared = [ProgramFrame {
+            name: "wTable".into(),
+            pose: Isometry3::translation(100.0, 0.0, 0.0),
+            line: 3,
+        }];
+        let frames = Frames::new(
+            "work object",
+            "--wobj",
+            "wobj0",
+            &["wTable=0,50,0,0,0,0".parse().unwrap()],
+            &declared,
+        );
+        assert_eq!(
+            frames.of(Some("WTABLE")).unwrap().translation.vector.y,
+            50.0
+        );
+        assert_eq!(frames.of(Some("wobj0")).unwrap(), Isometry3::identity());
+        assert_eq!(frames.of(None).unwrap(), Isometry3::identity());
+        let err = frames.of(Some("wOther")).unwrap_err().to_string();
+        assert!(
+            err.contains("work object `wOther` is neither declared"),
+            "{err}"
+        );
+        let frames = Frames::new(
+            "tool",
+            "--tool",
+            "tool0",
+            &["wTable".parse().unwrap()],
+            &declared,
+        );
+        assert_eq!(frames.of(None).unwrap().translation.vector.x, 100.0);
+    }
+}
