@@ -28,7 +28,13 @@ impl ProgramFormat for Krl {
             let target = &parsed.program.targets[*id];
             let old = parsed.values[*id];
             let p = pose.translation.vector;
-            let abc = angles_near(pose, [old[3], old[4], old[5]]);
+            // A rotation left as it was keeps its angles, even where A and C are not unique
+            // (B = ±90°).
+            let abc = if pose.rotation.angle_to(&target.pose.rotation) < 1e-12 {
+                [old[3], old[4], old[5]]
+            } else {
+                angles_near(pose, [old[3], old[4], old[5]])
+            };
             let new = [p.x, p.y, p.z, abc[0], abc[1], abc[2]];
             for k in 0..6 {
                 let span = target.spans[k];

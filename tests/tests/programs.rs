@@ -1,0 +1,382 @@
+//! `robcal identify` → `robcal compensate --program` with the real binary and plugins: a RAPID
+//! module and a KRL data file compensated in place, the compensated targets run through the
+//! true (synthetic) robot, and targets that cannot be compensated reported by line.
+
+use std::path::Path;
+use std::process::{Command, Output};
+
+use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion};
+use robcal_sdk::ProgramFormat;
+use robcal_sdk::kinematics::Chain;
+use robcal_sdk::kinematics::ik::{IkOptions, inverse_kinematics};
+use robcal_sdk::kinematics::rotation_from_fixed_xyz;
+use robcal_sdk::model::RobotModelFile;
+use robcal_virtual_cell::robot::ErrorSigma;
+use robcal_virtual_cell::synthetic::{
+    CubeLayout, Scenario, cube_points, joints_for_points, to_csv,
+};
+
+fn robcal(args: &[&str]) -> Output {
+    Command::new(robcal_tests::robcal_bin())
+        .args(args)
+        .current_dir(robcal_tests::workspace_root())
+        .output()
+        .expect("robcal runs")
+}
+
+fn nominal_path() -> String {
+    robcal_tests::workspace_root()
+        .join("configs/robots/irb2000.toml")
+        .display()
+        .to_string()
+}
+
+fn data(name: &str) -> String {
+    robcal_tests::workspace_root()
+        .join("tests/data/programs")
+        .join(name)
+        .display()
+        .to_string()
+}
+
+/// The robot stands 2 m from the measuring device, turned 45° and slightly tilted.
+fn far_base() -> Isometry3<f64> {
+    Isometry3::from_parts(
+        Translation3::new(2000.0, 300.0, -400.0),
+        rotation_from_fixed_xyz(
+            0.2f64.to_radians(),
+            -0.1f64.to_radians(),
+            45f64.to_radians(),
+        ),
+    )
+}
+
+/// The work object of both test programs (RAPID's `wTable`, KRL's `$BASE`): 150, −100, −50 mm,
+/// turned 5° about z.
+const BASE: &str = "150,-100,-50,0,0,5";
+
+/// Calibrates the IRB2000 (≈ 1 mm errors) on 27 points by `robcal identify`; returns the
+/// truth and the calibrated model's path.
+fn identify(dir: &Path) -> (Chain, String) {
+    let nominal = robcal::io::load_robot(Path::new(&nominal_path())).unwrap();
+    let chain = nominal.chain().clone();
+    let sigma = ErrorSigma {
+        length: 0.5,
+        angle: 0.05f64.to_radians(),
+    };
+    let scenario = Scenario::with_random_errors(chain.clone(), sigma, 5, far_base());
+    let truth = chain.with_delta(&scenario.delta);
+    let down = rotation_from_fixed_xyz(0.0, 90f64.to_radians(), 0.0);
+    let grid = cube_points(&Point3::new(1100.0, 0.0, 900.0), 600.0, CubeLayout::Grid27);
+    let seed = [0.0, 0.0, 0.0, 0.0, 0.5, 0.0];
+    let q = joints_for_points(&truth, &grid, &down, &seed, &IkOptions::default()).unwrap();
+    let rows = scenario.generate(&q).unwrap();
+    let measurements = dir.join("measurements.csv");
+    std::fs::write(&measurements, to_csv(&rows, &chain.joint_kinds()).unwrap()).unwrap();
+    let cal = dir.join("cal.toml");
+    let o = robcal(&[
+        "identify",
+        "--robot",
+        &nominal_path(),
+        "--data",
+        measurements.to_str().unwrap(),
+        "--output",
+        cal.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    (truth, cal.display().to_string())
+}
+
+fn format(name: &str) -> Box<dyn ProgramFormat> {
+    robcal_tests::registry()
+        .create::<dyn ProgramFormat>(name, "", "test")
+        .unwrap()
+}
+
+/// Checks that `output` equals `input` byte for byte outside the number spans of the targets.
+fn only_spans_differ(format: &dyn ProgramFormat, input: &str, output: &str) {
+    let program = format.parse(input).unwrap();
+    let compensated = format.parse(output).unwrap();
+    assert_eq!(program.targets.len(), compensated.targets.len());
+    let spans = |p: &robcal_sdk::Program| {
+        let mut s: Vec<(usize, usize)> = p
+            .targets
+            .iter()
+            .flat_map(|t| t.spans.iter().copied())
+            .collect();
+        s.sort();
+        s
+    };
+    let (a, b) = (spans(&program), spans(&compensated));
+    let (mut i, mut j) = (0, 0);
+    for (sa, sb) in a.iter().zip(&b) {
+        assert_eq!(&input[i..sa.0], &output[j..sb.0], "outside the spans");
+        i = sa.1;
+        j = sb.1;
+    }
+    assert_eq!(&input[i..], &output[j..]);
+}
+
+/// Runs the program's targets as the controller would (its nominal IK of `wobj · target`) on
+/// the true robot; the largest distance (mm) from the programmed positions, as the calibration
+/// registered the controller's frame in the measuring frame. `skip`: targets not compared.
+fn worst_landing(
+    truth: &Chain,
+    cal: &str,
+    format: &dyn ProgramFormat,
+    programmed: &str,
+    compensated: &str,
+    wobj: &Isometry3<f64>,
+    skip: &[&str],
+) -> (f64, f64) {
+    let calibrated =
+        RobotModelFile::from_toml(&std::fs::read_to_string(cal).unwrap(), "cal.toml").unwrap();
+    let frame = calibrated.controller_frame().unwrap().isometry();
+    let nominal = robcal::io::load_robot(Path::new(&nominal_path())).unwrap();
+    let before = format.parse(programmed).unwrap();
+    let after = format.parse(compensated).unwrap();
+    let mut seed = vec![0.0; 6];
+    let (mut worst_before, mut worst_after) = (0.0f64, 0.0f64);
+    for (p, c) in before.targets.iter().zip(&after.targets) {
+        if skip.contains(&p.name.as_str()) {
+            continue;
+        }
+        let desired = frame * wobj * p.pose;
+        let land = |pose: &Isometry3<f64>, seed: &[f64]| {
+            let q = inverse_kinematics(
+                nominal.chain(),
+                &(wobj * pose),
+                seed,
+                &[],
+                &IkOptions::default(),
+            )
+            .unwrap();
+            let landed = far_base() * truth.forward(&q, &[]);
+            (
+                (landed.translation.vector - desired.translation.vector).norm(),
+                q,
+            )
+        };
+        let (miss_before, _) = land(&p.pose, &seed);
+        let (miss_after, q) = land(&c.pose, &seed);
+        seed = q;
+        worst_before = worst_before.max(miss_before);
+        worst_after = worst_after.max(miss_after);
+    }
+    (worst_before, worst_after)
+}
+
+fn wobj() -> Isometry3<f64> {
+    Isometry3::from_parts(
+        Translation3::new(150.0, -100.0, -50.0),
+        UnitQuaternion::from_euler_angles(0.0, 0.0, 5f64.to_radians()),
+    )
+}
+
+fn compensate(extra: &[&str]) -> Output {
+    let mut args = vec!["compensate", "--nominal"];
+    let nominal = nominal_path();
+    args.push(&nominal);
+    args.extend_from_slice(extra);
+    args.push("--iterate");
+    robcal(&args)
+}
+
+#[test]
+fn a_rapid_module_is_compensated_in_place_and_lands_the_true_robot_on_its_targets() {
+    let dir = tempfile::tempdir().unwrap();
+    let (truth, cal) = identify(dir.path());
+    let output = dir.path().join("cell.mod");
+    let report = dir.path().join("report.json");
+    let o = compensate(&[
+        "--calibrated",
+        &cal,
+        "--program",
+        &data("cell.mod"),
+        "--output",
+        output.to_str().unwrap(),
+        "--report",
+        report.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let input = std::fs::read_to_string(data("cell.mod")).unwrap();
+    let out = std::fs::read_to_string(&output).unwrap();
+    assert_ne!(input, out);
+    let rapid = format("rapid");
+    only_spans_differ(rapid.as_ref(), &input, &out);
+
+    let (before, after) = worst_landing(&truth, &cal, rapid.as_ref(), &input, &out, &wobj(), &[]);
+    println!("RAPID: worst landing error before {before:.3} mm, after {after:.4} mm");
+    assert!(before > 0.5, "the robot is off by {before:.3} mm only");
+    assert!(after <= 0.15, "worst landing error {after:.4} mm");
+
+    let report: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
+    let rows = report.as_array().unwrap();
+    assert_eq!(rows.len(), 22);
+    assert_eq!(rows[0]["name"], "p10");
+    assert_eq!(rows[0]["line"], 16);
+    assert!(rows.iter().all(|r| r["status"] == "ok"));
+    assert!(
+        rows.iter()
+            .all(|r| r["correction_mm"].as_f64().unwrap() > 0.1)
+    );
+
+    // With the correction limit below the median correction, the larger half is refused by
+    // line and left as it was; the rest is still written.
+    let mut corrections: Vec<f64> = rows
+        .iter()
+        .map(|r| r["correction_mm"].as_f64().unwrap())
+        .collect();
+    corrections.sort_by(f64::total_cmp);
+    let limit = 0.5 * (corrections[10] + corrections[11]);
+    let limited = dir.path().join("limited.mod");
+    let csv_report = dir.path().join("limited.csv");
+    let o = compensate(&[
+        "--calibrated",
+        &cal,
+        "--program",
+        &data("cell.mod"),
+        "--output",
+        limited.to_str().unwrap(),
+        "--report",
+        csv_report.to_str().unwrap(),
+        "--max-correction",
+        &format!("{limit}"),
+    ]);
+    assert_eq!(
+        o.status.code(),
+        Some(2),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    let limited_text = std::fs::read_to_string(&limited).unwrap();
+    only_spans_differ(rapid.as_ref(), &input, &limited_text);
+    let before = rapid.parse(&input).unwrap();
+    let after = rapid.parse(&limited_text).unwrap();
+    let mut refused = 0;
+    for (row, (b, a)) in rows.iter().zip(before.targets.iter().zip(&after.targets)) {
+        let unchanged = b
+            .spans
+            .iter()
+            .zip(&a.spans)
+            .all(|(sb, sa)| input[sb.0..sb.1] == limited_text[sa.0..sa.1]);
+        if row["correction_mm"].as_f64().unwrap() > limit {
+            refused += 1;
+            assert!(unchanged, "{} was changed", b.name);
+            let line = format!("cell.mod:{}: {}: ", b.line, b.name);
+            assert!(stderr.contains(&line), "{line} not in\n{stderr}");
+        } else {
+            assert!(!unchanged, "{} was not compensated", b.name);
+        }
+    }
+    assert!(refused >= 10, "{refused}");
+    let csv = std::fs::read_to_string(&csv_report).unwrap();
+    assert!(csv.starts_with("name,line,correction_mm,predicted_residual_mm,status\n"));
+    assert_eq!(
+        csv.lines().filter(|l| l.ends_with(",ok")).count(),
+        22 - refused
+    );
+}
+
+#[test]
+fn a_krl_data_file_is_compensated_and_its_unreachable_point_reported_by_line() {
+    let dir = tempfile::tempdir().unwrap();
+    let (truth, cal) = identify(dir.path());
+    let output = dir.path().join("cell.dat");
+    let o = compensate(&[
+        "--calibrated",
+        &cal,
+        "--program",
+        &data("cell.dat"),
+        "--output",
+        output.to_str().unwrap(),
+        "--wobj",
+        BASE,
+    ]);
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{stderr}");
+    let input = std::fs::read_to_string(data("cell.dat")).unwrap();
+    let out = std::fs::read_to_string(&output).unwrap();
+    let krl = format("krl");
+    only_spans_differ(krl.as_ref(), &input, &out);
+    let far_line = input.lines().position(|l| l.contains("XFAR")).unwrap() + 1;
+    assert!(
+        stderr.contains(&format!("cell.dat:{far_line}: XFAR: ")),
+        "{stderr}"
+    );
+    assert!(
+        stderr.contains("1 of 23 targets could not be compensated"),
+        "{stderr}"
+    );
+    let far = input.lines().nth(far_line - 1).unwrap();
+    assert_eq!(out.lines().nth(far_line - 1).unwrap(), far);
+
+    let (before, after) =
+        worst_landing(&truth, &cal, krl.as_ref(), &input, &out, &wobj(), &["XFAR"]);
+    println!("KRL: worst landing error before {before:.3} mm, after {after:.4} mm");
+    assert!(before > 0.5, "the robot is off by {before:.3} mm only");
+    assert!(after <= 0.15, "worst landing error {after:.4} mm");
+}
+
+#[test]
+fn malformed_programs_and_unknown_frames_are_refused_by_file_line_and_column() {
+    let dir = tempfile::tempdir().unwrap();
+    let bad = dir.path().join("bad.mod");
+    std::fs::write(
+        &bad,
+        "MODULE M\n  CONST robtarget p1 := [[1,2],[1,0,0,0],[0,0,0,0],[9E9,9E9,9E9,9E9,9E9,9E9]];\nENDMODULE\n",
+    )
+    .unwrap();
+    let (_, cal) = identify(dir.path());
+    let out = dir.path().join("out.mod");
+    let o = compensate(&[
+        "--calibrated",
+        &cal,
+        "--program",
+        bad.to_str().unwrap(),
+        "--output",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("bad.mod:2:26: expected the position [x, y, z] (mm) of 3 numbers, found 2"),
+        "{err}"
+    );
+    assert!(!out.exists());
+
+    let undeclared = dir.path().join("undeclared.mod");
+    std::fs::write(
+        &undeclared,
+        "MODULE M\n  PROC main()\n    MoveL [[1000,0,900],[0,0,1,0],[0,0,0,0],[9E9,9E9,9E9,9E9,9E9,9E9]], v100, fine, tool0\\WObj:=wFixture;\n  ENDPROC\nENDMODULE\n",
+    )
+    .unwrap();
+    let o = compensate(&[
+        "--calibrated",
+        &cal,
+        "--program",
+        undeclared.to_str().unwrap(),
+        "--output",
+        out.to_str().unwrap(),
+    ]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("line 3: target `MoveL`: work object `wFixture` is neither declared in the program nor given with --wobj wFixture=x,y,z,rx,ry,rz"),
+        "{err}"
+    );
+    let o = compensate(&[
+        "--calibrated",
+        &cal,
+        "--program",
+        dir.path().join("prog.txt").to_str().unwrap(),
+        "--output",
+        out.to_str().unwrap(),
+    ]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("cannot tell the program format from the extension `txt`"),
+        "{err}"
+    );
+}
