@@ -400,8 +400,7 @@ mod tests {
         let program = Krl.parse(DAT).unwrap();
         let mut p2 = program.targets[1].pose;
         p2.translation.vector.y += 0.125;
-        p2.rotation = p2.rotation
-            * UnitQuaternion::from_axis_angle(&Vector3::x_axis(), 0.001f64.to_radians());
+        p2.rotation *= UnitQuaternion::from_axis_angle(&Vector3::x_axis(), 0.001f64.to_radians());
         let out = Krl.write(DAT, &[(1, p2)]).unwrap();
         let line = out.lines().nth(6).unwrap();
         assert_eq!(

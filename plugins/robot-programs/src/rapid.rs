@@ -308,6 +308,9 @@ impl<'a> Parser<'a> {
     }
 }
 
+/// A byte range `[start, end)` of the text.
+type Span = (usize, usize);
+
 /// A robtarget value: pose, number spans, numbers and configuration text.
 struct TargetValue {
     pose: Isometry3<f64>,
@@ -316,11 +319,7 @@ struct TargetValue {
     configuration: String,
 }
 
-fn numbers<const N: usize>(
-    text: &str,
-    value: &Value,
-    what: &str,
-) -> Result<([f64; N], [(usize, usize); N])> {
+fn numbers<const N: usize>(text: &str, value: &Value, what: &str) -> Result<([f64; N], [Span; N])> {
     let Value::List { items, .. } = value else {
         return Err(error_at(
             text,
@@ -376,7 +375,7 @@ fn pose(
     text: &str,
     position: &Value,
     orientation: &Value,
-) -> Result<(Isometry3<f64>, [f64; 7], Vec<(usize, usize)>)> {
+) -> Result<(Isometry3<f64>, [f64; 7], Vec<Span>)> {
     let (p, p_spans) = numbers::<3>(text, position, "the position [x, y, z] (mm)")?;
     let (q, q_spans) = numbers::<4>(text, orientation, "the orientation [q1, q2, q3, q4]")?;
     let quaternion = Quaternion::new(q[0], q[1], q[2], q[3]);

@@ -97,7 +97,7 @@ mod tests {
         assert_eq!(format_number(1200.5, 3), "1200.5");
         assert_eq!(format_number(-0.0001, 3), "0");
         assert_eq!(format_number(12.0, 3), "12");
-        assert_eq!(number_text("0.70711", 0.70711, 0.707110001, 6), "0.70711");
+        assert_eq!(number_text("0.25", 0.25, 0.250000001, 6), "0.25");
         assert_eq!(number_text("1", 1.0, 1.25, 3), "1.25");
     }
 
