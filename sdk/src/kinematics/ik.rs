@@ -220,3 +220,169 @@ fn settled_error(q: &[f64], limits: &[(f64, f64)], ep: f64, ew: f64) -> IkError 
         orientation_error: ew,
     }
 }
+
+/// Settings of [`inverse_kinematics_nearest`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct MultiStartOptions {
+    /// Settings of every single solve; its `max_iterations` bounds each start.
+    pub ik: IkOptions,
+    /// Starts tried after the previous joints and their wrist flip, spread over joint 1's
+    /// reach, each with the elbow up and down (0 = only the previous joints and the flip).
+    pub extra_starts: usize,
+    /// A solution from the previous joints that moves a joint further than this (rad / mm)
+    /// is compared with the other starts' solutions; a nearer one wins.
+    pub jump: f64,
+}
+
+impl Default for MultiStartOptions {
+    fn default() -> Self {
+        MultiStartOptions {
+            ik: IkOptions {
+                max_iterations: 100,
+                ..IkOptions::default()
+            },
+            extra_starts: 4,
+            jump: 0.5,
+        }
+    }
+}
+
+/// Joints reaching `target` nearest to `previous` (largest joint difference, rad / mm): IK
+/// from `previous` first; when that fails or jumps further than the options' `jump`, from the branch-aware starts of [`ik_starts`]
+/// (wrist flipped, elbow up and down, joint 1 turned towards the target), each bounded by the
+/// options' iteration count, and the solution nearest `previous` wins. The error is that of
+/// the start that came closest.
+pub fn inverse_kinematics_nearest(
+    chain: &Chain,
+    target: &Isometry3<f64>,
+    previous: &[f64],
+    delta: &[f64],
+    options: &MultiStartOptions,
+) -> Result<Vec<f64>, IkError> {
+    let (mut best, mut best_error) =
+        match inverse_kinematics(chain, target, previous, delta, &options.ik) {
+            Ok(q) => {
+                let d = joint_distance(&q, previous);
+                if d <= options.jump {
+                    return Ok(q);
+                }
+                (Some((d, q)), None)
+            }
+            Err(e) => (None, Some(e)),
+        };
+    for start in ik_starts(chain, target, previous, options.extra_starts) {
+        match inverse_kinematics(chain, target, &start, delta, &options.ik) {
+            Ok(q) => {
+                let d = joint_distance(&q, previous);
+                if best.as_ref().is_none_or(|(bd, _)| d < *bd) {
+                    best = Some((d, q));
+                }
+            }
+            Err(e) => {
+                if best_error
+                    .as_ref()
+                    .is_none_or(|b| remaining(&e) < remaining(b))
+                {
+                    best_error = Some(e);
+                }
+            }
+        }
+    }
+    match (best, best_error) {
+        (Some((_, q)), _) => Ok(q),
+        (None, Some(e)) => Err(e),
+        (None, None) => unreachable!("a failed first solve leaves its error"),
+    }
+}
+
+/// Largest absolute joint difference (rad / mm).
+pub fn joint_distance(a: &[f64], b: &[f64]) -> f64 {
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| (x - y).abs())
+        .fold(0.0, f64::max)
+}
+
+fn remaining(e: &IkError) -> f64 {
+    match e {
+        IkError::Unreachable {
+            position_error,
+            orientation_error,
+        }
+        | IkError::NoConvergence {
+            position_error,
+            orientation_error,
+            ..
+        } => position_error + orientation_error * ROTATION_WEIGHT_MM,
+        IkError::JointLimit { position_error, .. } => *position_error,
+    }
+}
+
+/// Starts for a multi-start IK, in the order tried: the wrist flip of `previous` (a 6R arm's
+/// spherical wrist reaches the same pose with q4 + π, −q5, q6 + π), then `extra` values of
+/// joint 1 (towards the target and spread over its range) each with the elbow up and down
+/// (joint 3 at a quarter and three quarters of its range, joint 2 mid-range), with the
+/// wrist of `previous` and its flip. Every start lies inside the joint limits.
+pub fn ik_starts(
+    chain: &Chain,
+    target: &Isometry3<f64>,
+    previous: &[f64],
+    extra: usize,
+) -> Vec<Vec<f64>> {
+    use std::f64::consts::PI;
+    let limits = chain.joint_limits();
+    let kinds = chain.joint_kinds();
+    let n = limits.len();
+    let clamp = |mut q: Vec<f64>| -> Vec<f64> {
+        for (v, &(lo, hi)) in q.iter_mut().zip(&limits) {
+            *v = v.clamp(lo, hi);
+        }
+        q
+    };
+    // An angle moved by ±π, whichever stays inside the limits (or nearer to them).
+    let turn = |v: f64, (lo, hi): (f64, f64)| -> f64 {
+        if v + PI <= hi {
+            v + PI
+        } else if v - PI >= lo {
+            v - PI
+        } else {
+            v
+        }
+    };
+    let revolute = |i: usize| matches!(kinds.get(i), Some(super::JointKind::Revolute));
+    let six_r = n >= 6 && (0..6).all(revolute);
+    let flip = |q: &[f64]| -> Option<Vec<f64>> {
+        six_r.then(|| {
+            let mut f = q.to_vec();
+            f[3] = turn(q[3], limits[3]);
+            f[4] = -q[4];
+            f[5] = turn(q[5], limits[5]);
+            clamp(f)
+        })
+    };
+    let mut starts = Vec::new();
+    starts.extend(flip(previous));
+    if n >= 3 && (0..3).all(revolute) && extra > 0 {
+        let p = target.translation.vector;
+        let (lo1, hi1) = limits[0];
+        let toward = p.y.atan2(p.x);
+        let mut q1s = vec![toward, turn(toward, limits[0])];
+        for k in 0..extra.saturating_sub(2) {
+            q1s.push(lo1 + (hi1 - lo1) * (k as f64 + 0.5) / (extra - 2) as f64);
+        }
+        q1s.truncate(extra);
+        let mid = |(lo, hi): (f64, f64)| 0.5 * (lo + hi);
+        for q1 in q1s {
+            for elbow in [0.25, 0.75] {
+                let mut q = previous.to_vec();
+                q[0] = q1;
+                q[1] = mid(limits[1]);
+                q[2] = limits[2].0 + elbow * (limits[2].1 - limits[2].0);
+                let q = clamp(q);
+                starts.extend(flip(&q));
+                starts.push(q);
+            }
+        }
+    }
+    starts
+}

@@ -440,3 +440,65 @@ fn ik_reports_no_convergence_when_out_of_iterations() {
     let reached = chain.forward(&sol, &[]);
     assert!((reached.translation.vector - target.translation.vector).norm() < 1e-6);
 }
+
+/// From a far start (another branch of the arm), the single solve often fails; the
+/// multi-start IK reaches every reachable target, and the wrist flip is among its starts.
+#[test]
+fn multi_start_ik_reaches_targets_from_far_starts() {
+    use ik::{MultiStartOptions, ik_starts, inverse_kinematics, inverse_kinematics_nearest};
+    let chain = irb2000();
+    let mut rng = ChaCha8Rng::seed_from_u64(21);
+    let options = MultiStartOptions::default();
+    let (mut single, mut multi) = (0, 0);
+    let trials = 60;
+    for _ in 0..trials {
+        let q = random_joints(&chain, &mut rng);
+        let target = chain.forward(&q, &[]);
+        let previous = random_joints(&chain, &mut rng);
+        if inverse_kinematics(&chain, &target, &previous, &[], &options.ik).is_ok() {
+            single += 1;
+        }
+        if let Ok(sol) = inverse_kinematics_nearest(&chain, &target, &previous, &[], &options) {
+            let reached = chain.forward(&sol, &[]);
+            assert!((reached.translation.vector - target.translation.vector).norm() < 1e-6);
+            assert!(reached.rotation.angle_to(&target.rotation) < 1e-9);
+            multi += 1;
+        }
+    }
+    println!("single start {single}/{trials}, multi-start {multi}/{trials}");
+    assert!(multi > single, "multi-start {multi} vs single {single}");
+    assert!(
+        multi >= trials * 19 / 20,
+        "multi-start solved only {multi}/{trials}"
+    );
+    // The flip of a wrist pose reaches the same TCP pose.
+    let q = [0.3, 0.2, 0.1, 0.5, 0.7, -0.4];
+    let flip = &ik_starts(&chain, &chain.forward(&q, &[]), &q, 0)[0];
+    let (a, b) = (chain.forward(&q, &[]), chain.forward(flip, &[]));
+    assert!((a.translation.vector - b.translation.vector).norm() < 1e-9);
+    assert!(a.rotation.angle_to(&b.rotation) < 1e-9);
+    assert!((flip[4] + q[4]).abs() < 1e-12);
+}
+
+/// Several solutions: the one nearest the previous joints is returned.
+#[test]
+fn multi_start_ik_prefers_the_solution_nearest_the_previous_joints() {
+    use ik::{MultiStartOptions, inverse_kinematics_nearest, joint_distance};
+    let chain = irb2000();
+    let q = vec![0.3, 0.2, 0.1, -0.5, 0.7, -0.4];
+    let target = chain.forward(&q, &[]);
+    // Near the flipped wrist (q4 + π, −q5, q6 + π): the flipped solution is the nearer one.
+    let near_flip = vec![0.3, 0.2, 0.1, -0.5 + 3.0, -0.6, -0.4 + 3.0];
+    let sol = inverse_kinematics_nearest(
+        &chain,
+        &target,
+        &near_flip,
+        &[],
+        &MultiStartOptions::default(),
+    )
+    .unwrap();
+    assert!(joint_distance(&sol, &near_flip) < joint_distance(&q, &near_flip));
+    assert!(
+        (chain.forward(&sol, &[]).translation.vector - target.translation.vector).norm() < 1e-6
+    );
+}
