@@ -80,15 +80,68 @@ impl ComponentSection {
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct PlanSection {
-    /// TCP orientation for every point unless a volume sets its own (deg, fixed-axis XYZ).
+    /// TCP orientation for every point unless a volume sets its own (deg, fixed-axis XYZ): the
+    /// axis of the orientation cones.
     #[serde(default = "default_orientation")]
     pub orientation: [f64; 3],
-    /// Per-point random tilt of the orientation about the nominal one (deg, 0 = fixed).
+    /// Calibration orientations: largest tilt of the tool axis from the nominal one (deg);
+    /// 0 = every calibration point at the nominal orientation.
+    #[serde(default)]
+    pub cone: f64,
+    /// Calibration orientations: largest turn about the tool axis, either way (deg).
+    #[serde(default)]
+    pub turn: f64,
+    /// Held-out and validation orientations: largest tilt of the tool axis (deg, 0 = nominal).
     #[serde(default)]
     pub orientation_spread: f64,
-    /// Held-out evaluation points per volume, random inside the cube.
+    /// Held-out and validation orientations: largest turn about the tool axis (deg).
+    #[serde(default)]
+    pub spread_turn: f64,
+    /// Feasible candidate poses per volume the calibration orientations are chosen from
+    /// (each position gets `pool / positions` orientations, rounded up).
+    #[serde(default = "default_pool")]
+    pub pool: usize,
+    /// The selection criterion on the scaled identification Jacobian: `D` (log det, the
+    /// default), `O1` (geometric mean of the singular values), `O2` (inverse condition
+    /// number), `O3` (smallest singular value) or `O4` (noise amplification index).
+    #[serde(default)]
+    pub criterion: crate::plan::Criterion,
+    /// Distance kept from every joint limit (deg for revolute joints, mm for prismatic).
+    #[serde(default = "default_limit_margin")]
+    pub limit_margin: f64,
+    /// Wrist singularity margin: smallest angle between the 4th and 6th joint axes (deg).
+    #[serde(default = "default_singularity_margin")]
+    pub wrist_margin: f64,
+    /// Elbow singularity margin: smallest angle of the arm's elbow from stretched (deg).
+    #[serde(default = "default_singularity_margin")]
+    pub elbow_margin: f64,
+    /// Shoulder singularity margin: smallest distance of the wrist centre from joint 1's axis (mm).
+    #[serde(default = "default_shoulder_margin")]
+    pub shoulder_margin: f64,
+    /// Held-out evaluation points per volume, random inside the cube, at orientations within
+    /// `orientation_spread` / `spread_turn`.
     #[serde(default = "default_held_out")]
     pub held_out: usize,
+    /// Extra held-out points per volume, random inside the cube, at the nominal orientation.
+    #[serde(default)]
+    pub held_out_nominal: usize,
+    /// Extra held-out points per volume outside the cube (within `outside_margin` of it), at
+    /// orientations within the spread.
+    #[serde(default)]
+    pub held_out_outside: usize,
+    /// How far outside the cube the outside points may lie (mm).
+    #[serde(default = "default_outside_margin")]
+    pub outside_margin: f64,
+    /// Measurement noise for the predicted accuracy (mm, 3-D RMS); the device's `noise_mm`
+    /// or `sigma_mm` setting, else 0.087 mm (the ROMER arm's), when absent.
+    pub noise_mm: Option<f64>,
+    /// Prior magnitude of a length error parameter, for the error unidentified directions
+    /// can still cause (mm).
+    #[serde(default = "default_prior_mm")]
+    pub prior_mm: f64,
+    /// Prior magnitude of an angle error parameter (deg).
+    #[serde(default = "default_prior_deg")]
+    pub prior_deg: f64,
     /// IK seed (model joints, deg / mm); the nominal zero pose when absent.
     pub ik_seed: Option<Vec<f64>>,
     /// Position weight of orientation residuals when the device measures orientation (mm/rad).
@@ -98,13 +151,7 @@ pub struct PlanSection {
 
 impl Default for PlanSection {
     fn default() -> Self {
-        PlanSection {
-            orientation: default_orientation(),
-            orientation_spread: 0.0,
-            held_out: default_held_out(),
-            ik_seed: None,
-            orientation_weight: default_orientation_weight(),
-        }
+        toml::from_str("").expect("every [plan] key has a default")
     }
 }
 
@@ -116,6 +163,27 @@ fn default_held_out() -> usize {
 }
 fn default_orientation_weight() -> f64 {
     500.0
+}
+fn default_pool() -> usize {
+    540
+}
+fn default_limit_margin() -> f64 {
+    5.0
+}
+fn default_singularity_margin() -> f64 {
+    10.0
+}
+fn default_shoulder_margin() -> f64 {
+    100.0
+}
+fn default_outside_margin() -> f64 {
+    200.0
+}
+fn default_prior_mm() -> f64 {
+    1.0
+}
+fn default_prior_deg() -> f64 {
+    0.1
 }
 
 /// How points are laid out on a cube.
@@ -225,8 +293,34 @@ impl Job {
                 );
             }
         }
-        if !(self.plan.orientation_weight.is_finite() && self.plan.orientation_weight > 0.0) {
+        let p = &self.plan;
+        if !(p.orientation_weight.is_finite() && p.orientation_weight > 0.0) {
             bail!("[plan] orientation_weight must be a positive number (mm per rad)");
+        }
+        for (key, value, max) in [
+            ("cone", p.cone, 90.0),
+            ("turn", p.turn, 180.0),
+            ("orientation_spread", p.orientation_spread, 90.0),
+            ("spread_turn", p.spread_turn, 180.0),
+            ("limit_margin", p.limit_margin, f64::INFINITY),
+            ("wrist_margin", p.wrist_margin, 90.0),
+            ("elbow_margin", p.elbow_margin, 90.0),
+            ("shoulder_margin", p.shoulder_margin, f64::INFINITY),
+            ("outside_margin", p.outside_margin, f64::INFINITY),
+            ("prior_mm", p.prior_mm, f64::INFINITY),
+            ("prior_deg", p.prior_deg, f64::INFINITY),
+        ] {
+            if !(value >= 0.0 && value <= max) {
+                bail!("[plan] {key} = {value}; expected a number from 0 to {max}");
+            }
+        }
+        if let Some(n) = p.noise_mm
+            && !(n.is_finite() && n > 0.0)
+        {
+            bail!("[plan] noise_mm = {n}; expected a positive length in mm");
+        }
+        if p.cone > 0.0 && p.pool == 0 {
+            bail!("[plan] pool = 0; expected at least one candidate pose per volume");
         }
         Ok(())
     }

@@ -125,10 +125,18 @@ pub struct RegionResult {
     pub calibration_points: usize,
     /// Held-out points it was evaluated on.
     pub evaluation_points: usize,
-    /// Eq. 8 before calibration: nominal model with the base registered.
+    /// Eq. 8 before calibration: nominal model with the base registered, on the held-out
+    /// points inside the cube at the plan's spread of orientations.
     pub before: ErrorStats,
-    /// Eq. 8 after calibration.
+    /// Eq. 8 after calibration, on the same points.
     pub after: ErrorStats,
+    /// Eq. 8 on held-out points inside the cube at the nominal (calibration) orientation.
+    pub at_orientation: Option<HeldOutResult>,
+    /// Eq. 8 on held-out points inside the cube at random orientations within the spread
+    /// (the points of `before` / `after`).
+    pub across_orientations: Option<HeldOutResult>,
+    /// Eq. 8 on held-out points outside the cube, at random orientations within the spread.
+    pub outside: Option<HeldOutResult>,
     /// Solver iterations.
     pub iterations: usize,
     /// Why the solver stopped.
@@ -141,6 +149,17 @@ pub struct RegionResult {
     pub after_errors_mm: Vec<f64>,
     /// Per evaluation point: measured position and error vectors, before and after.
     pub points: Vec<PointError>,
+}
+
+/// Eq. 8 on one held-out set of a region, before and after calibration (mm).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct HeldOutResult {
+    /// Points in the set.
+    pub points: usize,
+    /// Nominal model with the base registered.
+    pub before: ErrorStats,
+    /// The region's calibrated model.
+    pub after: ErrorStats,
 }
 
 /// One evaluation point: where it was measured and its error vectors ΔP = M − P (Eq. 4)
@@ -267,20 +286,40 @@ impl Report {
     pub fn region_table(&self) -> String {
         let mut out = String::new();
         out.push_str(&format!(
-            "{:<16} {:>6} {:>6} {:>9} {:>20} {:>20}\n",
-            "region", "side", "calib", "held-out", "before Ē ± σ (mm)", "after Ē ± σ (mm)"
+            "{:<16} {:>6} {:>6} {:>9} {:>20} {:>20} {:>13} {:>13} {:>13}\n",
+            "region",
+            "side",
+            "calib",
+            "held-out",
+            "before Ē ± σ (mm)",
+            "after Ē ± σ (mm)",
+            "at orient.",
+            "across orient.",
+            "outside"
         ));
+        let after = |h: &Option<HeldOutResult>| {
+            h.map_or("-".to_string(), |h| {
+                format!("{:.3}/{:.3}", h.before.mean, h.after.mean)
+            })
+        };
         for r in &self.regions {
             out.push_str(&format!(
-                "{:<16} {:>6.0} {:>6} {:>9} {:>20} {:>20}\n",
+                "{:<16} {:>6.0} {:>6} {:>9} {:>20} {:>20} {:>13} {:>13} {:>13}\n",
                 r.name,
                 r.side_mm,
                 r.calibration_points,
                 r.evaluation_points,
                 format!("{:.3} ± {:.3}", r.before.mean, r.before.std_dev),
                 format!("{:.3} ± {:.3}", r.after.mean, r.after.std_dev),
+                after(&r.at_orientation),
+                after(&r.across_orientations),
+                after(&r.outside),
             ));
         }
+        out.push_str(
+            "(at orient. / across orient. / outside: Ē before/after (mm) on held-out points at \
+             the nominal orientation, at random orientations, outside the cube)\n",
+        );
         if !self.validation.is_empty() {
             out.push_str(&format!(
                 "\n{:<16} {:>7} {:>20} {:>20} {:>20}\n",

@@ -13,8 +13,8 @@ use crate::identification::{
     identify_controller_model, position_errors, seed_base,
 };
 use crate::job::Job;
-use crate::plan::{Plan, Role};
-use crate::report::{PointError, RegionResult};
+use crate::plan::{HeldOutSet, Plan, Role};
+use crate::report::{HeldOutResult, PointError, RegionResult};
 
 /// What the calibration stage produced.
 #[derive(Debug, Clone)]
@@ -69,13 +69,24 @@ pub fn calibrate_regions(
     for volume in &job.volumes {
         let name = Some(volume.name.as_str());
         let cal = acquisition.observations(model, plan, Role::Calibration, name);
-        let held = acquisition.observations(model, plan, Role::HeldOut, name);
+        let held = held_out(acquisition, model, plan, &volume.name, HeldOutSet::Spread);
         let result = calibrate(model, &cal, solver, &options)
             .with_context(|| format!("identification of region `{}`", volume.name))?;
         let eval_on = if held.is_empty() { &cal } else { &held };
         let before_errors_mm = position_errors(chain, &reference, eval_on);
         let after_errors_mm = position_errors(chain, &result.delta, eval_on);
+        let set = |set: HeldOutSet| {
+            let obs = held_out(acquisition, model, plan, &volume.name, set);
+            (!obs.is_empty()).then(|| HeldOutResult {
+                points: obs.len(),
+                before: ErrorStats::of(&position_errors(chain, &reference, &obs)),
+                after: ErrorStats::of(&position_errors(chain, &result.delta, &obs)),
+            })
+        };
         let region = RegionResult {
+            at_orientation: set(HeldOutSet::Nominal),
+            across_orientations: set(HeldOutSet::Spread),
+            outside: set(HeldOutSet::Outside),
             name: volume.name.clone(),
             side_mm: volume.side,
             calibration_points: cal.len(),
@@ -103,6 +114,29 @@ pub fn calibrate_regions(
         overall,
         controller_model,
     })
+}
+
+/// The observations of one held-out set of a region.
+fn held_out(
+    acquisition: &Acquisition,
+    model: &RobotModelFile,
+    plan: &Plan,
+    region: &str,
+    set: HeldOutSet,
+) -> Vec<crate::identification::Observation> {
+    plan.points
+        .iter()
+        .zip(&acquisition.entries)
+        .filter(|(p, _)| p.role == Role::HeldOut && p.region == region && p.held_out == Some(set))
+        .map(|(_, e)| {
+            crate::identification::Observation::from_file(
+                model,
+                &e.joints,
+                e.measured.into(),
+                e.orientation,
+            )
+        })
+        .collect()
 }
 
 /// The controller's own model from the joints and TCP it reported at the calibration points

@@ -3,7 +3,6 @@
 
 use anyhow::{Context, bail};
 use nalgebra::{Isometry3, Point3};
-use robcal_sdk::kinematics::ik::{IkOptions, inverse_kinematics};
 use robcal_sdk::model::RobotModelFile;
 use robcal_sdk::{CompensationRequest, Compensator};
 
@@ -59,10 +58,8 @@ pub fn validate(
                 })
                 .collect()
         };
-        let nominal = measure(
-            Role::ValidationNominal,
-            &nominal_ik(model, &targets.targets, &seed)?,
-        )?;
+        // The plan's joints: feasible by construction, so what the plan shows is what runs.
+        let nominal = measure(Role::ValidationNominal, &targets.joints)?;
         let (joints, compensated_predicted) = compensated_joints(linear, &request, region)?;
         let compensated = measure(Role::ValidationCompensated, &joints)?;
         let (iterated_stats, iterated_predicted) = match iterated.as_deref_mut() {
@@ -88,25 +85,6 @@ pub fn validate(
         });
     }
     Ok(results)
-}
-
-/// Joints for targets by IK on the nominal model, each solve starting from the previous one.
-fn nominal_ik(
-    model: &RobotModelFile,
-    targets: &[Isometry3<f64>],
-    seed: &[f64],
-) -> anyhow::Result<Vec<Vec<f64>>> {
-    let options = IkOptions::default();
-    let mut seed = seed.to_vec();
-    targets
-        .iter()
-        .map(|t| {
-            let q = inverse_kinematics(model.chain(), t, &seed, &[], &options)
-                .context("validation target not reachable")?;
-            seed = q.clone();
-            Ok(q)
-        })
-        .collect()
 }
 
 /// The compensator's joints and predicted residuals (mm) for every target; a target it could

@@ -1,0 +1,449 @@
+//! The acquisition plan: cubic calibration volumes (Figs. 8–9) turned into joint targets by
+//! inverse kinematics on the nominal model, every point checked before the first move.
+//!
+//! Each cube position keeps its place; with a `[plan] cone` its TCP orientation is chosen from
+//! a pool of feasible candidates ([`pool`], [`feasibility`]) to maximise the observability of
+//! the error parameters ([`design`]), and the points are visited in a short order ([`order`]).
+//! Held-out and validation points are drawn at random orientations, redrawn when infeasible.
+
+pub mod accuracy;
+pub mod design;
+pub mod feasibility;
+pub mod order;
+pub mod pool;
+
+use anyhow::bail;
+use nalgebra::{Isometry3, Point3, Translation3, Vector3};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use robcal_sdk::kinematics::ik::{MultiStartOptions, inverse_kinematics_nearest};
+use robcal_sdk::kinematics::rotation_from_fixed_xyz;
+use robcal_sdk::model::RobotModelFile;
+
+pub use design::Criterion;
+use design::DesignSpace;
+use feasibility::Feasibility;
+use pool::{OrientationRange, candidates_at, tool_axis};
+
+use crate::job::{CubePattern, Job, Volume};
+
+/// What an acquired point is for: the planned roles, and the three ways a validation target
+/// is sent to the robot.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Role {
+    /// Used to identify the region's parameters.
+    Calibration,
+    /// Used only to evaluate the region's model (Eq. 8).
+    HeldOut,
+    /// A validation target sent as it is (nominal inverse kinematics).
+    ValidationNominal,
+    /// A validation target compensated by the linearised pose redefinition (Eq. 7).
+    ValidationCompensated,
+    /// A validation target compensated by the iterated pose redefinition.
+    ValidationIterated,
+}
+
+impl Role {
+    /// Name used in files (`calibration`, `held-out`, `validation-nominal`, …).
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Role::Calibration => "calibration",
+            Role::HeldOut => "held-out",
+            Role::ValidationNominal => "validation-nominal",
+            Role::ValidationCompensated => "validation-compensated",
+            Role::ValidationIterated => "validation-iterated",
+        }
+    }
+}
+
+/// Which held-out set a held-out point belongs to.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum HeldOutSet {
+    /// Inside the cube, at orientations within the plan's spread.
+    Spread,
+    /// Inside the cube, at the nominal orientation (the calibration's cone axis).
+    Nominal,
+    /// Outside the cube (within the plan's outside margin), at orientations within the spread.
+    Outside,
+}
+
+/// One planned point.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PlannedPoint {
+    /// Position in the acquisition order, from 0.
+    pub index: usize,
+    /// The volume it belongs to.
+    pub region: String,
+    /// Calibration or held-out.
+    pub role: Role,
+    /// For a held-out point, its set.
+    pub held_out: Option<HeldOutSet>,
+    /// The TCP target in the nominal model's base frame (mm).
+    pub target: Isometry3<f64>,
+    /// Model joints from nominal IK (rad / mm).
+    pub joints: Vec<f64>,
+}
+
+/// Validation targets of one region (poses in the nominal base frame, mm).
+#[derive(Debug, Clone, PartialEq)]
+pub struct ValidationTargets {
+    /// The region.
+    pub region: String,
+    /// Target poses.
+    pub targets: Vec<Isometry3<f64>>,
+    /// Model joints reaching each target on the nominal model (rad / mm).
+    pub joints: Vec<Vec<f64>>,
+}
+
+/// How one volume's calibration orientations were chosen.
+#[derive(Debug, Clone, PartialEq)]
+pub struct VolumeDesign {
+    /// The region.
+    pub region: String,
+    /// Feasible candidate poses in the pool.
+    pub candidates: usize,
+    /// Dimension of the parameter subspace the pool identifies.
+    pub dimension: usize,
+    /// The criterion maximised.
+    pub criterion: Criterion,
+    /// Its value for the chosen poses.
+    pub chosen: f64,
+    /// Its value for the nominal orientation at every position, when feasible everywhere.
+    pub nominal: Option<f64>,
+    /// Its value for a random feasible orientation per position (seeded).
+    pub random: f64,
+}
+
+/// The whole plan.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Plan {
+    /// Calibration and held-out points in acquisition order.
+    pub points: Vec<PlannedPoint>,
+    /// Validation targets per region (empty without a `[validation]` section).
+    pub validation: Vec<ValidationTargets>,
+    /// Per volume with a calibration cone, how its orientations were chosen.
+    pub designs: Vec<VolumeDesign>,
+}
+
+/// Positions of a cube's pattern around its centre (mm).
+pub fn cube_points(center: [f64; 3], side: f64, pattern: CubePattern) -> Vec<Point3<f64>> {
+    let h = side / 2.0;
+    let c = Vector3::from(center);
+    let levels = [-h, 0.0, h];
+    let mut out = Vec::new();
+    for &x in &levels {
+        for &y in &levels {
+            for &z in &levels {
+                let zeros = [x, y, z].iter().filter(|v| **v == 0.0).count();
+                let keep = match pattern {
+                    CubePattern::Grid27 => true,
+                    CubePattern::Edges12 => zeros == 1,
+                };
+                if keep {
+                    out.push(Point3::from(c + Vector3::new(x, y, z)));
+                }
+            }
+        }
+    }
+    out
+}
+
+/// A uniformly random position inside the cube, or (`outside`) in the cube grown by
+/// `margin` on every side but not inside the cube (mm).
+fn random_point(volume: &Volume, outside: bool, margin: f64, rng: &mut ChaCha8Rng) -> Point3<f64> {
+    let h = volume.side / 2.0;
+    let reach = if outside { h + margin.max(1e-6) } else { h };
+    loop {
+        let v = Vector3::new(
+            rng.random_range(-reach..=reach),
+            rng.random_range(-reach..=reach),
+            rng.random_range(-reach..=reach),
+        );
+        if !outside || v.amax() > h {
+            return Point3::from(Vector3::from(volume.center) + v);
+        }
+    }
+}
+
+/// Random draws per point before a held-out or validation set is given up as unreachable.
+const REDRAWS: usize = 200;
+
+/// Draws `count` feasible poses: random positions (inside the cube or outside it) and
+/// orientations from `range`; an infeasible draw is replaced.
+#[allow(clippy::too_many_arguments)]
+fn draw_poses(
+    chain: &robcal_sdk::kinematics::Chain,
+    volume: &Volume,
+    what: &str,
+    count: usize,
+    outside: Option<f64>,
+    range: &OrientationRange,
+    feasibility: &Feasibility,
+    seed: &mut Vec<f64>,
+    start: &[f64],
+    rng: &mut ChaCha8Rng,
+) -> anyhow::Result<Vec<(Isometry3<f64>, Vec<f64>)>> {
+    let options = MultiStartOptions::default();
+    let mut out = Vec::with_capacity(count);
+    for k in 0..count {
+        let mut last = String::new();
+        let mut found = None;
+        for _ in 0..REDRAWS {
+            let p = random_point(volume, outside.is_some(), outside.unwrap_or(0.0), rng);
+            let target = Isometry3::from_parts(Translation3::from(p.coords), range.draw(rng));
+            let solved = inverse_kinematics_nearest(chain, &target, seed, &[], &options)
+                .or_else(|_| inverse_kinematics_nearest(chain, &target, start, &[], &options));
+            match solved.map_err(|e| e.to_string()).and_then(|q| {
+                feasibility.check(chain, &q).map_err(|e| e.to_string())?;
+                Ok(q)
+            }) {
+                Ok(q) => {
+                    found = Some((target, q));
+                    break;
+                }
+                Err(e) => last = e,
+            }
+        }
+        let Some((target, q)) = found else {
+            bail!(
+                "volume `{}`: no feasible {what} point {} in {REDRAWS} random draws (last: {last})",
+                volume.name,
+                k + 1
+            );
+        };
+        *seed = q.clone();
+        out.push((target, q));
+    }
+    Ok(out)
+}
+
+/// Builds the plan of a job for a model. Calibration positions follow the cube pattern; with
+/// a cone their orientations are chosen for observability from feasible candidates; held-out
+/// and validation points are drawn and redrawn until feasible. A calibration position no
+/// orientation in range can reach is an error naming the volume, the point and why.
+pub fn make_plan(job: &Job, model: &RobotModelFile) -> anyhow::Result<Plan> {
+    let chain = model.chain();
+    let n = chain.joint_count();
+    let kinds = chain.joint_kinds();
+    let plan_section = &job.plan;
+    let mut seed = match &plan_section.ik_seed {
+        Some(s) if s.len() != n => bail!(
+            "{}: [plan] ik_seed has {} values; the robot has {n} joints",
+            job.path.display(),
+            s.len()
+        ),
+        Some(s) => crate::io::units::joints_from_file(s, &kinds),
+        None => vec![0.0; n],
+    };
+    let start_seed = seed.clone();
+    let axis = tool_axis(chain, &start_seed);
+    let mut rng = ChaCha8Rng::seed_from_u64(job.job.seed);
+    let options = MultiStartOptions::default();
+    let mut points = Vec::new();
+    let mut validation = Vec::new();
+    let mut designs = Vec::new();
+    let push = |points: &mut Vec<PlannedPoint>, region: &str, role, set, target, joints| {
+        points.push(PlannedPoint {
+            index: points.len(),
+            region: region.to_string(),
+            role,
+            held_out: set,
+            target,
+            joints,
+        });
+    };
+    for volume in &job.volumes {
+        let [rx, ry, rz] = volume
+            .orientation
+            .unwrap_or(plan_section.orientation)
+            .map(f64::to_radians);
+        let nominal = rotation_from_fixed_xyz(rx, ry, rz);
+        let calibration_range = OrientationRange {
+            nominal,
+            tool_axis: axis,
+            cone: plan_section.cone.to_radians(),
+            turn: plan_section.turn.to_radians(),
+        };
+        let spread = OrientationRange {
+            cone: plan_section.orientation_spread.to_radians(),
+            turn: plan_section.spread_turn.to_radians(),
+            ..calibration_range
+        };
+        let positions = cube_points(volume.center, volume.side, volume.pattern()?);
+        let not_reachable = |k: usize, p: &Point3<f64>, why: String| {
+            anyhow::anyhow!(
+                "{}: volume `{}`, calibration point {} at ({:.1}, {:.1}, {:.1}) mm is not reachable: {why}",
+                job.path.display(),
+                volume.name,
+                k + 1,
+                p.x,
+                p.y,
+                p.z
+            )
+        };
+        if calibration_range.is_fixed() {
+            // The nominal orientation everywhere, in the cube's order.
+            for (k, position) in positions.iter().enumerate() {
+                let target =
+                    Isometry3::from_parts(Translation3::from(position.coords), nominal);
+                let q = inverse_kinematics_nearest(chain, &target, &seed, &[], &options)
+                    .or_else(|_| {
+                        inverse_kinematics_nearest(chain, &target, &start_seed, &[], &options)
+                    })
+                    .map_err(|e| not_reachable(k, position, e.to_string()))?;
+                seed = q.clone();
+                push(&mut points, &volume.name, Role::Calibration, None, target, q);
+            }
+        } else {
+            let feasibility = Feasibility::new(chain, plan_section, true);
+            let per_position = plan_section.pool.div_ceil(positions.len()).max(1);
+            let mut pool = Vec::with_capacity(positions.len());
+            let mut nominal_first = true;
+            for (k, position) in positions.iter().enumerate() {
+                let candidates = candidates_at(
+                    chain,
+                    *position,
+                    &calibration_range,
+                    &feasibility,
+                    per_position,
+                    4 * per_position,
+                    &seed,
+                    &mut rng,
+                )
+                .map_err(|e| {
+                    not_reachable(
+                        k,
+                        position,
+                        format!(
+                            "no feasible pose among {} orientations within {}° of the nominal \
+                             (last: {})",
+                            e.tried, plan_section.cone, e.reason
+                        ),
+                    )
+                })?;
+                nominal_first &= candidates[0].target.rotation.angle_to(&nominal) < 1e-12;
+                seed = candidates[0].joints.clone();
+                pool.push(candidates);
+            }
+            let joints: Vec<Vec<Vec<f64>>> = pool
+                .iter()
+                .map(|c| c.iter().map(|c| c.joints.clone()).collect())
+                .collect();
+            let space = DesignSpace::new(chain, &joints);
+            let criterion = plan_section.criterion;
+            let choice = space.select(criterion);
+            let random_choice: Vec<usize> =
+                pool.iter().map(|c| rng.random_range(0..c.len())).collect();
+            designs.push(VolumeDesign {
+                region: volume.name.clone(),
+                candidates: joints.iter().map(Vec::len).sum(),
+                dimension: space.dimension(),
+                criterion,
+                chosen: space.value(criterion, &choice),
+                nominal: nominal_first.then(|| space.value(criterion, &vec![0; pool.len()])),
+                random: space.value(criterion, &random_choice),
+            });
+            let chosen: Vec<&pool::Candidate> =
+                pool.iter().zip(&choice).map(|(c, &k)| &c[k]).collect();
+            let chosen_joints: Vec<Vec<f64>> = chosen.iter().map(|c| c.joints.clone()).collect();
+            for i in order::nearest_neighbour(&chosen_joints, &seed) {
+                push(
+                    &mut points,
+                    &volume.name,
+                    Role::Calibration,
+                    None,
+                    chosen[i].target,
+                    chosen[i].joints.clone(),
+                );
+                seed = chosen[i].joints.clone();
+            }
+        }
+        let check_feasibility = Feasibility::new(chain, plan_section, !spread.is_fixed());
+        let fixed = OrientationRange {
+            cone: 0.0,
+            turn: 0.0,
+            ..spread
+        };
+        for (set, count, outside, range) in [
+            (HeldOutSet::Spread, plan_section.held_out, None, &spread),
+            (HeldOutSet::Nominal, plan_section.held_out_nominal, None, &fixed),
+            (
+                HeldOutSet::Outside,
+                plan_section.held_out_outside,
+                Some(plan_section.outside_margin),
+                &spread,
+            ),
+        ] {
+            let feasibility = if range.is_fixed() {
+                Feasibility::new(chain, plan_section, false)
+            } else {
+                check_feasibility.clone()
+            };
+            for (target, q) in draw_poses(
+                chain,
+                volume,
+                "held-out",
+                count,
+                outside,
+                range,
+                &feasibility,
+                &mut seed,
+                &start_seed,
+                &mut rng,
+            )
+            .map_err(|e| anyhow::anyhow!("{}: {e}", job.path.display()))?
+            {
+                push(&mut points, &volume.name, Role::HeldOut, Some(set), target, q);
+            }
+        }
+        if let Some(v) = &job.validation {
+            let drawn = draw_poses(
+                chain,
+                volume,
+                "validation",
+                v.points,
+                None,
+                &spread,
+                &check_feasibility,
+                &mut seed,
+                &start_seed,
+                &mut rng,
+            )
+            .map_err(|e| anyhow::anyhow!("{}: {e}", job.path.display()))?;
+            let (targets, joints) = drawn.into_iter().unzip();
+            validation.push(ValidationTargets {
+                region: volume.name.clone(),
+                targets,
+                joints,
+            });
+        }
+    }
+    Ok(Plan {
+        points,
+        validation,
+        designs,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn cube_patterns_have_the_papers_counts() {
+        let grid = cube_points([0.0; 3], 600.0, CubePattern::Grid27);
+        assert_eq!(grid.len(), 27);
+        let edges = cube_points([0.0; 3], 600.0, CubePattern::Edges12);
+        assert_eq!(edges.len(), 12);
+        for p in &edges {
+            // An edge midpoint: one coordinate at the centre, two on the faces.
+            let on_face = p
+                .coords
+                .iter()
+                .filter(|v| (v.abs() - 300.0).abs() < 1e-12)
+                .count();
+            assert_eq!(on_face, 2);
+        }
+    }
+}
