@@ -72,6 +72,27 @@ fn default_job_reproduces_the_papers_headline() {
         println!("{}: before {before:.3} mm, after {after:.3} mm", r["name"]);
         assert!(before >= 1.4, "{}: before {before:.3} mm < 1.4", r["name"]);
         assert!(after <= 0.3, "{}: after {after:.3} mm > 0.3", r["name"]);
+        // The headline holds across orientations: held-out points at random orientations
+        // (30° cone, wrist turned) are as good as those at the calibration orientation.
+        let across = mean(&r["across_orientations"]["after"]);
+        let at = mean(&r["at_orientation"]["after"]);
+        assert_eq!(
+            across, after,
+            "{}: before/after are the across set",
+            r["name"]
+        );
+        assert!(
+            across <= 1.5 * at,
+            "{}: across orientations {across:.3} mm > 1.5 × {at:.3} mm at the orientation",
+            r["name"]
+        );
+        assert!(mean(&r["across_orientations"]["before"]) >= 1.4);
+        assert!(
+            mean(&r["outside"]["after"]) <= 0.3,
+            "{}: outside the cube {}",
+            r["name"],
+            r["outside"]
+        );
     }
     let validation = report["validation"].as_array().unwrap();
     assert_eq!(validation.len(), 5);
@@ -212,14 +233,56 @@ fn unreachable_volume_is_rejected_before_any_move() {
         !out.join("journal.jsonl").exists(),
         "nothing may be acquired for an unreachable plan"
     );
-    // The default job itself checks out and warns about the fixed orientation's blind spots.
-    let o = robcal(&["check", default_job().to_str().unwrap()]);
+    // The fixed-orientation job checks out and warns about its blind spots.
+    let o = robcal(&["check", fixed_job().to_str().unwrap()]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let text = String::from_utf8_lossy(&o.stdout);
     assert!(
         text.contains("rank 17 of 25") && text.contains("8 of 25"),
         "{text}"
     );
+    // The default job's orientations leave only the structural pair: base height and link
+    // 1's offset lie on the same axis whatever the pose.
+    let o = robcal(&["check", default_job().to_str().unwrap()]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        text.contains("rank 24 of 25") && text.contains("B.Tz, 1.Tz"),
+        "{text}"
+    );
+}
+
+fn fixed_job() -> PathBuf {
+    robcal_tests::workspace_root().join("configs/jobs/irb2000-paper-fixed-orientation.toml")
+}
+
+/// The paper's fixed-orientation plan fits its own orientation but not others: held-out
+/// error at random orientations is at least 3× that at the calibration orientation.
+#[test]
+fn fixed_orientation_plan_fails_across_orientations() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = robcal(&[
+        "run",
+        fixed_job().to_str().unwrap(),
+        "--quiet",
+        "--output",
+        dir.path().to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let report: Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("report.json")).unwrap())
+            .unwrap();
+    for r in report["regions"].as_array().unwrap() {
+        let at = mean(&r["at_orientation"]["after"]);
+        let across = mean(&r["across_orientations"]["after"]);
+        println!("{}: at {at:.3} mm, across {across:.3} mm", r["name"]);
+        assert!(at <= 0.3, "{}: at the orientation {at:.3} mm", r["name"]);
+        assert!(
+            across >= 3.0 * at,
+            "{}: across {across:.3} mm < 3 × at {at:.3} mm",
+            r["name"]
+        );
+    }
 }
 
 /// A typo'd key is rejected with the file, the line and the key.

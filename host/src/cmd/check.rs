@@ -9,7 +9,8 @@ use crate::components::ComponentSource;
 use crate::identification::analysis::stacked_jacobian;
 use crate::job::Job;
 use crate::pipeline::load_model;
-use crate::plan::{Role, make_plan};
+use crate::plan::accuracy::{predict, prior_magnitudes};
+use crate::plan::{Plan, Role, make_plan};
 
 /// Arguments of `robcal check`.
 #[derive(Debug, clap::Args)]
@@ -85,5 +86,111 @@ pub fn run(job: &Job, components: &dyn ComponentSource) -> anyhow::Result<ExitCo
             println!("warning: cannot be told apart: {}", group.join(", "));
         }
     }
+    predicted_accuracy(job, &model, &plan);
+    if !plan.designs.is_empty() {
+        println!(
+            "\n{:<16} {:>10} {:>5} {:>9} {:>12} {:>12} {:>12}",
+            "orientations", "candidates", "dim", "criterion", "chosen", "fixed", "random"
+        );
+        let show = |v: f64| {
+            if v.is_finite() {
+                format!("{v:.3}")
+            } else {
+                "singular".to_string()
+            }
+        };
+        for d in &plan.designs {
+            println!(
+                "{:<16} {:>10} {:>5} {:>9} {:>12} {:>12} {:>12}",
+                d.region,
+                d.candidates,
+                d.dimension,
+                d.criterion.as_str(),
+                show(d.chosen),
+                d.nominal.map_or("-".to_string(), show),
+                show(d.random)
+            );
+        }
+        println!(
+            "(criterion on the column-scaled position Jacobian over the pool's identifiable \
+             directions: the chosen orientations, the nominal orientation at every point, a \
+             random feasible orientation per point; larger is better)"
+        );
+    }
     Ok(ExitCode::SUCCESS)
 }
+
+/// Per volume: the predicted error of the calibrated model at the plan's evaluation poses and
+/// what the unidentified directions can still cause there; a warning names the regions off.
+fn predicted_accuracy(job: &Job, model: &robcal_sdk::model::RobotModelFile, plan: &Plan) {
+    let chain = model.chain();
+    let noise = job
+        .plan
+        .noise_mm
+        .or_else(|| {
+            ["noise_mm", "sigma_mm"]
+                .iter()
+                .find_map(|k| job.device.settings.get(*k).and_then(|v| v.as_float()))
+        })
+        .unwrap_or(DEFAULT_NOISE_MM);
+    let prior = prior_magnitudes(chain, job.plan.prior_mm, job.plan.prior_deg);
+    println!(
+        "\npredicted accuracy (noise {noise} mm; unidentified directions at {} mm / {}°):",
+        job.plan.prior_mm, job.plan.prior_deg
+    );
+    println!(
+        "{:<16} {:>6} {:>22} {:>26}",
+        "volume", "rank", "from noise mean/max", "unidentified mean/max"
+    );
+    let mut off = Vec::new();
+    for volume in &job.volumes {
+        let joints = |held_out: bool| -> Vec<Vec<f64>> {
+            plan.points
+                .iter()
+                .filter(|p| p.region == volume.name && (p.role == Role::HeldOut) == held_out)
+                .map(|p| p.joints.clone())
+                .collect()
+        };
+        let calibration = joints(false);
+        let mut evaluation = joints(true);
+        if let Some(v) = plan.validation.iter().find(|v| v.region == volume.name) {
+            evaluation.extend(v.joints.iter().cloned());
+        }
+        if evaluation.is_empty() {
+            evaluation = calibration.clone();
+        }
+        let p = predict(chain, &calibration, &evaluation, noise, &prior);
+        println!(
+            "{:<16} {:>6} {:>22} {:>26}",
+            volume.name,
+            format!("{}/{}", p.rank, p.parameters),
+            format!("{:.3} / {:.3} mm", p.noise_mean_mm, p.noise_max_mm),
+            format!(
+                "{:.3} / {:.3} mm",
+                p.unidentified_mean_mm, p.unidentified_max_mm
+            )
+        );
+        if p.unidentified_mean_mm > UNIDENTIFIED_WARNING_MM {
+            off.push((volume.name.clone(), p));
+        }
+    }
+    for (name, p) in off {
+        println!(
+            "warning: region `{name}` will be off: {} unidentified directions can still cause \
+             {:.2} mm mean, {:.2} mm at worst, at the held-out and validation poses (for errors \
+             of {} mm / {}°), though its own points will fit",
+            p.parameters - p.rank,
+            p.unidentified_mean_mm,
+            p.unidentified_max_mm,
+            job.plan.prior_mm,
+            job.plan.prior_deg
+        );
+    }
+}
+
+/// 3-D RMS measurement noise when neither the plan nor the device states one (mm): the
+/// ROMER arm's accuracy.
+const DEFAULT_NOISE_MM: f64 = 0.087;
+
+/// Mean error from unidentified directions above which a region is named as off (mm).
+const UNIDENTIFIED_WARNING_MM: f64 = 0.05;

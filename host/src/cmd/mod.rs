@@ -8,6 +8,7 @@ pub mod compensate;
 pub mod controller_model;
 pub mod evaluate;
 pub mod identify;
+pub mod plan;
 pub mod plugins;
 pub mod predict;
 pub mod run;
@@ -37,6 +38,8 @@ pub enum Command {
     Run(run::RunArgs),
     /// Validate a job and print its plan (reachability, identifiability) without moving.
     Check(check::CheckArgs),
+    /// Write a job's planned points (joints and TCP poses) as CSV without moving.
+    Plan(plan::PlanArgs),
     /// Identify a model's error parameters from a measurement file.
     Identify(WithPlugins<identify::IdentifyArgs>),
     /// Mean and σ of the position errors (Eq. 8) of a model on a measurement file.
@@ -100,6 +103,11 @@ fn dispatch(command: &Command) -> anyhow::Result<std::process::ExitCode> {
             let job = Job::read(&args.job)?;
             let registry = PluginRegistry::discover(&job.plugin_dirs())?;
             check::run(&job, &registry)
+        }
+        Command::Plan(args) => {
+            let job = Job::read(&args.job)?;
+            let registry = PluginRegistry::discover(&job.plugin_dirs())?;
+            plan::run(args, &job, &registry)
         }
         Command::Identify(w) => identify::run(&w.args, &PluginRegistry::discover(&w.plugin_dirs)?),
         Command::Evaluate(args) => evaluate::run(args),

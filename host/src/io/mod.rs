@@ -9,6 +9,7 @@ pub mod joints;
 pub mod journal;
 pub mod measurements;
 pub mod output;
+pub mod plan_file;
 pub mod robot;
 pub mod targets;
 pub mod units;

@@ -45,7 +45,12 @@ impl Criterion {
             _ => {
                 let eig = SymmetricEigen::new(m.clone()).eigenvalues;
                 let max = eig.iter().cloned().fold(0.0, f64::max).max(0.0).sqrt();
-                let min = eig.iter().cloned().fold(f64::INFINITY, f64::min).max(0.0).sqrt();
+                let min = eig
+                    .iter()
+                    .cloned()
+                    .fold(f64::INFINITY, f64::min)
+                    .max(0.0)
+                    .sqrt();
                 if max == 0.0 {
                     return 0.0;
                 }
@@ -151,12 +156,7 @@ impl DesignSpace {
     /// (regularised while singular), then exchange passes until none improves. Deterministic.
     pub fn select(&self, criterion: Criterion) -> Vec<usize> {
         let r = self.dimension();
-        let total: f64 = self
-            .blocks
-            .iter()
-            .flatten()
-            .map(|b| b.norm_squared())
-            .sum();
+        let total: f64 = self.blocks.iter().flatten().map(|b| b.norm_squared()).sum();
         let ridge = 1e-9 * total.max(1e-300) / r.max(1) as f64;
         let mut m = DMatrix::identity(r, r) * ridge;
         let mut choice = Vec::with_capacity(self.blocks.len());

@@ -150,7 +150,11 @@ impl Margins {
         let elbow = (w2.cross(&w3).norm() < 1e-6).then(|| {
             let (r2, r3) = (off_axis(centre, o2, w2), off_axis(centre, o3, w2));
             let d = r2.norm() * r3.norm();
-            if d > 0.0 { r2.cross(&r3).norm() / d } else { 0.0 }
+            if d > 0.0 {
+                r2.cross(&r3).norm() / d
+            } else {
+                0.0
+            }
         });
         Margins {
             wrist: w4.cross(&w6).norm(),
@@ -161,7 +165,12 @@ impl Margins {
 }
 
 /// The point of line (o, w) nearest to line (p, u) (w, u unit); `o` for parallel lines.
-fn closest_point(o: Vector3<f64>, w: Vector3<f64>, p: Vector3<f64>, u: Vector3<f64>) -> Vector3<f64> {
+fn closest_point(
+    o: Vector3<f64>,
+    w: Vector3<f64>,
+    p: Vector3<f64>,
+    u: Vector3<f64>,
+) -> Vector3<f64> {
     let r = o - p;
     let b = w.dot(&u);
     let denom = 1.0 - b * b;

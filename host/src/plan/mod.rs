@@ -285,15 +285,21 @@ pub fn make_plan(job: &Job, model: &RobotModelFile) -> anyhow::Result<Plan> {
         if calibration_range.is_fixed() {
             // The nominal orientation everywhere, in the cube's order.
             for (k, position) in positions.iter().enumerate() {
-                let target =
-                    Isometry3::from_parts(Translation3::from(position.coords), nominal);
+                let target = Isometry3::from_parts(Translation3::from(position.coords), nominal);
                 let q = inverse_kinematics_nearest(chain, &target, &seed, &[], &options)
                     .or_else(|_| {
                         inverse_kinematics_nearest(chain, &target, &start_seed, &[], &options)
                     })
                     .map_err(|e| not_reachable(k, position, e.to_string()))?;
                 seed = q.clone();
-                push(&mut points, &volume.name, Role::Calibration, None, target, q);
+                push(
+                    &mut points,
+                    &volume.name,
+                    Role::Calibration,
+                    None,
+                    target,
+                    q,
+                );
             }
         } else {
             let feasibility = Feasibility::new(chain, plan_section, true);
@@ -367,7 +373,12 @@ pub fn make_plan(job: &Job, model: &RobotModelFile) -> anyhow::Result<Plan> {
         };
         for (set, count, outside, range) in [
             (HeldOutSet::Spread, plan_section.held_out, None, &spread),
-            (HeldOutSet::Nominal, plan_section.held_out_nominal, None, &fixed),
+            (
+                HeldOutSet::Nominal,
+                plan_section.held_out_nominal,
+                None,
+                &fixed,
+            ),
             (
                 HeldOutSet::Outside,
                 plan_section.held_out_outside,
@@ -394,7 +405,14 @@ pub fn make_plan(job: &Job, model: &RobotModelFile) -> anyhow::Result<Plan> {
             )
             .map_err(|e| anyhow::anyhow!("{}: {e}", job.path.display()))?
             {
-                push(&mut points, &volume.name, Role::HeldOut, Some(set), target, q);
+                push(
+                    &mut points,
+                    &volume.name,
+                    Role::HeldOut,
+                    Some(set),
+                    target,
+                    q,
+                );
             }
         }
         if let Some(v) = &job.validation {

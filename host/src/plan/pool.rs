@@ -108,7 +108,11 @@ pub fn candidates_at(
         if out.len() >= count {
             break;
         }
-        let rotation = if k == 0 { range.nominal } else { range.draw(rng) };
+        let rotation = if k == 0 {
+            range.nominal
+        } else {
+            range.draw(rng)
+        };
         let target = Isometry3::from_parts(Translation3::from(position.coords), rotation);
         let solved = inverse_kinematics_nearest(chain, &target, &previous, &[], &options)
             .or_else(|_| inverse_kinematics_nearest(chain, &target, start, &[], &options));
