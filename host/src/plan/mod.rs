@@ -447,6 +447,166 @@ pub fn make_plan(job: &Job, model: &RobotModelFile) -> anyhow::Result<Plan> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::test_support::irb2000_path;
+
+    fn default_job(edit: impl Fn(&mut Job)) -> (Job, RobotModelFile) {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../configs/jobs/irb2000-virtual.toml");
+        let mut job = Job::read(&path).unwrap();
+        edit(&mut job);
+        (job, crate::io::load_robot(&irb2000_path()).unwrap())
+    }
+
+    /// Angle between the tool axes of two orientations (deg).
+    fn tilt_deg(chain: &robcal_sdk::kinematics::Chain, a: &Isometry3<f64>, b: &Isometry3<f64>) -> f64 {
+        let axis = tool_axis(chain, &[0.0; 6]);
+        (a.rotation * axis.into_inner())
+            .angle(&(b.rotation * axis.into_inner()))
+            .to_degrees()
+    }
+
+    /// A 30° spread never fails at reachable positions: every point is planned, within its
+    /// cone, inside the joint limits, for several seeds.
+    #[test]
+    fn spread_up_to_the_cone_limit_never_fails() {
+        for seed in [1, 2, 3] {
+            let (job, model) = default_job(|j| {
+                j.job.seed = seed;
+                j.plan.cone = 30.0;
+                j.plan.orientation_spread = 30.0;
+            });
+            let chain = model.chain();
+            let plan = make_plan(&job, &model).unwrap_or_else(|e| panic!("seed {seed}: {e:#}"));
+            let nominal = Isometry3::from_parts(
+                Translation3::identity(),
+                rotation_from_fixed_xyz(0.0, 90f64.to_radians(), 0.0),
+            );
+            let limits = chain.joint_limits();
+            let mut tilted = 0;
+            for p in &plan.points {
+                let t = tilt_deg(chain, &p.target, &nominal);
+                assert!(t <= 30.0 + 1e-6, "{} point {} tilted {t:.2}°", p.region, p.index);
+                tilted += usize::from(t > 5.0);
+                let reached = chain.forward(&p.joints, &[]);
+                assert!((reached.translation.vector - p.target.translation.vector).norm() < 1e-5);
+                for (v, (lo, hi)) in p.joints.iter().zip(&limits) {
+                    assert!(v >= lo && v <= hi);
+                }
+            }
+            assert!(tilted > plan.points.len() / 2, "only {tilted} points tilted");
+            for v in &plan.validation {
+                assert_eq!(v.targets.len(), 10);
+                for t in &v.targets {
+                    assert!(tilt_deg(chain, t, &nominal) <= 30.0 + 1e-6);
+                }
+            }
+        }
+    }
+
+    /// Per volume, the chosen orientations beat a random feasible choice on the criterion,
+    /// the pool holds at least 500 feasible candidates, and each cube position keeps its place.
+    #[test]
+    fn chosen_orientations_beat_random_ones() {
+        for criterion in [Criterion::D, Criterion::O3] {
+            let (job, model) = default_job(|j| {
+                j.plan.criterion = criterion;
+                j.volumes.truncate(3);
+                j.validation = None;
+            });
+            let plan = make_plan(&job, &model).unwrap();
+            assert_eq!(plan.designs.len(), 3);
+            for d in &plan.designs {
+                assert!(d.candidates >= 500, "{}: {} candidates", d.region, d.candidates);
+                assert!(
+                    d.chosen > d.random,
+                    "{} {:?}: chosen {} ≤ random {}",
+                    d.region,
+                    criterion,
+                    d.chosen,
+                    d.random
+                );
+                if let Some(nominal) = d.nominal {
+                    assert!(d.chosen > nominal);
+                }
+            }
+            for volume in &job.volumes {
+                let mut planned: Vec<[i64; 3]> = plan
+                    .points
+                    .iter()
+                    .filter(|p| p.region == volume.name && p.role == Role::Calibration)
+                    .map(|p| p.target.translation.vector.map(|v| v.round() as i64).into())
+                    .collect();
+                let mut cube: Vec<[i64; 3]> =
+                    cube_points(volume.center, volume.side, volume.pattern().unwrap())
+                        .iter()
+                        .map(|p| p.coords.map(|v| v.round() as i64).into())
+                        .collect();
+                planned.sort();
+                cube.sort();
+                assert_eq!(planned, cube, "{}", volume.name);
+            }
+        }
+    }
+
+    /// `cone = 0` keeps the fixed-orientation plan: the nominal orientation in cube order.
+    #[test]
+    fn zero_cone_keeps_the_fixed_orientation() {
+        let (job, model) = default_job(|j| {
+            j.plan.cone = 0.0;
+            j.plan.turn = 0.0;
+            j.volumes.truncate(1);
+        });
+        let plan = make_plan(&job, &model).unwrap();
+        assert!(plan.designs.is_empty());
+        let nominal = rotation_from_fixed_xyz(0.0, 90f64.to_radians(), 0.0);
+        let volume = &job.volumes[0];
+        let cube = cube_points(volume.center, volume.side, volume.pattern().unwrap());
+        let cal: Vec<&PlannedPoint> = plan
+            .points
+            .iter()
+            .filter(|p| p.role == Role::Calibration)
+            .collect();
+        assert_eq!(cal.len(), cube.len());
+        for (p, c) in cal.iter().zip(&cube) {
+            assert!(p.target.rotation.angle_to(&nominal) < 1e-12);
+            assert!((p.target.translation.vector - c.coords).norm() < 1e-9);
+        }
+    }
+
+    /// A position no orientation reaches is an error naming the volume, the point and why.
+    #[test]
+    fn unreachable_position_names_volume_and_point() {
+        let (job, model) = default_job(|j| {
+            j.volumes.truncate(1);
+            j.volumes[0].center = [2600.0, 600.0, 900.0];
+        });
+        let err = format!("{:#}", make_plan(&job, &model).unwrap_err());
+        assert!(
+            err.contains("external-left")
+                && err.contains("calibration point 1")
+                && err.contains("not reachable")
+                && err.contains("no feasible pose"),
+            "{err}"
+        );
+    }
+
+    /// The move order is no longer than visiting the points as listed.
+    #[test]
+    fn nearest_neighbour_order_shortens_the_travel() {
+        let mut rng = ChaCha8Rng::seed_from_u64(5);
+        let joints: Vec<Vec<f64>> = (0..30)
+            .map(|_| (0..6).map(|_| rng.random_range(-1.0..1.0)).collect())
+            .collect();
+        let start = vec![0.0; 6];
+        let listed: Vec<usize> = (0..joints.len()).collect();
+        let ordered = order::nearest_neighbour(&joints, &start);
+        let mut sorted = ordered.clone();
+        sorted.sort();
+        assert_eq!(sorted, listed);
+        assert!(
+            order::travel(&joints, &ordered, &start) < order::travel(&joints, &listed, &start)
+        );
+    }
 
     #[test]
     fn cube_patterns_have_the_papers_counts() {
