@@ -126,8 +126,8 @@ fn d_optimal_orientations_beat_random_feasible_ones() {
                 .zip(choice)
                 .map(|(c, &i)| c[i].clone())
                 .collect();
-            predicted[k] +=
-                predict(chain, &q, &held, NOISE_MM * 3f64.sqrt(), &prior).noise_mean_mm / seeds as f64;
+            predicted[k] += predict(chain, &q, &held, NOISE_MM * 3f64.sqrt(), &prior).noise_mean_mm
+                / seeds as f64;
             let cal = calibrate(
                 &model,
                 &observations(&scenario, &q),
@@ -155,7 +155,12 @@ fn plan_file_calibration_rows_identify_a_model_good_across_orientations() {
     let plan = dir.path().join("plan.csv");
     let job = robcal_tests::workspace_root().join("configs/jobs/irb2000-virtual.toml");
     let o = Command::new(robcal_tests::robcal_bin())
-        .args(["plan", job.to_str().unwrap(), "--output", plan.to_str().unwrap()])
+        .args([
+            "plan",
+            job.to_str().unwrap(),
+            "--output",
+            plan.to_str().unwrap(),
+        ])
         .output()
         .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
@@ -163,7 +168,9 @@ fn plan_file_calibration_rows_identify_a_model_good_across_orientations() {
     let header: Vec<String> = reader.headers().unwrap().iter().map(String::from).collect();
     assert_eq!(
         header,
-        ["region", "role", "q1", "q2", "q3", "q4", "q5", "q6", "x", "y", "z", "rx", "ry", "rz"]
+        [
+            "region", "role", "q1", "q2", "q3", "q4", "q5", "q6", "x", "y", "z", "rx", "ry", "rz"
+        ]
     );
     let model = irb2000();
     let chain = model.chain();
@@ -187,8 +194,7 @@ fn plan_file_calibration_rows_identify_a_model_good_across_orientations() {
     }
     assert_eq!(cal.len(), 2 * 12 + 3 * 27);
     assert!(roles.iter().any(|r| r == "validation"));
-    let mut scenario =
-        Scenario::with_random_errors(chain.clone(), table1_sigma(), 77, far_base());
+    let mut scenario = Scenario::with_random_errors(chain.clone(), table1_sigma(), 77, far_base());
     scenario.noise_sigma = NOISE_MM;
     let cal_q: Vec<Vec<f64>> = cal.iter().map(|(_, q)| q.clone()).collect();
     let rows = scenario.generate(&cal_q).unwrap();

@@ -168,7 +168,13 @@ impl DesignSpace {
         m -= DMatrix::identity(r, r) * ridge;
         let rows = 3 * choice.len();
         let mut current = criterion.value(&m, rows);
-        for _pass in 0..20 {
+        // Each pass costs an eigen decomposition per candidate under O2–O4: fewer of them.
+        let passes = if matches!(criterion, Criterion::D | Criterion::O1) {
+            20
+        } else {
+            4
+        };
+        for _pass in 0..passes {
             let mut improved = false;
             for (i, blocks) in self.blocks.iter().enumerate() {
                 let without = &m - blocks[choice[i]].transpose() * &blocks[choice[i]];
@@ -190,8 +196,24 @@ impl DesignSpace {
     }
 }
 
-/// The candidate whose block added to `m` maximises `criterion` (the first on ties).
+/// The candidate whose block added to `m` maximises `criterion` (the first on ties). Under
+/// `D` with a regular `m`, by the determinant lemma: det(M + BᵀB) = det M · det(I + B M⁻¹ Bᵀ),
+/// a 3×3 determinant per candidate.
 fn best_of(blocks: &[DMatrix<f64>], m: &DMatrix<f64>, criterion: Criterion, rows: usize) -> usize {
+    if criterion == Criterion::D
+        && let Some(chol) = m.clone().cholesky()
+    {
+        let inverse = chol.inverse();
+        let mut best = (0, f64::NEG_INFINITY);
+        for (k, b) in blocks.iter().enumerate() {
+            let small = DMatrix::identity(b.nrows(), b.nrows()) + b * &inverse * b.transpose();
+            let v = small.determinant();
+            if v > best.1 {
+                best = (k, v);
+            }
+        }
+        return best.0;
+    }
     let mut best = (0, f64::NEG_INFINITY);
     for (k, b) in blocks.iter().enumerate() {
         let v = criterion.value(&(m + b.transpose() * b), rows);

@@ -5,7 +5,7 @@ use nalgebra::{Isometry3, Point3, Translation3, Unit, UnitQuaternion, Vector3};
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 use robcal_sdk::kinematics::Chain;
-use robcal_sdk::kinematics::ik::{MultiStartOptions, inverse_kinematics_nearest};
+use robcal_sdk::kinematics::ik::inverse_kinematics_nearest;
 
 use super::feasibility::Feasibility;
 
@@ -100,7 +100,7 @@ pub fn candidates_at(
     start: &[f64],
     rng: &mut ChaCha8Rng,
 ) -> Result<Vec<Candidate>, NoFeasiblePose> {
-    let options = MultiStartOptions::default();
+    let options = super::planning_ik();
     let mut out: Vec<Candidate> = Vec::with_capacity(count);
     let mut reason = String::new();
     let mut previous = start.to_vec();
