@@ -32,19 +32,20 @@ pub fn validate(
         let region = targets.region.as_str();
         let desired: Vec<Isometry3<f64>> =
             targets.targets.iter().map(|t| to_measuring * t).collect();
-        let seed = plan
-            .points
+        // One request per target, seeded with the plan's joints for it: the compensator's
+        // nominal IK then starts on the target's own branch of the arm.
+        let (nominal_toml, calibrated_toml) = (model.to_toml(), region_model.to_toml());
+        let requests: Vec<CompensationRequest> = desired
             .iter()
-            .find(|p| p.region == region)
-            .map(|p| p.joints.clone())
-            .unwrap_or_default();
-        let request = CompensationRequest {
-            nominal: model.to_toml(),
-            calibrated: region_model.to_toml(),
-            targets: desired.clone(),
-            seed: seed.clone(),
-            controller_frame: Some(to_measuring),
-        };
+            .zip(&targets.joints)
+            .map(|(d, q)| CompensationRequest {
+                nominal: nominal_toml.clone(),
+                calibrated: calibrated_toml.clone(),
+                targets: vec![*d],
+                seed: q.clone(),
+                controller_frame: Some(to_measuring),
+            })
+            .collect();
         let mut measure = |role: Role, joints: &[Vec<f64>]| -> anyhow::Result<Vec<f64>> {
             joints
                 .iter()
@@ -60,11 +61,11 @@ pub fn validate(
         };
         // The plan's joints: feasible by construction, so what the plan shows is what runs.
         let nominal = measure(Role::ValidationNominal, &targets.joints)?;
-        let (joints, compensated_predicted) = compensated_joints(linear, &request, region)?;
+        let (joints, compensated_predicted) = compensated_joints(linear, &requests, region)?;
         let compensated = measure(Role::ValidationCompensated, &joints)?;
         let (iterated_stats, iterated_predicted) = match iterated.as_deref_mut() {
             Some(c) => {
-                let (joints, predicted) = compensated_joints(c, &request, region)?;
+                let (joints, predicted) = compensated_joints(c, &requests, region)?;
                 let measured = measure(Role::ValidationIterated, &joints)?;
                 (
                     Some(ErrorStats::of(&measured)),
@@ -87,29 +88,36 @@ pub fn validate(
     Ok(results)
 }
 
-/// The compensator's joints and predicted residuals (mm) for every target; a target it could
-/// not compensate is an error naming the region and the target.
+/// The compensator's joints and predicted residuals (mm) for every request's targets, in
+/// order; a target it could not compensate is an error naming the region and the target.
 fn compensated_joints(
     compensator: &mut dyn Compensator,
-    request: &CompensationRequest,
+    requests: &[CompensationRequest],
     region: &str,
 ) -> anyhow::Result<(Vec<Vec<f64>>, Vec<f64>)> {
-    let results = compensator
-        .compensate(request)
-        .with_context(|| format!("compensator, region `{region}`"))?;
-    if results.len() != request.targets.len() {
-        bail!(
-            "compensator returned {} results for {} targets",
-            results.len(),
-            request.targets.len()
-        );
-    }
-    let mut joints = Vec::with_capacity(results.len());
-    let mut predicted = Vec::with_capacity(results.len());
-    for (k, r) in results.into_iter().enumerate() {
-        let c = r.with_context(|| format!("region `{region}`, validation target {}", k + 1))?;
-        joints.push(c.joints);
-        predicted.push(c.predicted_residual);
+    let mut joints = Vec::new();
+    let mut predicted = Vec::new();
+    for request in requests {
+        let results = compensator.compensate(request).with_context(|| {
+            format!(
+                "compensator, region `{region}`, validation target {}",
+                joints.len() + 1
+            )
+        })?;
+        if results.len() != request.targets.len() {
+            bail!(
+                "compensator returned {} results for {} targets",
+                results.len(),
+                request.targets.len()
+            );
+        }
+        for r in results {
+            let c = r.with_context(|| {
+                format!("region `{region}`, validation target {}", joints.len() + 1)
+            })?;
+            joints.push(c.joints);
+            predicted.push(c.predicted_residual);
+        }
     }
     Ok((joints, predicted))
 }
