@@ -10,6 +10,7 @@ pub mod journal;
 pub mod limits;
 pub mod measurements;
 pub mod output;
+pub mod plan_file;
 pub mod robot;
 pub mod targets;
 pub mod units;
