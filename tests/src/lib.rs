@@ -123,3 +123,33 @@ pub fn observations(
         })
         .collect()
 }
+
+/// Fails the test with the command's exit status, standard output and error unless it
+/// succeeded.
+pub fn assert_success(out: &std::process::Output) {
+    assert!(
+        out.status.success(),
+        "robcal failed ({}):\nstdout:\n{}\nstderr:\n{}",
+        out.status,
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
+
+/// A mutable sub-table of a job, created if missing (`path` like `["simulator", "arap"]`).
+pub fn table<'a>(job: &'a mut toml::Table, path: &[&str]) -> &'a mut toml::Table {
+    let mut t = job;
+    for key in path {
+        t = t
+            .entry(key.to_string())
+            .or_insert_with(|| toml::Value::Table(toml::Table::new()))
+            .as_table_mut()
+            .expect("a table on the path");
+    }
+    t
+}
+
+/// Sets `key` in the sub-table at `path` of a job.
+pub fn set(job: &mut toml::Table, path: &[&str], key: &str, value: impl Into<toml::Value>) {
+    table(job, path).insert(key.to_string(), value.into());
+}

@@ -8,7 +8,7 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
 use std::time::{Duration, Instant};
 
-use robcal_tests::{robcal_bin, workspace_root};
+use robcal_tests::{assert_success, robcal_bin, set, workspace_root};
 
 fn read_job(name: &str) -> toml::Table {
     let path = workspace_root().join("configs/jobs").join(name);
@@ -33,33 +33,6 @@ fn run(job: &Path, output: &Path, extra: &[&str]) -> Output {
         .args(extra)
         .output()
         .unwrap()
-}
-
-fn assert_success(out: &Output) {
-    assert!(
-        out.status.success(),
-        "robcal failed ({}):\nstdout:\n{}\nstderr:\n{}",
-        out.status,
-        String::from_utf8_lossy(&out.stdout),
-        String::from_utf8_lossy(&out.stderr)
-    );
-}
-
-/// A mutable sub-table, created if missing (`path` like `["simulator", "arap", "server"]`).
-fn table<'a>(job: &'a mut toml::Table, path: &[&str]) -> &'a mut toml::Table {
-    let mut t = job;
-    for key in path {
-        t = t
-            .entry(key.to_string())
-            .or_insert_with(|| toml::Value::Table(toml::Table::new()))
-            .as_table_mut()
-            .unwrap();
-    }
-    t
-}
-
-fn set(job: &mut toml::Table, path: &[&str], key: &str, value: impl Into<toml::Value>) {
-    table(job, path).insert(key.to_string(), value.into());
 }
 
 /// The serial job cut down for the fault tests: two volumes, three held-out points each, no
@@ -156,8 +129,19 @@ fn serial_job_matches_the_in_process_job() {
         &["--trace-serial", trace.to_str().unwrap()],
     );
     assert_success(&out);
+    // The in-process job with the serial job's plan (the serial job keeps the paper's fixed
+    // orientation, which its other tests count points by).
+    let serial_job: toml::Table =
+        toml::from_str(&std::fs::read_to_string(jobs.join("irb2000-virtual-serial.toml")).unwrap())
+            .unwrap();
+    let mut local_job: toml::Table =
+        toml::from_str(&std::fs::read_to_string(jobs.join("irb2000-virtual.toml")).unwrap())
+            .unwrap();
+    local_job.insert("plan".to_string(), serial_job["plan"].clone());
+    let local_file = dir.path().join("in-process.toml");
+    std::fs::write(&local_file, toml::to_string(&local_job).unwrap()).unwrap();
     let local_out = dir.path().join("in-process");
-    assert_success(&run(&jobs.join("irb2000-virtual.toml"), &local_out, &[]));
+    assert_success(&run(&local_file, &local_out, &[]));
 
     let (a, b) = (report(&serial_out), report(&local_out));
     let (ra, rb) = (

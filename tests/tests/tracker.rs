@@ -6,7 +6,7 @@ use std::collections::HashSet;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
-use robcal_tests::{robcal_bin, workspace_root};
+use robcal_tests::{assert_success, robcal_bin, set, workspace_root};
 use robcal_virtual_cell::{ControllerSettings, SimulatedRobot};
 
 fn read_job(name: &str) -> toml::Table {
@@ -38,32 +38,6 @@ fn run(job: &Path, output: &Path) -> Output {
         output.as_os_str(),
         "--quiet".as_ref(),
     ])
-}
-
-fn assert_success(out: &Output) {
-    assert!(
-        out.status.success(),
-        "robcal failed ({}):\nstdout:\n{}\nstderr:\n{}",
-        out.status,
-        String::from_utf8_lossy(&out.stdout),
-        String::from_utf8_lossy(&out.stderr)
-    );
-}
-
-fn table<'a>(job: &'a mut toml::Table, path: &[&str]) -> &'a mut toml::Table {
-    let mut t = job;
-    for key in path {
-        t = t
-            .entry(key.to_string())
-            .or_insert_with(|| toml::Value::Table(toml::Table::new()))
-            .as_table_mut()
-            .unwrap();
-    }
-    t
-}
-
-fn set(job: &mut toml::Table, path: &[&str], key: &str, value: impl Into<toml::Value>) {
-    table(job, path).insert(key.to_string(), value.into());
 }
 
 fn report(output: &Path) -> serde_json::Value {
