@@ -289,7 +289,7 @@ fn run_writes_a_well_formed_page_next_to_the_json() {
     let page = read(&out.join("report.html"));
     let root = parse(&page).unwrap_or_else(|e| panic!("report.html is not well-formed: {e}"));
     assert_eq!(root.attr("lang"), "en");
-    // The sections the issue asks for.
+    // The sections the page has.
     for id in [
         "job",
         "regions",
