@@ -153,3 +153,20 @@ pub fn table<'a>(job: &'a mut toml::Table, path: &[&str]) -> &'a mut toml::Table
 pub fn set(job: &mut toml::Table, path: &[&str], key: &str, value: impl Into<toml::Value>) {
     table(job, path).insert(key.to_string(), value.into());
 }
+
+/// Runs the `robcal` binary with `args` in the workspace root.
+pub fn robcal(args: &[&str]) -> std::process::Output {
+    std::process::Command::new(robcal_bin())
+        .args(args)
+        .current_dir(workspace_root())
+        .output()
+        .expect("robcal runs")
+}
+
+/// The shipped IRB2000 model (Table 1), as a path string.
+pub fn nominal_path() -> String {
+    workspace_root()
+        .join("configs/robots/irb2000.toml")
+        .display()
+        .to_string()
+}

@@ -4,30 +4,15 @@
 //! put the true (synthetic) robot on the targets.
 
 use std::path::Path;
-use std::process::{Command, Output};
 
 use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
 use robcal_sdk::kinematics::{Chain, fixed_xyz_from_rotation, rotation_from_fixed_xyz};
 use robcal_sdk::model::RobotModelFile;
+use robcal_tests::{nominal_path, robcal};
 use robcal_virtual_cell::robot::ErrorSigma;
 use robcal_virtual_cell::synthetic::{
     CubeLayout, Scenario, cube_points, joints_for_points, to_csv,
 };
-
-fn robcal(args: &[&str]) -> Output {
-    Command::new(robcal_tests::robcal_bin())
-        .args(args)
-        .current_dir(robcal_tests::workspace_root())
-        .output()
-        .expect("robcal runs")
-}
-
-fn nominal_path() -> String {
-    robcal_tests::workspace_root()
-        .join("configs/robots/irb2000.toml")
-        .display()
-        .to_string()
-}
 
 /// The robot stands 2 m from the measuring device, turned 45° and slightly tilted.
 fn far_base() -> Isometry3<f64> {

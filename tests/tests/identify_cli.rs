@@ -2,23 +2,15 @@
 //! unknown tool point is registered, the report says what was fitted.
 
 use std::path::Path;
-use std::process::{Command, Output};
 
 use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion};
 use robcal_sdk::kinematics::rotation_from_fixed_xyz;
+use robcal_tests::robcal;
 use robcal_virtual_cell::robot::ErrorSigma;
 use robcal_virtual_cell::synthetic::{
     CubeLayout, Scenario, cube_points, joints_for_points, to_csv,
 };
 use serde_json::Value;
-
-fn robcal(args: &[&str]) -> Output {
-    Command::new(robcal_tests::robcal_bin())
-        .args(args)
-        .current_dir(robcal_tests::workspace_root())
-        .output()
-        .expect("robcal runs")
-}
 
 fn irb2000_path() -> String {
     robcal_tests::workspace_root()

@@ -2,20 +2,12 @@
 //! plugins loaded by dlopen), its headline numbers, determinism, and bad jobs.
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
 
+use robcal_tests::robcal;
 use serde_json::Value;
 
 fn default_job() -> PathBuf {
     robcal_tests::workspace_root().join("configs/jobs/irb2000-virtual.toml")
-}
-
-fn robcal(args: &[&str]) -> Output {
-    Command::new(robcal_tests::robcal_bin())
-        .args(args)
-        .current_dir(robcal_tests::workspace_root())
-        .output()
-        .expect("robcal runs")
 }
 
 fn run_default(out: &Path) -> Value {

@@ -3,7 +3,7 @@
 //! true (synthetic) robot, and targets that cannot be compensated reported by line.
 
 use std::path::Path;
-use std::process::{Command, Output};
+use std::process::Output;
 
 use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion};
 use robcal_sdk::ProgramFormat;
@@ -11,25 +11,11 @@ use robcal_sdk::kinematics::Chain;
 use robcal_sdk::kinematics::ik::{IkOptions, inverse_kinematics};
 use robcal_sdk::kinematics::rotation_from_fixed_xyz;
 use robcal_sdk::model::RobotModelFile;
+use robcal_tests::{nominal_path, robcal};
 use robcal_virtual_cell::robot::ErrorSigma;
 use robcal_virtual_cell::synthetic::{
     CubeLayout, Scenario, cube_points, joints_for_points, to_csv,
 };
-
-fn robcal(args: &[&str]) -> Output {
-    Command::new(robcal_tests::robcal_bin())
-        .args(args)
-        .current_dir(robcal_tests::workspace_root())
-        .output()
-        .expect("robcal runs")
-}
-
-fn nominal_path() -> String {
-    robcal_tests::workspace_root()
-        .join("configs/robots/irb2000.toml")
-        .display()
-        .to_string()
-}
 
 fn data(name: &str) -> String {
     robcal_tests::workspace_root()
