@@ -170,3 +170,27 @@ pub fn nominal_path() -> String {
         .display()
         .to_string()
 }
+
+/// Writes `rows` as `dir/measurements.csv` and calibrates the shipped IRB2000 on them with
+/// `robcal identify`; returns the calibrated model's path (`dir/cal.toml`).
+pub fn identify_rows(
+    dir: &std::path::Path,
+    rows: &[robcal_virtual_cell::synthetic::SyntheticRow],
+    kinds: &[robcal_sdk::kinematics::JointKind],
+) -> PathBuf {
+    let data = dir.join("measurements.csv");
+    let csv = robcal_virtual_cell::synthetic::to_csv(rows, kinds).expect("rows as CSV");
+    std::fs::write(&data, csv).expect("measurements written");
+    let cal = dir.join("cal.toml");
+    let o = robcal(&[
+        "identify",
+        "--robot",
+        &nominal_path(),
+        "--data",
+        data.to_str().unwrap(),
+        "--output",
+        cal.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    cal
+}

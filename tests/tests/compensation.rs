@@ -10,9 +10,7 @@ use robcal_sdk::kinematics::{Chain, fixed_xyz_from_rotation, rotation_from_fixed
 use robcal_sdk::model::RobotModelFile;
 use robcal_tests::{nominal_path, robcal};
 use robcal_virtual_cell::robot::ErrorSigma;
-use robcal_virtual_cell::synthetic::{
-    CubeLayout, Scenario, cube_points, joints_for_points, to_csv,
-};
+use robcal_virtual_cell::synthetic::{CubeLayout, Scenario, cube_points, joints_for_points};
 
 /// The robot stands 2 m from the measuring device, turned 45° and slightly tilted.
 fn far_base() -> Isometry3<f64> {
@@ -73,19 +71,7 @@ fn identify(dir: &Path) -> (Synthetic, String) {
     let grid = cube_points(&CENTER, 600.0, CubeLayout::Grid27);
     let q = joints_for_points(&truth, &grid, &tool_down(), &seed, &opts).unwrap();
     let rows = scenario.generate(&q).unwrap();
-    let data = dir.join("measurements.csv");
-    std::fs::write(&data, to_csv(&rows, &chain.joint_kinds()).unwrap()).unwrap();
-    let cal = dir.join("cal.toml");
-    let o = robcal(&[
-        "identify",
-        "--robot",
-        &nominal_path(),
-        "--data",
-        data.to_str().unwrap(),
-        "--output",
-        cal.to_str().unwrap(),
-    ]);
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let cal = robcal_tests::identify_rows(dir, &rows, &chain.joint_kinds());
     let text = std::fs::read_to_string(&cal).unwrap();
     assert!(text.contains("[controller_frame]"), "{text}");
     (

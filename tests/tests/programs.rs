@@ -13,9 +13,7 @@ use robcal_sdk::kinematics::rotation_from_fixed_xyz;
 use robcal_sdk::model::RobotModelFile;
 use robcal_tests::{nominal_path, robcal};
 use robcal_virtual_cell::robot::ErrorSigma;
-use robcal_virtual_cell::synthetic::{
-    CubeLayout, Scenario, cube_points, joints_for_points, to_csv,
-};
+use robcal_virtual_cell::synthetic::{CubeLayout, Scenario, cube_points, joints_for_points};
 
 fn data(name: &str) -> String {
     robcal_tests::workspace_root()
@@ -57,19 +55,7 @@ fn identify(dir: &Path) -> (Chain, String) {
     let seed = [0.0, 0.0, 0.0, 0.0, 0.5, 0.0];
     let q = joints_for_points(&truth, &grid, &down, &seed, &IkOptions::default()).unwrap();
     let rows = scenario.generate(&q).unwrap();
-    let measurements = dir.join("measurements.csv");
-    std::fs::write(&measurements, to_csv(&rows, &chain.joint_kinds()).unwrap()).unwrap();
-    let cal = dir.join("cal.toml");
-    let o = robcal(&[
-        "identify",
-        "--robot",
-        &nominal_path(),
-        "--data",
-        measurements.to_str().unwrap(),
-        "--output",
-        cal.to_str().unwrap(),
-    ]);
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let cal = robcal_tests::identify_rows(dir, &rows, &chain.joint_kinds());
     (truth, cal.display().to_string())
 }
 
