@@ -1,4 +1,4 @@
-//! Where a job's components come from: normally the plugin registry, in tests possibly
+//! Where a job's components come from: normally the plugin catalog (or registry), in tests possibly
 //! components built in-process. The pipeline only sees this trait.
 
 use anyhow::Context;
@@ -50,6 +50,16 @@ pub struct Provenance {
     pub sdk_version: String,
 }
 
+impl From<&robcal_sdk::abi::Manifest> for Provenance {
+    fn from(m: &robcal_sdk::abi::Manifest) -> Self {
+        Provenance {
+            library: m.library.clone(),
+            version: m.version.clone(),
+            sdk_version: m.sdk_version.clone(),
+        }
+    }
+}
+
 impl ComponentSource for crate::plugins::PluginRegistry {
     fn create_component(
         &self,
@@ -63,11 +73,23 @@ impl ComponentSource for crate::plugins::PluginRegistry {
 
     fn provenance(&self, kind: ComponentKind, name: &str) -> Option<Provenance> {
         let (_, library) = self.find(kind, name).ok()?;
-        let m = library.manifest();
-        Some(Provenance {
-            library: m.library.clone(),
-            version: m.version.clone(),
-            sdk_version: m.sdk_version.clone(),
-        })
+        Some(library.manifest().into())
+    }
+}
+
+impl ComponentSource for crate::plugins::PluginCatalog {
+    fn create_component(
+        &self,
+        kind: ComponentKind,
+        name: &str,
+        settings: &str,
+        context: &str,
+    ) -> anyhow::Result<Component> {
+        Ok(self.create_component(kind, name, settings, context)?)
+    }
+
+    fn provenance(&self, kind: ComponentKind, name: &str) -> Option<Provenance> {
+        let (_, library) = self.find(kind, name).ok()?;
+        Some(library.manifest().into())
     }
 }

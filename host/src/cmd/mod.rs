@@ -19,8 +19,9 @@ use std::path::PathBuf;
 
 use clap::{Parser, Subcommand};
 
+use crate::components::ComponentSource;
 use crate::job::Job;
-use crate::plugins::PluginRegistry;
+use crate::plugins::PluginCatalog;
 
 /// robcal — kinematic calibration of industrial robots.
 #[derive(Debug, Parser)]
@@ -84,8 +85,16 @@ pub struct CompensateCommand {
     pub args: compensate::CompensateArgs,
 }
 
+static STARTED: std::sync::OnceLock<std::time::Instant> = std::sync::OnceLock::new();
+
+/// When the command started ([`main`] was called; the first call of this otherwise).
+fn started() -> std::time::Instant {
+    *STARTED.get_or_init(std::time::Instant::now)
+}
+
 /// Runs the command line; returns the process exit code.
 pub fn main() -> std::process::ExitCode {
+    started();
     let cli = Cli::parse();
     init_tracing(cli.verbose);
     let result = dispatch(&cli.command);
@@ -98,37 +107,39 @@ pub fn main() -> std::process::ExitCode {
     }
 }
 
+/// Every command but `plugins` opens only the plugin libraries whose components it uses.
 fn dispatch(command: &Command) -> anyhow::Result<std::process::ExitCode> {
     match command {
         Command::Run(args) => {
             let job = Job::read(&args.job)?;
-            let registry = PluginRegistry::discover(&job.plugin_dirs())?;
-            run::run(args, &job, &registry)
+            let plugins = PluginCatalog::discover(&job.plugin_dirs())?;
+            run::run(args, &job, &plugins)
         }
         Command::Check(args) => {
             let job = Job::read(&args.job)?;
-            let registry = PluginRegistry::discover(&job.plugin_dirs())?;
-            check::run(&job, &registry)
+            let plugins = PluginCatalog::discover(&job.plugin_dirs())?;
+            check::run(&job, &plugins)
         }
         Command::Plan(args) => {
             let job = Job::read(&args.job)?;
-            let registry = PluginRegistry::discover(&job.plugin_dirs())?;
-            plan::run(args, &job, &registry)
+            let plugins = PluginCatalog::discover(&job.plugin_dirs())?;
+            plan::run(args, &job, &plugins)
         }
-        Command::Identify(w) => identify::run(&w.args, &PluginRegistry::discover(&w.plugin_dirs)?),
+        Command::Identify(w) => identify::run(&w.args, &PluginCatalog::discover(&w.plugin_dirs)?),
         Command::Evaluate(args) => evaluate::run(args),
         Command::ControllerModel(w) => {
-            controller_model::run(&w.args, &PluginRegistry::discover(&w.plugin_dirs)?)
+            controller_model::run(&w.args, &PluginCatalog::discover(&w.plugin_dirs)?)
         }
         Command::Compensate(w) => {
-            let registry = PluginRegistry::discover(&w.plugin_dirs)?;
-            let mut compensator = registry.create::<dyn robcal_sdk::Compensator>(
+            let catalog = PluginCatalog::discover(&w.plugin_dirs)?;
+            let plugins: &dyn ComponentSource = &catalog;
+            let mut compensator = plugins.create::<dyn robcal_sdk::Compensator>(
                 &w.args.compensator,
                 &w.args.args.settings_toml()?,
                 "command line",
             )?;
             if w.args.args.program.is_some() {
-                let format = registry.create::<dyn robcal_sdk::ProgramFormat>(
+                let format = plugins.create::<dyn robcal_sdk::ProgramFormat>(
                     &compensate::program_format(&w.args.args)?,
                     "",
                     "command line",

@@ -1,10 +1,13 @@
-//! `robcal plugins`: every plugin library found, what it offers, and why any failed.
+//! `robcal plugins`: every plugin library found, what it offers, and why any failed; the plugin
+//! index is written from it.
 
 use std::fmt::Write as _;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use crate::plugins::{LibraryState, PLUGIN_PATH_ENV, PluginRegistry, search_dirs};
+use crate::plugins::{
+    LibraryState, PLUGIN_INDEX_ENV, PLUGIN_PATH_ENV, PluginIndex, PluginRegistry, search_dirs,
+};
 
 /// Arguments of `robcal plugins`.
 #[derive(Debug, clap::Args)]
@@ -15,10 +18,27 @@ pub struct Args {
     pub plugin_dirs: Vec<PathBuf>,
 }
 
-/// Lists the plugins; fails only if a `--plugin-dir` does not exist.
+/// Loads and checks every plugin library, lists them and writes the plugin index from what it
+/// found; fails only if a `--plugin-dir` does not exist.
 pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
     let registry = PluginRegistry::discover(&args.plugin_dirs)?;
     print!("{}", render(&registry, &args.plugin_dirs));
+    let mut index = PluginIndex::read(PluginIndex::default_location());
+    index.record(&registry);
+    println!();
+    match index.write() {
+        Ok(Some(path)) => println!("Plugin index written: {}", path.display()),
+        Ok(None) => println!(
+            "No plugin index ({PLUGIN_INDEX_ENV} is empty, or no HOME): every command loads every library"
+        ),
+        Err(e) => println!(
+            "Plugin index {} not written: {e}",
+            index
+                .location()
+                .map(|p| p.display().to_string())
+                .unwrap_or_default()
+        ),
+    }
     Ok(ExitCode::SUCCESS)
 }
 

@@ -2,11 +2,12 @@
 
 use std::path::PathBuf;
 use std::process::ExitCode;
+use std::time::{Duration, Instant};
 
 use crate::components::ComponentSource;
 use crate::io::journal::JournalEntry;
 use crate::job::Job;
-use crate::pipeline::{Observer, RunOptions, Silent, Stage, run_job_observed};
+use crate::pipeline::{Observer, RunOptions, Silent, Stage, StageTimer, run_job_observed};
 
 /// Arguments of `robcal run`.
 #[derive(Debug, clap::Args)]
@@ -30,6 +31,9 @@ pub struct RunArgs {
     /// to FILE with `.device` before the extension.
     #[arg(long, value_name = "FILE")]
     pub trace_serial: Option<PathBuf>,
+    /// Print the wall time of each stage (ms) on standard error at the end.
+    #[arg(long)]
+    pub timings: bool,
 }
 
 /// Runs `robcal run`.
@@ -45,11 +49,10 @@ pub fn run(
         trace_serial: args.trace_serial.clone(),
     };
     let show = !args.quiet && std::io::IsTerminal::is_terminal(&std::io::stderr());
-    let outcome = if show {
-        run_job_observed(job, components, &options, &mut ProgressBar::default())?
-    } else {
-        run_job_observed(job, components, &options, &mut Silent)?
-    };
+    let (mut bar, mut silent) = (ProgressBar::default(), Silent);
+    let mut timer = StageTimer::new(if show { &mut bar } else { &mut silent });
+    let pipeline_started = Instant::now();
+    let outcome = run_job_observed(job, components, &options, &mut timer)?;
     if outcome.reanalysed {
         println!(
             "{} holds a finished run of this plan: re-analysed from its journal without moving the robot (--force starts over)",
@@ -59,7 +62,32 @@ pub fn run(
     println!("{}", job.job.name);
     print!("{}", outcome.report.region_table());
     println!("outputs in {}", outcome.output.display());
+    if args.timings {
+        eprint!("{}", timings(timer.times(), pipeline_started));
+    }
     Ok(ExitCode::SUCCESS)
+}
+
+/// The stage timings as a table (ms): before the pipeline (since the command started: the job
+/// file, the plugin search), each stage, and the total.
+fn timings(stages: &[(Stage, Duration)], pipeline_started: Instant) -> String {
+    let ms = |d: Duration| d.as_secs_f64() * 1e3;
+    let mut out = format!("{:<24}{:>12}\n", "stage", "wall (ms)");
+    let before = pipeline_started.saturating_duration_since(super::started());
+    out.push_str(&format!(
+        "{:<24}{:>12.3}\n",
+        "job file, plugin search",
+        ms(before)
+    ));
+    for (stage, time) in stages {
+        out.push_str(&format!("{:<24}{:>12.3}\n", stage.as_str(), ms(*time)));
+    }
+    out.push_str(&format!(
+        "{:<24}{:>12.3}\n",
+        "total",
+        ms(super::started().elapsed())
+    ));
+    out
 }
 
 /// The terminal's progress bar: one bar per stage that moves the robot.

@@ -21,7 +21,7 @@ pub mod validate;
 use std::path::PathBuf;
 
 pub use acquire::check_limits;
-pub use observer::{Observer, Silent, Stage};
+pub use observer::{Observer, Silent, Stage, StageTimer};
 pub use resolve::load_model;
 
 use crate::components::ComponentSource;

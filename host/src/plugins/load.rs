@@ -27,10 +27,12 @@ pub fn load_library(path: &Path) -> Result<PluginLibrary, PluginError> {
     let module = lib_header_from_path(path)
         .and_then(|header| header.init_root_module::<PluginModuleRef>())
         .map_err(|error| library_error(path, error))?;
-    PluginLibrary::new(module).map_err(|error| PluginError::LoadFailed {
+    let library = PluginLibrary::new(module).map_err(|error| PluginError::LoadFailed {
         path: path.to_path_buf(),
         detail: format!("its manifest failed: {error}"),
-    })
+    })?;
+    tracing::debug!(library = %path.display(), "plugin library loaded");
+    Ok(library)
 }
 
 fn library_error(path: &Path, error: LibraryError) -> PluginError {

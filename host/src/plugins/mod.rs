@@ -15,15 +15,23 @@
 //! The same file found twice (a hard link in `deps/` and next to the executable, a symlink, a
 //! byte-identical copy) counts once. Two different libraries offering the same (kind, name) are
 //! an error naming both paths, raised when that component is requested.
+//!
+//! [`PluginRegistry`] loads and checks every library found (`robcal plugins`);
+//! [`PluginCatalog`] opens only the library offering a requested component, from the
+//! [`PluginIndex`] of what each library offers (every other command).
 
+mod catalog;
 #[cfg(target_os = "linux")]
 mod elf;
 mod error;
+mod index;
 mod load;
 mod registry;
 mod search;
 
+pub use catalog::PluginCatalog;
 pub use error::PluginError;
+pub use index::{FileStamp, Outcome, PLUGIN_INDEX_ENV, PluginIndex};
 pub use load::load_library;
 pub use registry::{Duplicate, LibraryEntry, LibraryState, PluginRegistry};
 pub use search::{DirOrigin, SearchDir, is_plugin_file_name, plugin_files, search_dirs};

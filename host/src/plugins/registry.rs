@@ -8,7 +8,7 @@ use robcal_sdk::ComponentKind;
 use robcal_sdk::abi::{Component, ComponentInfo, Kind, Manifest, PluginLibrary};
 use sha2::{Digest, Sha256};
 
-use super::search::{SearchDir, newest_build_copies, plugin_files, search_dirs};
+use super::search::{SearchDir, distinct_files, newest_build_copies, plugin_files, search_dirs};
 use super::{PluginError, load_library};
 
 /// What became of one plugin file.
@@ -61,20 +61,6 @@ pub struct PluginRegistry {
     searched: Vec<SearchDir>,
 }
 
-/// Identity of a file for deduplication: the same inode is the same file.
-fn file_identity(path: &Path) -> Option<(u64, u64)> {
-    #[cfg(unix)]
-    {
-        use std::os::unix::fs::MetadataExt;
-        std::fs::metadata(path).ok().map(|m| (m.dev(), m.ino()))
-    }
-    #[cfg(not(unix))]
-    {
-        let _ = path;
-        None
-    }
-}
-
 /// Whether two files hold the same bytes (sizes first, then SHA-256).
 fn same_content(a: &Path, b: &Path) -> bool {
     let size = |p: &Path| std::fs::metadata(p).map(|m| m.len()).ok();
@@ -94,34 +80,27 @@ impl PluginRegistry {
     pub fn discover(extra_dirs: &[PathBuf]) -> Result<Self, PluginError> {
         let dirs = search_dirs(extra_dirs);
         let files = plugin_files(&dirs)?;
-        let mut registry = Self::load(newest_build_copies(files));
+        Ok(Self::load_searched(newest_build_copies(files), dirs))
+    }
+
+    /// Loads `files`, found in `dirs` (named in the error for a missing component).
+    pub(super) fn load_searched(files: Vec<PathBuf>, dirs: Vec<SearchDir>) -> Self {
+        let mut registry = Self::load(files);
         registry.searched = dirs;
-        Ok(registry)
+        registry
     }
 
     /// Loads the given plugin files (in order), skipping repeats of the same library.
     pub fn load(files: impl IntoIterator<Item = PathBuf>) -> Self {
         let mut registry = PluginRegistry::default();
-        let mut by_canonical: HashMap<PathBuf, usize> = HashMap::new();
-        let mut by_inode: HashMap<(u64, u64), usize> = HashMap::new();
         // Distinct files that load as the same (library, version) are compared by content;
         // hashing is left to that rare case because reading every library is slow.
         let mut by_name_version: HashMap<(String, String), Vec<usize>> = HashMap::new();
-        for path in files {
-            let canonical = std::fs::canonicalize(&path).unwrap_or_else(|_| path.clone());
-            let inode = file_identity(&canonical);
-            let same = by_canonical
-                .get(&canonical)
-                .copied()
-                .or_else(|| inode.and_then(|id| by_inode.get(&id).copied()));
-            if let Some(first) = same {
+        for file in distinct_files(files) {
+            let (path, index) = (file.path, registry.libraries.len());
+            if let Some(first) = file.same_as {
                 registry.push_same_as(path, first);
                 continue;
-            }
-            let index = registry.libraries.len();
-            by_canonical.insert(canonical, index);
-            if let Some(id) = inode {
-                by_inode.insert(id, index);
             }
             let library = match load_library(&path) {
                 Ok(library) => library,
@@ -272,15 +251,7 @@ impl PluginRegistry {
         context: &str,
     ) -> Result<Component, PluginError> {
         let (path, library) = self.find(kind, name)?;
-        library
-            .create_component(kind, name, settings_toml)
-            .map_err(|source| PluginError::Component {
-                context: context.to_owned(),
-                kind,
-                name: name.to_owned(),
-                path: path.to_path_buf(),
-                source,
-            })
+        create_in(path, library, kind, name, settings_toml, context)
     }
 
     /// Builds component `name` of kind `K` (`dyn RobotController`, `dyn Solver`, …), as
@@ -302,6 +273,27 @@ impl PluginRegistry {
                 source,
             })
     }
+}
+
+/// Builds component `(kind, name)` of `library` (the file `path`); `context` prefixes the
+/// plugin's error.
+pub(super) fn create_in(
+    path: &Path,
+    library: &PluginLibrary,
+    kind: ComponentKind,
+    name: &str,
+    settings_toml: &str,
+    context: &str,
+) -> Result<Component, PluginError> {
+    library
+        .create_component(kind, name, settings_toml)
+        .map_err(|source| PluginError::Component {
+            context: context.to_owned(),
+            kind,
+            name: name.to_owned(),
+            path: path.to_path_buf(),
+            source,
+        })
 }
 
 #[cfg(test)]

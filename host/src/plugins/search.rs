@@ -1,6 +1,7 @@
 //! Where plugins are looked for: the search directories in order, the file-name convention,
 //! and the choice between cargo's two copies of a freshly built library.
 
+use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 
 use super::{PLUGIN_PATH_ENV, PluginError};
@@ -159,6 +160,59 @@ pub(super) fn newest_build_copies(files: Vec<PathBuf>) -> Vec<PathBuf> {
         })
         .cloned()
         .collect()
+}
+
+/// A plugin file found, and whether it is the same file as an earlier one.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub(super) struct FoundFile {
+    /// The path as found.
+    pub path: PathBuf,
+    /// Its canonical path (the path as found when that fails).
+    pub canonical: PathBuf,
+    /// The position of an earlier file that is this same file.
+    pub same_as: Option<usize>,
+}
+
+/// The files in order, each marked with the earlier file it is the same file as: the same
+/// canonical path (a repeat, a symlink) or the same inode (a hard link, as cargo's `deps/`).
+pub(super) fn distinct_files(files: impl IntoIterator<Item = PathBuf>) -> Vec<FoundFile> {
+    let mut by_canonical: HashMap<PathBuf, usize> = HashMap::new();
+    let mut by_inode: HashMap<(u64, u64), usize> = HashMap::new();
+    let mut found = Vec::new();
+    for (position, path) in files.into_iter().enumerate() {
+        let canonical = std::fs::canonicalize(&path).unwrap_or_else(|_| path.clone());
+        let inode = file_identity(&canonical);
+        let same_as = by_canonical
+            .get(&canonical)
+            .copied()
+            .or_else(|| inode.and_then(|id| by_inode.get(&id).copied()));
+        if same_as.is_none() {
+            by_canonical.insert(canonical.clone(), position);
+            if let Some(id) = inode {
+                by_inode.insert(id, position);
+            }
+        }
+        found.push(FoundFile {
+            path,
+            canonical,
+            same_as,
+        });
+    }
+    found
+}
+
+/// Identity of a file for deduplication: the same inode is the same file.
+fn file_identity(path: &Path) -> Option<(u64, u64)> {
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::MetadataExt;
+        std::fs::metadata(path).ok().map(|m| (m.dev(), m.ino()))
+    }
+    #[cfg(not(unix))]
+    {
+        let _ = path;
+        None
+    }
 }
 
 #[cfg(test)]

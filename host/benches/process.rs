@@ -1,0 +1,333 @@
+//! Whole-process times of the release `robcal`, as a user sees them: each command run as a
+//! child process, its wall time, user + system time and peak resident memory from `wait4`.
+//!
+//! - `robcal --version` (the floor: starting the process) and `robcal plugins` (every plugin
+//!   library loaded and checked);
+//! - `robcal identify` on 27 poses with the plugin index, and with no index (every library
+//!   loaded, as `robcal plugins` does): the baseline in the same run;
+//! - `robcal identify` on synthetic IRB2000 data of 27, 1 000, 10 000 and 100 000 poses, and the
+//!   least-squares fit of wall time against poses;
+//! - the default job (`robcal run configs/jobs/irb2000-virtual.toml`) and its stages, as the
+//!   run itself times them (`--timings`).
+//!
+//! Runs are interleaved (one of each measurement per round) so that a change in the machine's
+//! load reaches every figure alike; figures are medians over the rounds.
+//!
+//! `cargo bench -p robcal --bench process [-- --runs N] [--sizes 27,1000,...] [--no-job]`
+
+use std::collections::BTreeMap;
+use std::fs::File;
+use std::io::BufWriter;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+use nalgebra::{Isometry3, Translation3, UnitQuaternion};
+use robcal_virtual_cell::robot::ErrorSigma;
+use robcal_virtual_cell::synthetic::{Scenario, random_joints, write_csv};
+
+const ROBCAL: &str = env!("CARGO_BIN_EXE_robcal");
+
+/// One finished child process.
+#[derive(Debug, Clone, Copy)]
+struct Usage {
+    wall: Duration,
+    cpu: Duration,
+    peak_kib: i64,
+}
+
+/// Runs `command` to its end with stdout and stderr to files; its usage from `wait4`.
+#[allow(clippy::zombie_processes)] // reaped by wait4, which std's `Child` does not know of
+fn measure(command: &mut Command, stdout: &Path, stderr: &Path) -> Usage {
+    command
+        .stdin(Stdio::null())
+        .stdout(File::create(stdout).expect("stdout file"))
+        .stderr(File::create(stderr).expect("stderr file"));
+    let started = Instant::now();
+    let child = command.spawn().expect("robcal starts");
+    let mut status = 0;
+    // SAFETY: an all-zero rusage is a valid value for wait4 to overwrite.
+    let mut usage: libc::rusage = unsafe { std::mem::zeroed() };
+    // SAFETY: `child` is our own child, not yet waited for; std's `Child` does not wait on drop.
+    let pid = unsafe { libc::wait4(child.id() as libc::pid_t, &mut status, 0, &mut usage) };
+    let wall = started.elapsed();
+    assert_eq!(pid, child.id() as libc::pid_t, "wait4 failed");
+    let ok = libc::WIFEXITED(status) && libc::WEXITSTATUS(status) == 0;
+    assert!(
+        ok,
+        "{:?} failed (status {status}):\n{}",
+        command,
+        std::fs::read_to_string(stderr).unwrap_or_default()
+    );
+    let time = |t: libc::timeval| {
+        Duration::from_secs(t.tv_sec as u64) + Duration::from_micros(t.tv_usec as u64)
+    };
+    Usage {
+        wall,
+        cpu: time(usage.ru_utime) + time(usage.ru_stime),
+        peak_kib: usage.ru_maxrss,
+    }
+}
+
+fn median(mut values: Vec<f64>) -> f64 {
+    values.sort_by(f64::total_cmp);
+    let n = values.len();
+    if n % 2 == 1 {
+        values[n / 2]
+    } else {
+        0.5 * (values[n / 2 - 1] + values[n / 2])
+    }
+}
+
+fn load_average() -> String {
+    std::fs::read_to_string("/proc/loadavg")
+        .map(|s| s.split_whitespace().take(3).collect::<Vec<_>>().join(" "))
+        .unwrap_or_else(|_| "unknown".into())
+}
+
+/// Synthetic IRB2000 measurements at `n` random joint vectors, written as the measurement CSV:
+/// random errors (0.5 mm / 0.25°), the base 2 m away, 0.05 mm noise.
+fn write_poses(model: &robcal_sdk::model::RobotModelFile, n: usize, path: &Path) {
+    let base = Isometry3::from_parts(
+        Translation3::new(2000.0, 0.0, -600.0),
+        UnitQuaternion::from_euler_angles(0.0, 0.0, 0.8),
+    );
+    let sigma = ErrorSigma {
+        length: 0.5,
+        angle: 0.25f64.to_radians(),
+    };
+    let mut scenario = Scenario::with_random_errors(model.chain().clone(), sigma, 3, base);
+    scenario.noise_sigma = 0.05;
+    let rows = scenario
+        .generate(&random_joints(model.chain(), n, 5))
+        .expect("synthetic rows");
+    let out = BufWriter::new(File::create(path).expect("CSV file"));
+    write_csv(&rows, &model.chain().joint_kinds(), out).expect("CSV written");
+}
+
+/// What one round measures: a name, and the command.
+struct Case {
+    name: String,
+    poses: Option<usize>,
+    command: Command,
+}
+
+/// Least-squares line y = a + b·x and its R².
+fn fit(points: &[(f64, f64)]) -> (f64, f64, f64) {
+    let n = points.len() as f64;
+    let (mx, my) = (
+        points.iter().map(|p| p.0).sum::<f64>() / n,
+        points.iter().map(|p| p.1).sum::<f64>() / n,
+    );
+    let sxx: f64 = points.iter().map(|p| (p.0 - mx).powi(2)).sum();
+    let sxy: f64 = points.iter().map(|p| (p.0 - mx) * (p.1 - my)).sum();
+    let syy: f64 = points.iter().map(|p| (p.1 - my).powi(2)).sum();
+    let slope = sxy / sxx;
+    let intercept = my - slope * mx;
+    let r2 = if syy > 0.0 {
+        sxy * sxy / (sxx * syy)
+    } else {
+        1.0
+    };
+    (intercept, slope, r2)
+}
+
+fn main() {
+    let args: Vec<String> = std::env::args().collect();
+    let value = |flag: &str| {
+        args.iter()
+            .position(|a| a == flag)
+            .and_then(|i| args.get(i + 1))
+            .cloned()
+    };
+    let runs: usize = value("--runs").map_or(5, |v| v.parse().expect("--runs N"));
+    let sizes: Vec<usize> = value("--sizes").map_or(vec![27, 1_000, 10_000, 100_000], |v| {
+        v.split(',')
+            .map(|s| s.parse().expect("--sizes N,N"))
+            .collect()
+    });
+    let with_job = !args.iter().any(|a| a == "--no-job");
+
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+    let robot = root.join("configs/robots/irb2000.toml");
+    let model = robcal::io::load_robot(&robot).expect("the IRB2000 model");
+    let dir = tempfile::tempdir().expect("temporary folder");
+    let index = dir.path().join("plugin-index.json");
+    let data: BTreeMap<usize, PathBuf> = sizes
+        .iter()
+        .map(|&n| {
+            let path = dir.path().join(format!("poses-{n}.csv"));
+            write_poses(&model, n, &path);
+            (n, path)
+        })
+        .collect();
+    drop(model);
+
+    let robcal = |index: &Path| {
+        let mut c = Command::new(ROBCAL);
+        c.current_dir(&root).env("ROBCAL_PLUGIN_INDEX", index);
+        c
+    };
+    let identify = |index: &Path, n: usize| {
+        let mut c = robcal(index);
+        c.arg("identify")
+            .arg("--robot")
+            .arg(&robot)
+            .arg("--data")
+            .arg(&data[&n])
+            .arg("--output")
+            .arg(dir.path().join(format!("calibrated-{n}.toml")));
+        c
+    };
+    let mut cases = vec![
+        Case {
+            name: "robcal --version".into(),
+            poses: None,
+            command: {
+                let mut c = robcal(&index);
+                c.arg("--version");
+                c
+            },
+        },
+        Case {
+            name: "robcal plugins (every library)".into(),
+            poses: None,
+            command: {
+                let mut c = robcal(&index);
+                c.arg("plugins");
+                c
+            },
+        },
+    ];
+    if let Some(&n) = sizes.first() {
+        cases.push(Case {
+            name: format!("identify {n}, no index"),
+            poses: None,
+            command: identify(Path::new(""), n),
+        });
+    }
+    for &n in &sizes {
+        cases.push(Case {
+            name: format!("identify {n}"),
+            poses: Some(n),
+            command: identify(&index, n),
+        });
+    }
+    let job_case = cases.len();
+    if with_job {
+        let mut c = robcal(&index);
+        c.args([
+            "run",
+            "configs/jobs/irb2000-virtual.toml",
+            "--force",
+            "--quiet",
+        ])
+        .arg("--timings")
+        .arg("--output")
+        .arg(dir.path().join("job"));
+        cases.push(Case {
+            name: "run irb2000-virtual.toml".into(),
+            poses: None,
+            command: c,
+        });
+    }
+
+    println!(
+        "robcal {ROBCAL}\n{runs} runs of each, interleaved; load average at start {}",
+        load_average()
+    );
+    // Writes the index the other cases use.
+    let (out, err) = (dir.path().join("stdout"), dir.path().join("stderr"));
+    measure(robcal(&index).arg("plugins"), &out, &err);
+    let mut usages: Vec<Vec<Usage>> = vec![Vec::new(); cases.len()];
+    let mut stages: BTreeMap<String, (usize, Vec<f64>)> = BTreeMap::new();
+    for _ in 0..runs {
+        for (i, case) in cases.iter_mut().enumerate() {
+            usages[i].push(measure(&mut case.command, &out, &err));
+            if i == job_case {
+                let text = std::fs::read_to_string(&err).unwrap_or_default();
+                // `--timings` table: a header line, then `<stage>  <ms>`.
+                for (order, line) in text.lines().skip(1).enumerate() {
+                    if let Some((name, ms)) = line.trim_end().rsplit_once(' ')
+                        && let Ok(ms) = ms.trim().parse::<f64>()
+                    {
+                        let entry = stages
+                            .entry(name.trim().to_owned())
+                            .or_insert((order, Vec::new()));
+                        entry.1.push(ms);
+                    }
+                }
+            }
+        }
+    }
+
+    let ms = |d: Duration| d.as_secs_f64() * 1e3;
+    println!(
+        "\n{:<34}{:>8}{:>12}{:>14}{:>14}{:>12}",
+        "command", "poses", "wall (ms)", "min wall (ms)", "user+sys (ms)", "peak (MiB)"
+    );
+    let mut medians = Vec::new();
+    for (case, usage) in cases.iter().zip(&usages) {
+        let wall = median(usage.iter().map(|u| ms(u.wall)).collect());
+        let min = usage
+            .iter()
+            .map(|u| ms(u.wall))
+            .fold(f64::INFINITY, f64::min);
+        let cpu = median(usage.iter().map(|u| ms(u.cpu)).collect());
+        let peak = usage.iter().map(|u| u.peak_kib).max().unwrap_or(0) as f64 / 1024.0;
+        println!(
+            "{:<34}{:>8}{:>12.2}{:>14.2}{:>14.2}{:>12.1}",
+            case.name,
+            case.poses.map_or("".into(), |n| n.to_string()),
+            wall,
+            min,
+            cpu,
+            peak
+        );
+        medians.push(wall);
+    }
+    if let Some(&n) = sizes.first() {
+        let (no_index, indexed) = (medians[2], medians[3]);
+        println!(
+            "\nidentify {n}: with the index {indexed:.2} ms, no index {no_index:.2} ms ({:.2}× faster)",
+            no_index / indexed
+        );
+    }
+    let points: Vec<(f64, f64)> = cases
+        .iter()
+        .zip(&medians)
+        .filter_map(|(c, &wall)| c.poses.map(|n| (n as f64, wall)))
+        .collect();
+    if points.len() >= 2 {
+        let (intercept, slope, r2) = fit(&points);
+        println!(
+            "identify wall ≈ {intercept:.2} ms + {:.4} ms per 1 000 poses × poses/1 000 (least squares over {} sizes, R² = {r2:.5})",
+            slope * 1000.0,
+            points.len()
+        );
+        for pair in points.windows(2) {
+            let ((n0, t0), (n1, t1)) = (pair[0], pair[1]);
+            println!(
+                "  {n0:>7} → {n1:<7} poses: time ×{:.2} for poses ×{:.0} (exponent {:.2}; 1 is linear)",
+                t1 / t0,
+                n1 / n0,
+                (t1 / t0).ln() / (n1 / n0).ln()
+            );
+        }
+    }
+    if with_job {
+        println!(
+            "\ndefault job, stages as `robcal run --timings` reports them (median of {runs} runs):"
+        );
+        let mut rows: Vec<(&String, &(usize, Vec<f64>))> = stages.iter().collect();
+        rows.sort_by_key(|(_, (order, _))| *order);
+        for (name, (_, values)) in rows {
+            println!("  {name:<26}{:>10.2} ms", median(values.clone()));
+        }
+        println!(
+            "  {:<26}{:>10.2} ms (whole process, as measured from outside)",
+            "wall", medians[job_case]
+        );
+    }
+    println!("\nload average at end {}", load_average());
+}

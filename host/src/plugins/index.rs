@@ -1,0 +1,430 @@
+//! The plugin index: what each plugin library offers, kept on disk so that a command opens only
+//! the library whose component it asks for ([`super::PluginCatalog`]).
+//!
+//! One JSON file per user: `$ROBCAL_PLUGIN_INDEX` when set (set but empty: no index), else
+//! `$XDG_CACHE_HOME/robcal/plugin-index.json`, else `$HOME/.cache/robcal/plugin-index.json`.
+//! Each entry is a library file by canonical path, its [`FileStamp`] and what loading it found:
+//! its manifest or why it failed. An entry whose stamp differs from the file's is stale. A
+//! missing, unreadable or corrupt index reads as empty. Writing goes to a temporary file in the
+//! index's folder, renamed over the old index: a reader sees the old or the new one, never a
+//! part, and of two writers at once the last wins (the other's entries are found again later).
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicU64, Ordering};
+
+use robcal_sdk::ComponentKind;
+use robcal_sdk::abi::{ComponentInfo, Manifest};
+use serde::{Deserialize, Serialize};
+
+use super::{LibraryState, PluginRegistry};
+
+/// Environment variable naming the index file; set to an empty value, no index is used.
+pub const PLUGIN_INDEX_ENV: &str = "ROBCAL_PLUGIN_INDEX";
+
+/// The index file's format; an index of another format reads as empty.
+const FORMAT: u32 = 1;
+
+/// What identifies one version of a file: size, modification and status-change times (s, ns),
+/// device and inode. Any write, replacement, rename onto it or `touch` changes it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub struct FileStamp {
+    /// Size (bytes).
+    pub size: u64,
+    /// Modification time since the Unix epoch: seconds and nanoseconds.
+    pub modified: (i64, i64),
+    /// Status-change time since the Unix epoch: seconds and nanoseconds (0 where unknown).
+    pub changed: (i64, i64),
+    /// Device and inode (0 where unknown).
+    pub file: (u64, u64),
+}
+
+impl FileStamp {
+    /// The stamp of the file `path` names (symbolic links followed); `None` if it cannot be read.
+    pub fn of(path: &Path) -> Option<FileStamp> {
+        let meta = std::fs::metadata(path).ok()?;
+        #[cfg(unix)]
+        {
+            use std::os::unix::fs::MetadataExt;
+            Some(FileStamp {
+                size: meta.len(),
+                modified: (meta.mtime(), meta.mtime_nsec()),
+                changed: (meta.ctime(), meta.ctime_nsec()),
+                file: (meta.dev(), meta.ino()),
+            })
+        }
+        #[cfg(not(unix))]
+        {
+            let since = meta
+                .modified()
+                .ok()?
+                .duration_since(std::time::UNIX_EPOCH)
+                .ok()?;
+            Some(FileStamp {
+                size: meta.len(),
+                modified: (since.as_secs() as i64, i64::from(since.subsec_nanos())),
+                changed: (0, 0),
+                file: (0, 0),
+            })
+        }
+    }
+}
+
+/// What loading a library found.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Outcome {
+    /// It loaded; its manifest.
+    Loaded(Manifest),
+    /// It failed to load; the error as the listing showed it.
+    Failed(String),
+}
+
+#[derive(Debug, Clone)]
+struct Entry {
+    stamp: FileStamp,
+    outcome: Outcome,
+}
+
+/// The index: entries by canonical library path, and where it is kept.
+#[derive(Debug, Clone, Default)]
+pub struct PluginIndex {
+    location: Option<PathBuf>,
+    entries: BTreeMap<PathBuf, Entry>,
+}
+
+impl PluginIndex {
+    /// Where the index is kept (see the module documentation); `None` for no index.
+    pub fn default_location() -> Option<PathBuf> {
+        if let Some(path) = std::env::var_os(PLUGIN_INDEX_ENV) {
+            return (!path.is_empty()).then(|| PathBuf::from(path));
+        }
+        let cache = std::env::var_os("XDG_CACHE_HOME")
+            .filter(|p| !p.is_empty())
+            .map(PathBuf::from)
+            .or_else(|| {
+                std::env::var_os("HOME")
+                    .filter(|p| !p.is_empty())
+                    .map(|home| PathBuf::from(home).join(".cache"))
+            })?;
+        Some(cache.join("robcal").join("plugin-index.json"))
+    }
+
+    /// The index kept at `location`: empty when there is none, or it cannot be read or parsed.
+    pub fn read(location: Option<PathBuf>) -> PluginIndex {
+        let entries = location
+            .as_deref()
+            .and_then(|path| match std::fs::read(path) {
+                Ok(bytes) => parse(&bytes)
+                    .map_err(|e| {
+                        tracing::debug!(index = %path.display(), "plugin index not usable, read as empty: {e}")
+                    })
+                    .ok(),
+                Err(e) => {
+                    tracing::debug!(index = %path.display(), "no plugin index: {e}");
+                    None
+                }
+            })
+            .unwrap_or_default();
+        PluginIndex { location, entries }
+    }
+
+    /// Where this index is kept.
+    pub fn location(&self) -> Option<&Path> {
+        self.location.as_deref()
+    }
+
+    /// What loading the library at `canonical` found, if its entry has the file's `stamp`.
+    pub fn lookup(&self, canonical: &Path, stamp: &FileStamp) -> Option<&Outcome> {
+        self.entries
+            .get(canonical)
+            .filter(|entry| entry.stamp == *stamp)
+            .map(|entry| &entry.outcome)
+    }
+
+    /// Records what `registry` found for each of its files, replacing their entries. A file the
+    /// registry skipped as a copy of an earlier one gets that one's outcome.
+    pub fn record(&mut self, registry: &PluginRegistry) {
+        let libraries = registry.libraries();
+        for entry in libraries {
+            let outcome = match &entry.state {
+                LibraryState::Loaded(library) => Outcome::Loaded(library.manifest().clone()),
+                LibraryState::Failed(error) => Outcome::Failed(error.to_string()),
+                LibraryState::SameAs(first) => match libraries
+                    .iter()
+                    .find(|e| e.path == *first)
+                    .map(|e| &e.state)
+                {
+                    Some(LibraryState::Loaded(library)) => {
+                        Outcome::Loaded(library.manifest().clone())
+                    }
+                    _ => continue,
+                },
+            };
+            let (Ok(canonical), Some(stamp)) = (
+                std::fs::canonicalize(&entry.path),
+                FileStamp::of(&entry.path),
+            ) else {
+                continue;
+            };
+            self.entries.insert(canonical, Entry { stamp, outcome });
+        }
+    }
+
+    /// Writes the index to its location, leaving out files that no longer exist: `Ok(None)`
+    /// when it has no location, else the path written.
+    pub fn write(&mut self) -> std::io::Result<Option<&Path>> {
+        let Some(path) = self.location.as_deref() else {
+            return Ok(None);
+        };
+        self.entries.retain(|file, _| file.exists());
+        let text = serde_json::to_string_pretty(&IndexFile {
+            format: FORMAT,
+            libraries: self
+                .entries
+                .iter()
+                .map(|(path, entry)| StoredEntry::new(path, entry))
+                .collect(),
+        })
+        .map_err(std::io::Error::other)?;
+        let dir = path.parent().filter(|d| !d.as_os_str().is_empty());
+        if let Some(dir) = dir {
+            std::fs::create_dir_all(dir)?;
+        }
+        // Unique among the processes and threads writing at once; renamed in one step.
+        static WRITES: AtomicU64 = AtomicU64::new(0);
+        let name = path.file_name().unwrap_or_default().to_string_lossy();
+        let temporary = path.with_file_name(format!(
+            ".{name}.{}.{}.tmp",
+            std::process::id(),
+            WRITES.fetch_add(1, Ordering::Relaxed)
+        ));
+        let written =
+            std::fs::write(&temporary, text).and_then(|()| std::fs::rename(&temporary, path));
+        if written.is_err() {
+            let _ = std::fs::remove_file(&temporary);
+        }
+        written.map(|()| Some(path))
+    }
+}
+
+/// The index file as stored.
+#[derive(Serialize, Deserialize)]
+struct IndexFile {
+    format: u32,
+    libraries: Vec<StoredEntry>,
+}
+
+#[derive(Serialize, Deserialize)]
+struct StoredEntry {
+    path: PathBuf,
+    stamp: FileStamp,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    library: Option<StoredManifest>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    failed: Option<String>,
+}
+
+#[derive(Serialize, Deserialize)]
+struct StoredManifest {
+    library: String,
+    version: String,
+    sdk_version: String,
+    components: Vec<StoredComponent>,
+}
+
+#[derive(Serialize, Deserialize)]
+struct StoredComponent {
+    kind: String,
+    name: String,
+    description: String,
+}
+
+impl StoredEntry {
+    fn new(path: &Path, entry: &Entry) -> StoredEntry {
+        let (library, failed) = match &entry.outcome {
+            Outcome::Loaded(m) => (
+                Some(StoredManifest {
+                    library: m.library.clone(),
+                    version: m.version.clone(),
+                    sdk_version: m.sdk_version.clone(),
+                    components: m
+                        .components
+                        .iter()
+                        .map(|c| StoredComponent {
+                            kind: c.kind.as_str().to_owned(),
+                            name: c.name.clone(),
+                            description: c.description.clone(),
+                        })
+                        .collect(),
+                }),
+                None,
+            ),
+            Outcome::Failed(reason) => (None, Some(reason.clone())),
+        };
+        StoredEntry {
+            path: path.to_path_buf(),
+            stamp: entry.stamp,
+            library,
+            failed,
+        }
+    }
+
+    fn outcome(self) -> Result<Outcome, String> {
+        match (self.library, self.failed) {
+            (Some(m), None) => Ok(Outcome::Loaded(Manifest {
+                library: m.library,
+                version: m.version,
+                sdk_version: m.sdk_version,
+                components: m
+                    .components
+                    .into_iter()
+                    .map(|c| {
+                        let kind = ComponentKind::ALL
+                            .into_iter()
+                            .find(|k| k.as_str() == c.kind)
+                            .ok_or_else(|| format!("unknown component kind `{}`", c.kind))?;
+                        Ok(ComponentInfo {
+                            kind,
+                            name: c.name,
+                            description: c.description,
+                        })
+                    })
+                    .collect::<Result<_, String>>()?,
+            })),
+            (None, Some(reason)) => Ok(Outcome::Failed(reason)),
+            _ => Err(format!(
+                "{}: expected exactly one of `library` and `failed`",
+                self.path.display()
+            )),
+        }
+    }
+}
+
+fn parse(bytes: &[u8]) -> Result<BTreeMap<PathBuf, Entry>, String> {
+    let file: IndexFile = serde_json::from_slice(bytes).map_err(|e| e.to_string())?;
+    if file.format != FORMAT {
+        return Err(format!("format {}, expected {FORMAT}", file.format));
+    }
+    file.libraries
+        .into_iter()
+        .map(|stored| {
+            let (path, stamp) = (stored.path.clone(), stored.stamp);
+            Ok((
+                path,
+                Entry {
+                    stamp,
+                    outcome: stored.outcome()?,
+                },
+            ))
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A folder with one file that fails to load (not a library) and its registry.
+    fn broken_library() -> (tempfile::TempDir, PathBuf, PluginRegistry) {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("librobcal_broken.so");
+        std::fs::write(&path, "not a library").unwrap();
+        let registry = PluginRegistry::load([path.clone()]);
+        (dir, std::fs::canonicalize(&path).unwrap(), registry)
+    }
+
+    #[test]
+    fn what_a_load_found_is_written_and_read_back_while_the_file_is_unchanged() {
+        let (dir, library, registry) = broken_library();
+        let location = dir.path().join("cache/robcal/plugin-index.json");
+        let mut index = PluginIndex::read(Some(location.clone()));
+        index.record(&registry);
+        assert_eq!(index.write().unwrap(), Some(location.as_path()));
+        let read = PluginIndex::read(Some(location.clone()));
+        let stamp = FileStamp::of(&library).unwrap();
+        let Some(Outcome::Failed(reason)) = read.lookup(&library, &stamp) else {
+            panic!(
+                "expected the failure, got {:?}",
+                read.lookup(&library, &stamp)
+            )
+        };
+        assert!(
+            reason.contains("librobcal_broken.so is not a robcal plugin"),
+            "{reason}"
+        );
+        // No temporary file is left beside it.
+        let names: Vec<_> = std::fs::read_dir(location.parent().unwrap())
+            .unwrap()
+            .map(|e| e.unwrap().file_name())
+            .collect();
+        assert_eq!(names, ["plugin-index.json"]);
+    }
+
+    #[test]
+    fn a_changed_file_has_no_entry() {
+        let (dir, library, registry) = broken_library();
+        let mut index = PluginIndex::read(Some(dir.path().join("index.json")));
+        index.record(&registry);
+        let before = FileStamp::of(&library).unwrap();
+        assert!(index.lookup(&library, &before).is_some());
+        // Same size, a new modification time.
+        let file = std::fs::File::options().write(true).open(&library).unwrap();
+        file.set_modified(std::time::SystemTime::UNIX_EPOCH + std::time::Duration::from_secs(7))
+            .unwrap();
+        let after = FileStamp::of(&library).unwrap();
+        assert_eq!(after.size, before.size);
+        assert_ne!(after, before);
+        assert_eq!(index.lookup(&library, &after), None);
+    }
+
+    #[test]
+    fn a_corrupt_index_or_one_of_another_format_reads_as_empty() {
+        let (dir, library, registry) = broken_library();
+        let location = dir.path().join("index.json");
+        let stamp = FileStamp::of(&library).unwrap();
+        let mut index = PluginIndex::read(Some(location.clone()));
+        index.record(&registry);
+        index.write().unwrap();
+        let good = std::fs::read_to_string(&location).unwrap();
+        let cases = [
+            good[..good.len() / 2].to_owned(),
+            good.replace("\"format\": 1", "\"format\": 2"),
+            good.replace("\"failed\"", "\"neither\""),
+            "\u{0}\u{1}garbage".to_owned(),
+        ];
+        for text in cases {
+            std::fs::write(&location, &text).unwrap();
+            let read = PluginIndex::read(Some(location.clone()));
+            assert_eq!(read.lookup(&library, &stamp), None, "{text}");
+        }
+    }
+
+    #[test]
+    fn an_unwritable_location_is_an_error_and_no_location_writes_nothing() {
+        let (dir, _, registry) = broken_library();
+        // A folder that cannot be made: its parent is a file.
+        let blocker = dir.path().join("a-file");
+        std::fs::write(&blocker, "").unwrap();
+        let mut index = PluginIndex::read(Some(blocker.join("index.json")));
+        index.record(&registry);
+        assert!(index.write().is_err());
+        let mut none = PluginIndex::read(None);
+        none.record(&registry);
+        assert_eq!(none.write().unwrap(), None);
+    }
+
+    #[test]
+    fn files_that_are_gone_are_left_out_when_written() {
+        let (dir, library, registry) = broken_library();
+        let location = dir.path().join("index.json");
+        let stamp = FileStamp::of(&library).unwrap();
+        let mut index = PluginIndex::read(Some(location.clone()));
+        index.record(&registry);
+        std::fs::remove_file(&library).unwrap();
+        index.write().unwrap();
+        assert_eq!(
+            PluginIndex::read(Some(location)).lookup(&library, &stamp),
+            None
+        );
+    }
+}
