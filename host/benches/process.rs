@@ -267,6 +267,7 @@ fn main() {
         "command", "poses", "wall (ms)", "min wall (ms)", "user+sys (ms)", "peak (MiB)"
     );
     let mut medians = Vec::new();
+    let mut cpu_medians = Vec::new();
     for (case, usage) in cases.iter().zip(&usages) {
         let wall = median(usage.iter().map(|u| ms(u.wall)).collect());
         let min = usage
@@ -285,30 +286,38 @@ fn main() {
             peak
         );
         medians.push(wall);
+        cpu_medians.push(cpu);
     }
     if let Some(&n) = sizes.first() {
         let (no_index, indexed) = (medians[2], medians[3]);
         println!(
-            "\nidentify {n}: with the index {indexed:.2} ms, no index {no_index:.2} ms ({:.2}× faster)",
-            no_index / indexed
+            "\nidentify {n}: wall {indexed:.2} ms with the index, {no_index:.2} ms with none \
+             (every library loaded): {:.2}× faster; user+sys {:.2} vs {:.2} ms",
+            no_index / indexed,
+            cpu_medians[3],
+            cpu_medians[2]
         );
     }
-    let points: Vec<(f64, f64)> = cases
-        .iter()
-        .zip(&medians)
-        .filter_map(|(c, &wall)| c.poses.map(|n| (n as f64, wall)))
-        .collect();
-    if points.len() >= 2 {
+    for (what, values) in [("wall", &medians), ("user+sys", &cpu_medians)] {
+        let points: Vec<(f64, f64)> = cases
+            .iter()
+            .zip(values.iter())
+            .filter_map(|(c, &t)| c.poses.map(|n| (n as f64, t)))
+            .collect();
+        if points.len() < 2 {
+            continue;
+        }
         let (intercept, slope, r2) = fit(&points);
         println!(
-            "identify wall ≈ {intercept:.2} ms + {:.4} ms per 1 000 poses × poses/1 000 (least squares over {} sizes, R² = {r2:.5})",
+            "identify {what} ≈ {intercept:.2} ms + {:.3} ms per 1 000 poses (least squares over \
+             {} sizes, R² = {r2:.5})",
             slope * 1000.0,
             points.len()
         );
         for pair in points.windows(2) {
             let ((n0, t0), (n1, t1)) = (pair[0], pair[1]);
             println!(
-                "  {n0:>7} → {n1:<7} poses: time ×{:.2} for poses ×{:.0} (exponent {:.2}; 1 is linear)",
+                "  {n0:>7} → {n1:<7} poses: ×{:.2} for ×{:.0} the poses (exponent {:.2}; 1 is linear)",
                 t1 / t0,
                 n1 / n0,
                 (t1 / t0).ln() / (n1 / n0).ln()
