@@ -8,30 +8,14 @@ use std::hint::black_box;
 use std::time::Duration;
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use nalgebra::{Isometry3, Translation3, UnitQuaternion};
 use robcal::identification::{CalibrationOptions, Observation, calibrate};
 use robcal::plugins::PluginRegistry;
-use robcal_virtual_cell::robot::ErrorSigma;
-use robcal_virtual_cell::synthetic::{Scenario, random_joints};
+
+mod synthetic;
 
 fn observations(n: usize) -> (robcal_sdk::model::RobotModelFile, Vec<Observation>) {
-    let path =
-        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../configs/robots/irb2000.toml");
-    let model = robcal::io::load_robot(&path).unwrap();
-    let base = Isometry3::from_parts(
-        Translation3::new(2000.0, 0.0, -600.0),
-        UnitQuaternion::from_euler_angles(0.0, 0.0, 0.8),
-    );
-    let sigma = ErrorSigma {
-        length: 0.5,
-        angle: 0.25f64.to_radians(),
-    };
-    let mut scenario = Scenario::with_random_errors(model.chain().clone(), sigma, 3, base);
-    scenario.noise_sigma = 0.05;
-    let q = random_joints(model.chain(), n, 5);
-    let obs = scenario
-        .generate(&q)
-        .unwrap()
+    let model = synthetic::irb2000();
+    let obs = synthetic::rows(&model, n)
         .into_iter()
         .map(|r| Observation {
             joints: r.q,

@@ -22,9 +22,7 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
-use nalgebra::{Isometry3, Translation3, UnitQuaternion};
-use robcal_virtual_cell::robot::ErrorSigma;
-use robcal_virtual_cell::synthetic::{Scenario, random_joints, write_csv};
+use robcal_virtual_cell::synthetic::write_csv;
 
 const ROBCAL: &str = env!("CARGO_BIN_EXE_robcal");
 
@@ -85,24 +83,17 @@ fn load_average() -> String {
         .unwrap_or_else(|_| "unknown".into())
 }
 
-/// Synthetic IRB2000 measurements at `n` random joint vectors, written as the measurement CSV:
-/// random errors (0.5 mm / 0.25°), the base 2 m away, 0.05 mm noise.
+mod synthetic;
+
+/// [`synthetic::rows`] of `n` poses written as the measurement CSV.
 fn write_poses(model: &robcal_sdk::model::RobotModelFile, n: usize, path: &Path) {
-    let base = Isometry3::from_parts(
-        Translation3::new(2000.0, 0.0, -600.0),
-        UnitQuaternion::from_euler_angles(0.0, 0.0, 0.8),
-    );
-    let sigma = ErrorSigma {
-        length: 0.5,
-        angle: 0.25f64.to_radians(),
-    };
-    let mut scenario = Scenario::with_random_errors(model.chain().clone(), sigma, 3, base);
-    scenario.noise_sigma = 0.05;
-    let rows = scenario
-        .generate(&random_joints(model.chain(), n, 5))
-        .expect("synthetic rows");
     let out = BufWriter::new(File::create(path).expect("CSV file"));
-    write_csv(&rows, &model.chain().joint_kinds(), out).expect("CSV written");
+    write_csv(
+        &synthetic::rows(model, n),
+        &model.chain().joint_kinds(),
+        out,
+    )
+    .expect("CSV written");
 }
 
 /// What one round measures: a name, and the command.
@@ -150,7 +141,7 @@ fn main() {
 
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
     let robot = root.join("configs/robots/irb2000.toml");
-    let model = robcal::io::load_robot(&robot).expect("the IRB2000 model");
+    let model = synthetic::irb2000();
     let dir = tempfile::tempdir().expect("temporary folder");
     let index = dir.path().join("plugin-index.json");
     let data: BTreeMap<usize, PathBuf> = sizes

@@ -60,7 +60,7 @@ impl From<&robcal_sdk::abi::Manifest> for Provenance {
     }
 }
 
-impl ComponentSource for crate::plugins::PluginRegistry {
+impl<T: crate::plugins::Libraries> ComponentSource for T {
     fn create_component(
         &self,
         kind: ComponentKind,
@@ -68,24 +68,10 @@ impl ComponentSource for crate::plugins::PluginRegistry {
         settings: &str,
         context: &str,
     ) -> anyhow::Result<Component> {
-        Ok(self.create_component(kind, name, settings, context)?)
-    }
-
-    fn provenance(&self, kind: ComponentKind, name: &str) -> Option<Provenance> {
-        let (_, library) = self.find(kind, name).ok()?;
-        Some(library.manifest().into())
-    }
-}
-
-impl ComponentSource for crate::plugins::PluginCatalog {
-    fn create_component(
-        &self,
-        kind: ComponentKind,
-        name: &str,
-        settings: &str,
-        context: &str,
-    ) -> anyhow::Result<Component> {
-        Ok(self.create_component(kind, name, settings, context)?)
+        let (path, library) = self.find(kind, name)?;
+        Ok(crate::plugins::create_in(
+            path, library, kind, name, settings, context,
+        )?)
     }
 
     fn provenance(&self, kind: ComponentKind, name: &str) -> Option<Provenance> {

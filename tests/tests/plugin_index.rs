@@ -5,6 +5,7 @@
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
+use robcal::components::ComponentSource;
 use robcal::plugins::{
     DirOrigin, PLUGIN_INDEX_ENV, PluginCatalog, PluginError, PluginIndex, PluginRegistry,
     SearchDir, plugin_files,
@@ -62,15 +63,13 @@ fn with_a_current_index_only_the_library_offering_the_component_is_opened() {
     assert_eq!(path, plugins.join("librobcal_lm.so"));
     assert_eq!(names(second.opened()), ["librobcal_lm.so"]);
     // A component of another library opens that one too, and it works.
-    let mut device = second
-        .create_component(
-            ComponentKind::MeasurementDevice,
+    let source: &dyn ComponentSource = &second;
+    let mut device = source
+        .create::<dyn robcal_sdk::MeasurementDevice>(
             "sim-tracker",
             "position = [950.0, 0.0, 1585.0]",
             "test",
         )
-        .unwrap()
-        .into_kind::<dyn robcal_sdk::MeasurementDevice>()
         .unwrap();
     assert!(device.measure().is_ok());
     assert_eq!(
@@ -198,20 +197,33 @@ fn robcal_with_index(index: &Path, args: &[&str]) -> std::process::Output {
         .expect("robcal runs")
 }
 
-fn identify_args() -> Vec<String> {
+/// `robcal plugins` with the index at `index`: its standard output.
+fn plugins_listing(index: &Path) -> String {
+    let out = robcal_with_index(index, &["plugins"]);
+    assert_success(&out);
+    String::from_utf8_lossy(&out.stdout).into_owned()
+}
+
+/// `robcal -vv identify` on 40 IRB2000 points, with the index at `index`.
+fn identify(index: &Path) -> std::process::Output {
     let root = robcal_tests::workspace_root();
-    vec![
-        "-vv".into(),
-        "identify".into(),
-        "--robot".into(),
-        root.join("configs/robots/irb2000.toml")
-            .display()
-            .to_string(),
-        "--data".into(),
-        root.join("tests/bad-inputs/data/irb2000-measurements.csv")
-            .display()
-            .to_string(),
-    ]
+    let (robot, data) = (
+        root.join("configs/robots/irb2000.toml"),
+        root.join("tests/bad-inputs/data/irb2000-measurements.csv"),
+    );
+    let out = robcal_with_index(
+        index,
+        &[
+            "-vv",
+            "identify",
+            "--robot",
+            robot.to_str().unwrap(),
+            "--data",
+            data.to_str().unwrap(),
+        ],
+    );
+    assert_success(&out);
+    out
 }
 
 /// The plugin libraries a `-vv` run says it loaded.
@@ -232,21 +244,15 @@ fn loaded(stderr: &[u8]) -> Vec<String> {
 fn robcal_plugins_writes_the_index_and_identify_then_loads_only_the_solver() {
     let state = tempfile::tempdir().unwrap();
     let index = state.path().join("index.json");
-    let out = robcal_with_index(&index, &["plugins"]);
-    assert_success(&out);
-    let text = String::from_utf8_lossy(&out.stdout);
+    let text = plugins_listing(&index);
     assert!(
         text.contains(&format!("Plugin index written: {}", index.display())),
         "{text}"
     );
-    let args = identify_args();
-    let args: Vec<&str> = args.iter().map(String::as_str).collect();
-    let out = robcal_with_index(&index, &args);
-    assert_success(&out);
+    let out = identify(&index);
     assert_eq!(loaded(&out.stderr), ["librobcal_lm.so"]);
     // Without an index every library is loaded, and the result is the same.
-    let full = robcal_with_index(Path::new(""), &args);
-    assert_success(&full);
+    let full = identify(Path::new(""));
     assert!(
         loaded(&full.stderr).len() >= 9,
         "{:?}",
@@ -261,17 +267,12 @@ fn an_unwritable_index_is_reported_and_every_command_still_works() {
     let blocker = state.path().join("a-file");
     std::fs::write(&blocker, "").unwrap();
     let index = blocker.join("index.json");
-    let out = robcal_with_index(&index, &["plugins"]);
-    assert_success(&out);
-    let text = String::from_utf8_lossy(&out.stdout);
+    let text = plugins_listing(&index);
     assert!(
         text.contains(&format!("Plugin index {} not written:", index.display())),
         "{text}"
     );
-    let args = identify_args();
-    let args: Vec<&str> = args.iter().map(String::as_str).collect();
-    let out = robcal_with_index(&index, &args);
-    assert_success(&out);
+    let out = identify(&index);
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(
         err.contains(&format!("plugin index {} not written", index.display())),

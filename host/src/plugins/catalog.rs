@@ -14,10 +14,9 @@ use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 
 use robcal_sdk::ComponentKind;
-use robcal_sdk::abi::{Component, Manifest, PluginLibrary};
+use robcal_sdk::abi::{Manifest, PluginLibrary};
 
 use super::index::{FileStamp, Outcome, PluginIndex};
-use super::registry::create_in;
 use super::search::{SearchDir, distinct_files, newest_build_copies, plugin_files, search_dirs};
 use super::{PluginError, PluginRegistry, load_library};
 
@@ -163,19 +162,6 @@ impl PluginCatalog {
             }
         }
         self.load_all().find(kind, name)
-    }
-
-    /// Builds component `(kind, name)` from the TOML text of its settings table, type-erased;
-    /// `context` (the job or config file and table) prefixes the plugin's error.
-    pub fn create_component(
-        &self,
-        kind: ComponentKind,
-        name: &str,
-        settings_toml: &str,
-        context: &str,
-    ) -> Result<Component, PluginError> {
-        let (path, library) = self.find(kind, name)?;
-        create_in(path, library, kind, name, settings_toml, context)
     }
 }
 

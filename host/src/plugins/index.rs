@@ -324,21 +324,21 @@ fn parse(bytes: &[u8]) -> Result<BTreeMap<PathBuf, Entry>, String> {
 mod tests {
     use super::*;
 
-    /// A folder with one file that fails to load (not a library) and its registry.
-    fn broken_library() -> (tempfile::TempDir, PathBuf, PluginRegistry) {
+    /// A folder with one file that fails to load (not a library), its canonical path, and an
+    /// index at `index` in that folder that has recorded it.
+    fn recorded(index: &str) -> (tempfile::TempDir, PathBuf, PluginIndex) {
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("librobcal_broken.so");
         std::fs::write(&path, "not a library").unwrap();
-        let registry = PluginRegistry::load([path.clone()]);
-        (dir, std::fs::canonicalize(&path).unwrap(), registry)
+        let mut recorded = PluginIndex::read(Some(dir.path().join(index)));
+        recorded.record(&PluginRegistry::load([path.clone()]));
+        (dir, std::fs::canonicalize(&path).unwrap(), recorded)
     }
 
     #[test]
     fn what_a_load_found_is_written_and_read_back_while_the_file_is_unchanged() {
-        let (dir, library, registry) = broken_library();
+        let (dir, library, mut index) = recorded("cache/robcal/plugin-index.json");
         let location = dir.path().join("cache/robcal/plugin-index.json");
-        let mut index = PluginIndex::read(Some(location.clone()));
-        index.record(&registry);
         assert_eq!(index.write().unwrap(), Some(location.as_path()));
         let read = PluginIndex::read(Some(location.clone()));
         let stamp = FileStamp::of(&library).unwrap();
@@ -362,9 +362,7 @@ mod tests {
 
     #[test]
     fn a_changed_file_has_no_entry() {
-        let (dir, library, registry) = broken_library();
-        let mut index = PluginIndex::read(Some(dir.path().join("index.json")));
-        index.record(&registry);
+        let (_dir, library, index) = recorded("index.json");
         let before = FileStamp::of(&library).unwrap();
         assert!(index.lookup(&library, &before).is_some());
         // Same size, a new modification time.
@@ -379,11 +377,9 @@ mod tests {
 
     #[test]
     fn a_corrupt_index_or_one_of_another_format_reads_as_empty() {
-        let (dir, library, registry) = broken_library();
+        let (dir, library, mut index) = recorded("index.json");
         let location = dir.path().join("index.json");
         let stamp = FileStamp::of(&library).unwrap();
-        let mut index = PluginIndex::read(Some(location.clone()));
-        index.record(&registry);
         index.write().unwrap();
         let good = std::fs::read_to_string(&location).unwrap();
         let cases = [
@@ -401,25 +397,20 @@ mod tests {
 
     #[test]
     fn an_unwritable_location_is_an_error_and_no_location_writes_nothing() {
-        let (dir, _, registry) = broken_library();
         // A folder that cannot be made: its parent is a file.
-        let blocker = dir.path().join("a-file");
-        std::fs::write(&blocker, "").unwrap();
-        let mut index = PluginIndex::read(Some(blocker.join("index.json")));
-        index.record(&registry);
+        let (dir, _, mut index) = recorded("a-file/index.json");
+        std::fs::write(dir.path().join("a-file"), "").unwrap();
         assert!(index.write().is_err());
-        let mut none = PluginIndex::read(None);
-        none.record(&registry);
-        assert_eq!(none.write().unwrap(), None);
+        let (_dir, _, mut index) = recorded("index.json");
+        index.location = None;
+        assert_eq!(index.write().unwrap(), None);
     }
 
     #[test]
     fn files_that_are_gone_are_left_out_when_written() {
-        let (dir, library, registry) = broken_library();
+        let (dir, library, mut index) = recorded("index.json");
         let location = dir.path().join("index.json");
         let stamp = FileStamp::of(&library).unwrap();
-        let mut index = PluginIndex::read(Some(location.clone()));
-        index.record(&registry);
         std::fs::remove_file(&library).unwrap();
         index.write().unwrap();
         assert_eq!(

@@ -33,8 +33,39 @@ pub use catalog::PluginCatalog;
 pub use error::PluginError;
 pub use index::{FileStamp, Outcome, PLUGIN_INDEX_ENV, PluginIndex};
 pub use load::load_library;
-pub use registry::{Duplicate, LibraryEntry, LibraryState, PluginRegistry};
+pub use registry::{Duplicate, LibraryEntry, LibraryState, PluginRegistry, create_in};
 pub use search::{DirOrigin, SearchDir, is_plugin_file_name, plugin_files, search_dirs};
+
+/// The plugin libraries a component is looked up in: every library loaded
+/// ([`PluginRegistry`]) or the one offering it ([`PluginCatalog`]).
+pub trait Libraries: Send + Sync {
+    /// The library offering `(kind, name)`, and its path.
+    fn find(
+        &self,
+        kind: robcal_sdk::ComponentKind,
+        name: &str,
+    ) -> Result<(&std::path::Path, &robcal_sdk::abi::PluginLibrary), PluginError>;
+}
+
+impl Libraries for PluginRegistry {
+    fn find(
+        &self,
+        kind: robcal_sdk::ComponentKind,
+        name: &str,
+    ) -> Result<(&std::path::Path, &robcal_sdk::abi::PluginLibrary), PluginError> {
+        PluginRegistry::find(self, kind, name)
+    }
+}
+
+impl Libraries for PluginCatalog {
+    fn find(
+        &self,
+        kind: robcal_sdk::ComponentKind,
+        name: &str,
+    ) -> Result<(&std::path::Path, &robcal_sdk::abi::PluginLibrary), PluginError> {
+        PluginCatalog::find(self, kind, name)
+    }
+}
 
 /// Environment variable with extra plugin directories, separated like `PATH`.
 pub const PLUGIN_PATH_ENV: &str = "ROBCAL_PLUGIN_PATH";

@@ -241,21 +241,9 @@ impl PluginRegistry {
         }
     }
 
-    /// Builds component `(kind, name)` from the TOML text of its settings table, type-erased;
-    /// `context` (the job or config file and table) prefixes the plugin's error.
-    pub fn create_component(
-        &self,
-        kind: ComponentKind,
-        name: &str,
-        settings_toml: &str,
-        context: &str,
-    ) -> Result<Component, PluginError> {
-        let (path, library) = self.find(kind, name)?;
-        create_in(path, library, kind, name, settings_toml, context)
-    }
-
-    /// Builds component `name` of kind `K` (`dyn RobotController`, `dyn Solver`, …), as
-    /// [`Self::create_component`] does.
+    /// Builds component `name` of kind `K` (`dyn RobotController`, `dyn Solver`, …) from the
+    /// TOML text of its settings table; `context` (the job or config file and table) prefixes
+    /// the plugin's error.
     pub fn create<K: Kind + ?Sized>(
         &self,
         name: &str,
@@ -277,7 +265,7 @@ impl PluginRegistry {
 
 /// Builds component `(kind, name)` of `library` (the file `path`); `context` prefixes the
 /// plugin's error.
-pub(super) fn create_in(
+pub fn create_in(
     path: &Path,
     library: &PluginLibrary,
     kind: ComponentKind,
