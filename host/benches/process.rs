@@ -11,7 +11,9 @@
 //!   run itself times them (`--timings`).
 //!
 //! Runs are interleaved (one of each measurement per round) so that a change in the machine's
-//! load reaches every figure alike; figures are medians over the rounds.
+//! load reaches every figure alike; figures are medians over the rounds. Each command is
+//! started from a small launcher process (this benchmark run with `--launch`), so its peak
+//! memory is its own and not the benchmark's.
 //!
 //! `cargo bench -p robcal --bench process [-- --runs N] [--sizes 27,1000,...] [--no-job]`
 
@@ -34,9 +36,10 @@ struct Usage {
     peak_kib: i64,
 }
 
-/// Runs `command` to its end with stdout and stderr to files; its usage from `wait4`.
+/// Runs `command` to its end with stdout and stderr to files: its usage from `wait4`, and
+/// whether it exited with status 0.
 #[allow(clippy::zombie_processes)] // reaped by wait4, which std's `Child` does not know of
-fn measure(command: &mut Command, stdout: &Path, stderr: &Path) -> Usage {
+fn run(command: &mut Command, stdout: &Path, stderr: &Path) -> (Usage, bool) {
     command
         .stdin(Stdio::null())
         .stdout(File::create(stdout).expect("stdout file"))
@@ -50,20 +53,73 @@ fn measure(command: &mut Command, stdout: &Path, stderr: &Path) -> Usage {
     let pid = unsafe { libc::wait4(child.id() as libc::pid_t, &mut status, 0, &mut usage) };
     let wall = started.elapsed();
     assert_eq!(pid, child.id() as libc::pid_t, "wait4 failed");
-    let ok = libc::WIFEXITED(status) && libc::WEXITSTATUS(status) == 0;
-    assert!(
-        ok,
-        "{:?} failed (status {status}):\n{}",
-        command,
-        std::fs::read_to_string(stderr).unwrap_or_default()
-    );
     let time = |t: libc::timeval| {
         Duration::from_secs(t.tv_sec as u64) + Duration::from_micros(t.tv_usec as u64)
     };
-    Usage {
+    let usage = Usage {
         wall,
         cpu: time(usage.ru_utime) + time(usage.ru_stime),
         peak_kib: usage.ru_maxrss,
+    };
+    (
+        usage,
+        libc::WIFEXITED(status) && libc::WEXITSTATUS(status) == 0,
+    )
+}
+
+/// The launcher: `--launch STDOUT STDERR PROGRAM ARGS…` runs the program and prints its
+/// usage as `wall_ns cpu_ns peak_kib ok`. A child's peak resident memory counts the memory of
+/// the process it was started from (Linux keeps the high-water mark across exec), so the
+/// commands are started from this small process, not from the benchmark holding the data.
+fn launch(args: &[String]) {
+    let [stdout, stderr, program, rest @ ..] = args else {
+        panic!("--launch STDOUT STDERR PROGRAM ARGS…")
+    };
+    let mut command = Command::new(program);
+    command.args(rest);
+    let (usage, ok) = run(&mut command, Path::new(stdout), Path::new(stderr));
+    println!(
+        "{} {} {} {ok}",
+        usage.wall.as_nanos(),
+        usage.cpu.as_nanos(),
+        usage.peak_kib
+    );
+}
+
+/// Runs `command` through the launcher; its usage. Panics with its standard error if it fails.
+fn measure(command: &Command, stdout: &Path, stderr: &Path) -> Usage {
+    let mut launcher = Command::new(std::env::current_exe().expect("the benchmark's path"));
+    launcher
+        .arg("--launch")
+        .arg(stdout)
+        .arg(stderr)
+        .arg(command.get_program())
+        .args(command.get_args());
+    if let Some(dir) = command.get_current_dir() {
+        launcher.current_dir(dir);
+    }
+    for (key, value) in command.get_envs() {
+        match value {
+            Some(value) => launcher.env(key, value),
+            None => launcher.env_remove(key),
+        };
+    }
+    let out = launcher.output().expect("the launcher runs");
+    let line = String::from_utf8_lossy(&out.stdout);
+    let fields: Vec<&str> = line.split_whitespace().collect();
+    let [wall, cpu, peak, ok] = fields[..] else {
+        panic!("launcher: {line}{}", String::from_utf8_lossy(&out.stderr))
+    };
+    assert!(
+        ok == "true",
+        "{command:?} failed:\n{}",
+        std::fs::read_to_string(stderr).unwrap_or_default()
+    );
+    let nanos = |v: &str| Duration::from_nanos(v.parse().expect("nanoseconds"));
+    Usage {
+        wall: nanos(wall),
+        cpu: nanos(cpu),
+        peak_kib: peak.parse().expect("KiB"),
     }
 }
 
@@ -125,6 +181,9 @@ fn fit(points: &[(f64, f64)]) -> (f64, f64, f64) {
 
 fn main() {
     let args: Vec<String> = std::env::args().collect();
+    if args.get(1).is_some_and(|a| a == "--launch") {
+        return launch(&args[2..]);
+    }
     let value = |flag: &str| {
         args.iter()
             .position(|a| a == flag)
@@ -233,8 +292,8 @@ fn main() {
     let mut usages: Vec<Vec<Usage>> = vec![Vec::new(); cases.len()];
     let mut stages: BTreeMap<String, (usize, Vec<f64>)> = BTreeMap::new();
     for _ in 0..runs {
-        for (i, case) in cases.iter_mut().enumerate() {
-            usages[i].push(measure(&mut case.command, &out, &err));
+        for (i, case) in cases.iter().enumerate() {
+            usages[i].push(measure(&case.command, &out, &err));
             if i == job_case {
                 let text = std::fs::read_to_string(&err).unwrap_or_default();
                 // `--timings` table: a header line, then `<stage>  <ms>`.
