@@ -16,7 +16,7 @@ use std::sync::OnceLock;
 use robcal_sdk::ComponentKind;
 use robcal_sdk::abi::{Manifest, PluginLibrary};
 
-use super::index::{FileStamp, Outcome, PluginIndex};
+use super::index::{Outcome, PluginIndex};
 use super::search::{SearchDir, distinct_files, newest_build_copies, plugin_files, search_dirs};
 use super::{PluginError, PluginRegistry, load_library};
 
@@ -68,7 +68,8 @@ impl PluginCatalog {
             if file.same_as.is_some() {
                 continue;
             }
-            let outcome = FileStamp::of(&file.path)
+            let outcome = file
+                .stamp
                 .and_then(|stamp| catalog.index.lookup(&file.canonical, &stamp));
             match outcome {
                 Some(Outcome::Loaded(manifest)) => {

@@ -177,7 +177,7 @@ impl PluginIndex {
             return Ok(None);
         };
         self.entries.retain(|file, _| file.exists());
-        let text = serde_json::to_string_pretty(&IndexFile {
+        let text = serde_json::to_string(&IndexFile {
             format: FORMAT,
             libraries: self
                 .entries
@@ -384,11 +384,12 @@ mod tests {
         let good = std::fs::read_to_string(&location).unwrap();
         let cases = [
             good[..good.len() / 2].to_owned(),
-            good.replace("\"format\": 1", "\"format\": 2"),
+            good.replace("\"format\":1", "\"format\":2"),
             good.replace("\"failed\"", "\"neither\""),
             "\u{0}\u{1}garbage".to_owned(),
         ];
         for text in cases {
+            assert_ne!(text, good);
             std::fs::write(&location, &text).unwrap();
             let read = PluginIndex::read(Some(location.clone()));
             assert_eq!(read.lookup(&library, &stamp), None, "{text}");

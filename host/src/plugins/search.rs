@@ -1,10 +1,10 @@
 //! Where plugins are looked for: the search directories in order, the file-name convention,
 //! and the choice between cargo's two copies of a freshly built library.
 
-use std::collections::HashMap;
+use std::collections::{HashMap, HashSet};
 use std::path::{Path, PathBuf};
 
-use super::{PLUGIN_PATH_ENV, PluginError};
+use super::{FileStamp, PLUGIN_PATH_ENV, PluginError};
 
 /// Where a plugin directory came from, in search order.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -137,29 +137,39 @@ pub fn plugin_files(dirs: &[SearchDir]) -> Result<Vec<PathBuf>, PluginError> {
 /// partial rebuild (`cargo test -p …`) the two differ. Of such a pair keep only the newer file,
 /// so a stale build artefact is neither loaded nor reported as a second library.
 pub(super) fn newest_build_copies(files: Vec<PathBuf>) -> Vec<PathBuf> {
-    let modified = |p: &Path| std::fs::metadata(p).and_then(|m| m.modified()).ok();
+    let deps = Some(std::ffi::OsStr::new("deps"));
     let twin = |p: &Path| -> Option<PathBuf> {
         let (dir, name) = (p.parent()?, p.file_name()?);
-        if dir.file_name() == Some(std::ffi::OsStr::new("deps")) {
+        if dir.file_name() == deps {
             Some(dir.parent()?.join(name))
         } else {
             Some(dir.join("deps").join(name))
         }
     };
-    files
+    // Each file's modification time, read once, for the files whose twin was found too.
+    let found: HashSet<&PathBuf> = files.iter().collect();
+    let modified: HashMap<&Path, Option<std::time::SystemTime>> = files
         .iter()
-        .filter(|p| match twin(p) {
-            Some(t) if files.contains(&t) => {
-                let keep = modified(p) >= modified(&t) && (modified(p) != modified(&t) || p.parent().and_then(Path::file_name) == Some(std::ffi::OsStr::new("deps")));
-                if !keep {
-                    tracing::debug!(skipped = %p.display(), newer = %t.display(), "older build copy of a plugin");
-                }
-                keep
-            }
-            _ => true,
+        .filter(|p| twin(p).is_some_and(|t| found.contains(&t)))
+        .map(|p| {
+            let time = std::fs::metadata(p).and_then(|m| m.modified()).ok();
+            (p.as_path(), time)
         })
-        .cloned()
-        .collect()
+        .collect();
+    let keep = |p: &Path| match twin(p) {
+        Some(t) if found.contains(&t) => {
+            let (mine, theirs) = (modified[p], modified[t.as_path()]);
+            // Of two equal times (cargo's hard link) the copy in deps/ stands for both.
+            let keep =
+                mine > theirs || (mine == theirs && p.parent().and_then(Path::file_name) == deps);
+            if !keep {
+                tracing::debug!(skipped = %p.display(), newer = %t.display(), "older build copy of a plugin");
+            }
+            keep
+        }
+        _ => true,
+    };
+    files.iter().filter(|p| keep(p)).cloned().collect()
 }
 
 /// A plugin file found, and whether it is the same file as an earlier one.
@@ -169,6 +179,8 @@ pub(super) struct FoundFile {
     pub path: PathBuf,
     /// Its canonical path (the path as found when that fails).
     pub canonical: PathBuf,
+    /// The stamp of the file it names (`None` if it cannot be read).
+    pub stamp: Option<FileStamp>,
     /// The position of an earlier file that is this same file.
     pub same_as: Option<usize>,
 }
@@ -178,10 +190,22 @@ pub(super) struct FoundFile {
 pub(super) fn distinct_files(files: impl IntoIterator<Item = PathBuf>) -> Vec<FoundFile> {
     let mut by_canonical: HashMap<PathBuf, usize> = HashMap::new();
     let mut by_inode: HashMap<(u64, u64), usize> = HashMap::new();
+    // Resolving a path costs a system call per component: each folder is resolved once.
+    let mut folders: HashMap<PathBuf, Option<PathBuf>> = HashMap::new();
     let mut found = Vec::new();
     for (position, path) in files.into_iter().enumerate() {
-        let canonical = std::fs::canonicalize(&path).unwrap_or_else(|_| path.clone());
-        let inode = file_identity(&canonical);
+        let link = std::fs::symlink_metadata(&path).map_or(true, |m| m.file_type().is_symlink());
+        let canonical = match (link, path.parent(), path.file_name()) {
+            (false, Some(dir), Some(name)) => folders
+                .entry(dir.to_path_buf())
+                .or_insert_with(|| std::fs::canonicalize(dir).ok())
+                .as_ref()
+                .map(|dir| dir.join(name)),
+            _ => std::fs::canonicalize(&path).ok(),
+        }
+        .unwrap_or_else(|| path.clone());
+        let stamp = FileStamp::of(&canonical);
+        let inode = stamp.map(|s| s.file).filter(|&id| id != (0, 0));
         let same_as = by_canonical
             .get(&canonical)
             .copied()
@@ -195,24 +219,11 @@ pub(super) fn distinct_files(files: impl IntoIterator<Item = PathBuf>) -> Vec<Fo
         found.push(FoundFile {
             path,
             canonical,
+            stamp,
             same_as,
         });
     }
     found
-}
-
-/// Identity of a file for deduplication: the same inode is the same file.
-fn file_identity(path: &Path) -> Option<(u64, u64)> {
-    #[cfg(unix)]
-    {
-        use std::os::unix::fs::MetadataExt;
-        std::fs::metadata(path).ok().map(|m| (m.dev(), m.ino()))
-    }
-    #[cfg(not(unix))]
-    {
-        let _ = path;
-        None
-    }
 }
 
 #[cfg(test)]
