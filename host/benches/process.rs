@@ -15,7 +15,7 @@
 //! started from a small launcher process (this benchmark run with `--launch`), so its peak
 //! memory is its own and not the benchmark's.
 //!
-//! `cargo bench -p robcal --bench process [-- --runs N] [--sizes 27,1000,...] [--no-job]`
+//! `cargo bench -p robcal --bench process [-- --runs N] [--sizes 27,1000,...] [--no-job] [--keep DIR]`
 
 use std::collections::BTreeMap;
 use std::fs::File;
@@ -201,12 +201,15 @@ fn main() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
     let robot = root.join("configs/robots/irb2000.toml");
     let model = synthetic::irb2000();
-    let dir = tempfile::tempdir().expect("temporary folder");
-    let index = dir.path().join("plugin-index.json");
+    let temporary = tempfile::tempdir().expect("temporary folder");
+    // `--keep DIR`: the data, outputs and index go there and stay, to look at or rerun.
+    let dir = value("--keep").map_or_else(|| temporary.path().to_path_buf(), PathBuf::from);
+    std::fs::create_dir_all(&dir).expect("the --keep folder");
+    let index = dir.join("plugin-index.json");
     let data: BTreeMap<usize, PathBuf> = sizes
         .iter()
         .map(|&n| {
-            let path = dir.path().join(format!("poses-{n}.csv"));
+            let path = dir.join(format!("poses-{n}.csv"));
             write_poses(&model, n, &path);
             (n, path)
         })
@@ -226,7 +229,7 @@ fn main() {
             .arg("--data")
             .arg(&data[&n])
             .arg("--output")
-            .arg(dir.path().join(format!("calibrated-{n}.toml")));
+            .arg(dir.join(format!("calibrated-{n}.toml")));
         c
     };
     let mut cases = vec![
@@ -274,7 +277,7 @@ fn main() {
         ])
         .arg("--timings")
         .arg("--output")
-        .arg(dir.path().join("job"));
+        .arg(dir.join("job"));
         cases.push(Case {
             name: "run irb2000-virtual.toml".into(),
             poses: None,
@@ -287,7 +290,7 @@ fn main() {
         load_average()
     );
     // Writes the index the other cases use.
-    let (out, err) = (dir.path().join("stdout"), dir.path().join("stderr"));
+    let (out, err) = (dir.join("stdout"), dir.join("stderr"));
     measure(robcal(&index).arg("plugins"), &out, &err);
     let mut usages: Vec<Vec<Usage>> = vec![Vec::new(); cases.len()];
     let mut stages: BTreeMap<String, (usize, Vec<f64>)> = BTreeMap::new();

@@ -141,6 +141,26 @@ fn a_changed_library_makes_every_library_load_and_the_index_current_again() {
 }
 
 #[test]
+fn a_library_added_to_a_folder_is_found() {
+    let state = tempfile::tempdir().unwrap();
+    let index = state.path().join("index.json");
+    let (plugins, _, _) = copied_plugins();
+    let dirs = [plugins.path()];
+    drop(catalog(&dirs, &index));
+    assert!(catalog(&dirs, &index).opened().is_empty());
+    std::fs::copy(
+        fixture_library("robcal_fixture_panicking"),
+        plugins.path().join("librobcal_fixture_panicking.so"),
+    )
+    .unwrap();
+    let grown = catalog(&dirs, &index);
+    assert_eq!(grown.opened().len(), 3, "{:?}", grown.opened());
+    grown
+        .find(ComponentKind::MeasurementDevice, "panicking")
+        .unwrap();
+}
+
+#[test]
 fn a_corrupt_index_is_written_anew() {
     let state = tempfile::tempdir().unwrap();
     let index = state.path().join("index.json");

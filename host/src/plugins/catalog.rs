@@ -16,8 +16,10 @@ use std::sync::OnceLock;
 use robcal_sdk::ComponentKind;
 use robcal_sdk::abi::{Manifest, PluginLibrary};
 
-use super::index::{Outcome, PluginIndex};
-use super::search::{SearchDir, distinct_files, newest_build_copies, plugin_files, search_dirs};
+use super::index::{FileStamp, Outcome, PluginIndex};
+use super::search::{
+    SearchDir, distinct_files, newest_build_copies, plugin_files_listed, plugin_names, search_dirs,
+};
 use super::{PluginError, PluginRegistry, load_library};
 
 /// A library the index says loads, opened when one of its components is first asked for.
@@ -54,8 +56,21 @@ impl PluginCatalog {
 
     /// The plugins in `dirs`, looked up in `index`. Loads every library at once when a plugin
     /// file has no current entry.
-    pub fn with_index(dirs: Vec<SearchDir>, index: PluginIndex) -> Result<Self, PluginError> {
-        let files = newest_build_copies(plugin_files(&dirs)?);
+    pub fn with_index(dirs: Vec<SearchDir>, mut index: PluginIndex) -> Result<Self, PluginError> {
+        let mut relisted = false;
+        let files = plugin_files_listed(&dirs, |dir| {
+            let stamp = FileStamp::of(dir);
+            if let Some(names) = stamp.and_then(|stamp| index.listing(dir, &stamp)) {
+                return Ok(names.to_vec());
+            }
+            let names = plugin_names(dir)?;
+            if let Some(stamp) = stamp {
+                index.record_listing(dir, stamp, names.clone());
+                relisted = true;
+            }
+            Ok(names)
+        })?;
+        let files = newest_build_copies(files);
         let mut catalog = PluginCatalog {
             dirs,
             files: files.clone(),
@@ -95,6 +110,9 @@ impl PluginCatalog {
                 }
             }
         }
+        if relisted && catalog.loaded.get().is_none() {
+            write(&mut catalog.index.clone());
+        }
         Ok(catalog)
     }
 
@@ -104,19 +122,7 @@ impl PluginCatalog {
             let registry = PluginRegistry::load_searched(self.files.clone(), self.dirs.clone());
             let mut index = self.index.clone();
             index.record(&registry);
-            match index.write() {
-                Ok(_) => {}
-                Err(e) => tracing::warn!(
-                    "plugin index {} not written ({e}): every command loads every plugin \
-                     library until it can be; set {}= (empty) to use no index",
-                    index
-                        .location()
-                        .map(Path::display)
-                        .map(|d| d.to_string())
-                        .unwrap_or_default(),
-                    super::PLUGIN_INDEX_ENV
-                ),
-            }
+            write(&mut index);
             registry
         })
     }
@@ -163,6 +169,22 @@ impl PluginCatalog {
             }
         }
         self.load_all().find(kind, name)
+    }
+}
+
+/// Writes `index`; a warning when it cannot be written.
+fn write(index: &mut PluginIndex) {
+    if let Err(e) = index.write() {
+        tracing::warn!(
+            "plugin index {} not written ({e}): every command loads every plugin library until \
+             it can be; set {}= (empty) to use no index",
+            index
+                .location()
+                .map(Path::display)
+                .map(|d| d.to_string())
+                .unwrap_or_default(),
+            super::PLUGIN_INDEX_ENV
+        );
     }
 }
 

@@ -4,7 +4,10 @@
 //! One JSON file per user: `$ROBCAL_PLUGIN_INDEX` when set (set but empty: no index), else
 //! `$XDG_CACHE_HOME/robcal/plugin-index.json`, else `$HOME/.cache/robcal/plugin-index.json`.
 //! Each entry is a library file by canonical path, its [`FileStamp`] and what loading it found:
-//! its manifest or why it failed. An entry whose stamp differs from the file's is stale. A
+//! its manifest or why it failed; and each search folder, its stamp and the plugin file names
+//! in it (a folder of a cargo build holds hundreds of files, and reading it costs more than
+//! everything else before the first library is opened; adding, removing or renaming an entry
+//! changes the folder's stamp). An entry whose stamp differs from the file's is stale. A
 //! missing, unreadable or corrupt index reads as empty. Writing goes to a temporary file in the
 //! index's folder, renamed over the old index: a reader sees the old or the new one, never a
 //! part, and of two writers at once the last wins (the other's entries are found again later).
@@ -85,11 +88,18 @@ struct Entry {
     outcome: Outcome,
 }
 
-/// The index: entries by canonical library path, and where it is kept.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+struct Folder {
+    stamp: FileStamp,
+    plugins: Vec<String>,
+}
+
+/// The index: entries by canonical library path, listings by folder, and where it is kept.
 #[derive(Debug, Clone, Default)]
 pub struct PluginIndex {
     location: Option<PathBuf>,
     entries: BTreeMap<PathBuf, Entry>,
+    folders: BTreeMap<PathBuf, Folder>,
 }
 
 impl PluginIndex {
@@ -111,7 +121,7 @@ impl PluginIndex {
 
     /// The index kept at `location`: empty when there is none, or it cannot be read or parsed.
     pub fn read(location: Option<PathBuf>) -> PluginIndex {
-        let entries = location
+        let (entries, folders) = location
             .as_deref()
             .and_then(|path| match std::fs::read(path) {
                 Ok(bytes) => parse(&bytes)
@@ -125,7 +135,11 @@ impl PluginIndex {
                 }
             })
             .unwrap_or_default();
-        PluginIndex { location, entries }
+        PluginIndex {
+            location,
+            entries,
+            folders,
+        }
     }
 
     /// Where this index is kept.
@@ -141,9 +155,32 @@ impl PluginIndex {
             .map(|entry| &entry.outcome)
     }
 
-    /// Records what `registry` found for each of its files, replacing their entries. A file the
-    /// registry skipped as a copy of an earlier one gets that one's outcome.
+    /// The plugin file names in folder `dir`, if its listing has the folder's `stamp`.
+    pub fn listing(&self, dir: &Path, stamp: &FileStamp) -> Option<&[String]> {
+        self.folders
+            .get(dir)
+            .filter(|folder| folder.stamp == *stamp)
+            .map(|folder| folder.plugins.as_slice())
+    }
+
+    /// Records the plugin file names found in folder `dir` when it had `stamp`.
+    pub fn record_listing(&mut self, dir: &Path, stamp: FileStamp, plugins: Vec<String>) {
+        self.folders
+            .insert(dir.to_path_buf(), Folder { stamp, plugins });
+    }
+
+    /// Records what `registry` found for each of its files, replacing their entries, and the
+    /// listings of the folders it searched. A file the registry skipped as a copy of an earlier
+    /// one gets that one's outcome.
     pub fn record(&mut self, registry: &PluginRegistry) {
+        for dir in registry.searched() {
+            // The stamp first: a folder changed while it is read is read again next time.
+            if let Some(stamp) = FileStamp::of(&dir.path)
+                && let Ok(names) = super::search::plugin_names(&dir.path)
+            {
+                self.record_listing(&dir.path, stamp, names);
+            }
+        }
         let libraries = registry.libraries();
         for entry in libraries {
             let outcome = match &entry.state {
@@ -177,12 +214,21 @@ impl PluginIndex {
             return Ok(None);
         };
         self.entries.retain(|file, _| file.exists());
+        self.folders.retain(|dir, _| dir.exists());
         let text = serde_json::to_string(&IndexFile {
             format: FORMAT,
             libraries: self
                 .entries
                 .iter()
                 .map(|(path, entry)| StoredEntry::new(path, entry))
+                .collect(),
+            folders: self
+                .folders
+                .iter()
+                .map(|(path, folder)| StoredFolder {
+                    path: path.clone(),
+                    folder: folder.clone(),
+                })
                 .collect(),
         })
         .map_err(std::io::Error::other)?;
@@ -212,6 +258,15 @@ impl PluginIndex {
 struct IndexFile {
     format: u32,
     libraries: Vec<StoredEntry>,
+    #[serde(default)]
+    folders: Vec<StoredFolder>,
+}
+
+#[derive(Serialize, Deserialize)]
+struct StoredFolder {
+    path: PathBuf,
+    #[serde(flatten)]
+    folder: Folder,
 }
 
 #[derive(Serialize, Deserialize)]
@@ -300,12 +355,15 @@ impl StoredEntry {
     }
 }
 
-fn parse(bytes: &[u8]) -> Result<BTreeMap<PathBuf, Entry>, String> {
+type Parsed = (BTreeMap<PathBuf, Entry>, BTreeMap<PathBuf, Folder>);
+
+fn parse(bytes: &[u8]) -> Result<Parsed, String> {
     let file: IndexFile = serde_json::from_slice(bytes).map_err(|e| e.to_string())?;
     if file.format != FORMAT {
         return Err(format!("format {}, expected {FORMAT}", file.format));
     }
-    file.libraries
+    let entries = file
+        .libraries
         .into_iter()
         .map(|stored| {
             let (path, stamp) = (stored.path.clone(), stored.stamp);
@@ -317,7 +375,13 @@ fn parse(bytes: &[u8]) -> Result<BTreeMap<PathBuf, Entry>, String> {
                 },
             ))
         })
-        .collect()
+        .collect::<Result<_, String>>()?;
+    let folders = file
+        .folders
+        .into_iter()
+        .map(|stored| (stored.path, stored.folder))
+        .collect();
+    Ok((entries, folders))
 }
 
 #[cfg(test)]
@@ -405,6 +469,26 @@ mod tests {
         let (_dir, _, mut index) = recorded("index.json");
         index.location = None;
         assert_eq!(index.write().unwrap(), None);
+    }
+
+    #[test]
+    fn a_folder_listing_holds_until_an_entry_is_added() {
+        let (dir, _, mut index) = recorded("index.json");
+        let folder = dir.path().join("plugins");
+        std::fs::create_dir(&folder).unwrap();
+        std::fs::write(folder.join("librobcal_a.so"), "").unwrap();
+        let stamp = FileStamp::of(&folder).unwrap();
+        index.record_listing(&folder, stamp, vec!["librobcal_a.so".into()]);
+        index.write().unwrap();
+        let read = PluginIndex::read(Some(dir.path().join("index.json")));
+        assert_eq!(
+            read.listing(&folder, &stamp),
+            Some(&["librobcal_a.so".to_owned()][..])
+        );
+        std::fs::write(folder.join("librobcal_b.so"), "").unwrap();
+        let now = FileStamp::of(&folder).unwrap();
+        assert_ne!(now, stamp);
+        assert_eq!(read.listing(&folder, &now), None);
     }
 
     #[test]

@@ -152,6 +152,11 @@ impl PluginRegistry {
         });
     }
 
+    /// The folders [`Self::discover`] searched, in order (none for [`Self::load`]).
+    pub fn searched(&self) -> &[SearchDir] {
+        &self.searched
+    }
+
     /// Every plugin file seen, in search order, with what became of it.
     pub fn libraries(&self) -> &[LibraryEntry] {
         &self.libraries

@@ -102,10 +102,27 @@ pub fn is_plugin_file_name(file_name: &str) -> bool {
 /// A missing [`DirOrigin::Explicit`] directory is an error; other missing directories are
 /// skipped (the executable may have no `deps/`, `ROBCAL_PLUGIN_PATH` may name stale entries).
 pub fn plugin_files(dirs: &[SearchDir]) -> Result<Vec<PathBuf>, PluginError> {
+    plugin_files_listed(dirs, plugin_names)
+}
+
+/// The names in folder `dir` that follow the plugin naming convention, in no order.
+pub(super) fn plugin_names(dir: &Path) -> std::io::Result<Vec<String>> {
+    Ok(std::fs::read_dir(dir)?
+        .filter_map(|entry| entry.ok()?.file_name().into_string().ok())
+        .filter(|name| is_plugin_file_name(name))
+        .collect())
+}
+
+/// [`plugin_files`], with the plugin names of each folder from `list` (a cached listing, or
+/// [`plugin_names`]).
+pub(super) fn plugin_files_listed(
+    dirs: &[SearchDir],
+    mut list: impl FnMut(&Path) -> std::io::Result<Vec<String>>,
+) -> Result<Vec<PathBuf>, PluginError> {
     let mut files = Vec::new();
     for dir in dirs {
-        let entries = match std::fs::read_dir(&dir.path) {
-            Ok(entries) => entries,
+        let names = match list(&dir.path) {
+            Ok(names) => names,
             Err(_) if dir.origin != DirOrigin::Explicit => {
                 tracing::debug!(dir = %dir.path.display(), origin = %dir.origin, "plugin directory not readable, skipped");
                 continue;
@@ -117,15 +134,10 @@ pub fn plugin_files(dirs: &[SearchDir]) -> Result<Vec<PathBuf>, PluginError> {
                 });
             }
         };
-        let mut found: Vec<PathBuf> = entries
-            .filter_map(|entry| entry.ok())
-            .map(|entry| entry.path())
-            .filter(|path| {
-                path.file_name()
-                    .and_then(|n| n.to_str())
-                    .is_some_and(is_plugin_file_name)
-                    && path.is_file()
-            })
+        let mut found: Vec<PathBuf> = names
+            .iter()
+            .map(|name| dir.path.join(name))
+            .filter(|path| path.is_file())
             .collect();
         found.sort();
         files.extend(found);
