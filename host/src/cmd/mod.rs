@@ -57,7 +57,8 @@ pub enum Command {
     Analyze(analyze::AnalyzeArgs),
     /// List the plugin libraries found, their versions and components, and failures.
     Plugins(plugins::Args),
-    /// Build a robot model from another format (`robcal import urdf FILE --base LINK --tip LINK`).
+    /// Build a robot model or a measurement file from another format (`robcal import urdf …`,
+    /// `robcal import three-reflectors …`).
     Import(import::ImportArgs),
     /// Write a calibrated robot model into another format (`robcal export urdf …`).
     Export(export::ExportArgs),
@@ -139,8 +140,14 @@ fn dispatch(command: &Command) -> anyhow::Result<std::process::ExitCode> {
                 "command line",
             )?;
             if w.args.args.program.is_some() {
+                let formats = match &w.args.args.format {
+                    Some(_) => Vec::new(),
+                    // Every program format is asked which extensions it reads: all loaded.
+                    None => compensate::program_formats(catalog.load_all())?,
+                };
+                let format_name = compensate::program_format(&w.args.args, &formats)?;
                 let format = plugins.create::<dyn robcal_sdk::ProgramFormat>(
-                    &compensate::program_format(&w.args.args)?,
+                    &format_name,
                     "",
                     "command line",
                 )?;
@@ -148,6 +155,7 @@ fn dispatch(command: &Command) -> anyhow::Result<std::process::ExitCode> {
                     &w.args.args,
                     compensator.as_mut(),
                     format.as_ref(),
+                    &format_name,
                 );
             }
             compensate::run(&w.args.args, compensator.as_mut())

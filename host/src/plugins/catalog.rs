@@ -116,8 +116,9 @@ impl PluginCatalog {
         Ok(catalog)
     }
 
-    /// Every library, loaded and checked, and the index written from them (once).
-    fn load_all(&self) -> &PluginRegistry {
+    /// Every library, loaded and checked as [`PluginRegistry`] does, and the index written from
+    /// them (once); later lookups use it too.
+    pub fn load_all(&self) -> &PluginRegistry {
         self.loaded.get_or_init(|| {
             let registry = PluginRegistry::load_searched(self.files.clone(), self.dirs.clone());
             let mut index = self.index.clone();

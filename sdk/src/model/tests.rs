@@ -1,12 +1,13 @@
 //! Tests of the robot TOML: the shipped models, round trips and one test per kind of error.
 
-use nalgebra::Vector3;
+use nalgebra::{Point3, Vector3};
 
 use super::*;
 
 const IRB2000: &str = include_str!("../../../configs/robots/irb2000.toml");
 const PUMA560: &str = include_str!("../../../configs/robots/puma560.toml");
 const SCARA: &str = include_str!("../../../configs/robots/scara.toml");
+const R2000IC: &str = include_str!("../../../configs/robots/fanuc-r2000ic-165f.toml");
 
 fn irb2000() -> RobotModelFile {
     RobotModelFile::from_toml(IRB2000, "irb2000.toml").unwrap()
@@ -40,6 +41,55 @@ fn irb2000_file_matches_table_1() {
     }
 }
 
+/// The FANUC model against a walk of the ROS-Industrial description's joints
+/// (fanuc_r2000ic_support, r2000ic165f: origins and axes of joint_1..joint_6 from its world
+/// frame `base`, then tool0 at rpy (π, −π/2, 0)), at controller joints mapped by J3 → J2 + J3.
+#[test]
+fn fanuc_r2000ic_file_walks_like_the_ros_industrial_description() {
+    use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3 as V};
+    let m = RobotModelFile::from_toml(R2000IC, "fanuc-r2000ic-165f.toml").unwrap();
+    assert_eq!(m.parameter_names().len(), 30);
+    let joints: [([f64; 3], V<f64>); 6] = [
+        ([0.0, 0.0, 0.0], V::z()),
+        ([312.0, 0.0, 0.0], V::y()),
+        ([0.0, 0.0, 1075.0], -V::y()),
+        ([0.0, 0.0, 225.0], -V::x()),
+        ([1280.0, 0.0, 0.0], -V::y()),
+        ([215.0, 0.0, 0.0], -V::x()),
+    ];
+    let tool0 =
+        UnitQuaternion::from_euler_angles(std::f64::consts::PI, -std::f64::consts::FRAC_PI_2, 0.0);
+    let walk = |q: &[f64]| -> Isometry3<f64> {
+        let mut pose = Isometry3::identity();
+        for ((origin, axis), qi) in joints.iter().zip(q) {
+            pose *= Isometry3::from_parts(
+                Translation3::new(origin[0], origin[1], origin[2]),
+                UnitQuaternion::from_axis_angle(&nalgebra::Unit::new_normalize(*axis), *qi),
+            );
+        }
+        pose * tool0
+    };
+    let controller = [
+        [0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+        [30.0, -20.0, 15.0, 45.0, 60.0, -90.0],
+        [-120.0, 50.0, -50.0, -300.0, 110.0, 250.0],
+        [47.0, -30.0, 30.0, 0.0, 0.0, 0.0],
+    ];
+    for c in controller {
+        let c: Vec<f64> = c.iter().map(|d: &f64| d.to_radians()).collect();
+        let q = m.mapping().to_model(&c);
+        assert!((q[2] - (c[1] + c[2])).abs() < 1e-15);
+        let got = m.chain().forward(&q, &[]);
+        let want = walk(&q);
+        let d = (got.translation.vector - want.translation.vector).norm();
+        assert!(d < 1e-9, "{c:?}: {d} mm");
+        assert!(got.rotation.angle_to(&want.rotation) < 1e-12, "{c:?}");
+    }
+    // q = 0: the faceplate where FANUC's world frame puts it.
+    let p0 = m.chain().forward(&[0.0; 6], &[]).translation.vector;
+    assert!((p0 - V::new(1807.0, 0.0, 1300.0)).norm() < 1e-9, "{p0}");
+}
+
 #[test]
 fn irb2000_file_check_poses() {
     let chain = irb2000().chain().clone();
@@ -63,6 +113,7 @@ fn shipped_models_round_trip_through_to_toml() {
         (IRB2000, "irb2000.toml"),
         (PUMA560, "puma560.toml"),
         (SCARA, "scara.toml"),
+        (R2000IC, "fanuc-r2000ic-165f.toml"),
     ] {
         let m = RobotModelFile::from_toml(text, name).unwrap();
         let written = m.to_toml();
@@ -345,6 +396,106 @@ fn controller_frame_round_trips_and_is_absent_from_nominal_models() {
     for (a, b) in again.angles.iter().zip(f.angles) {
         assert!((a - b).abs() < 1e-9, "{a} vs {b}");
     }
+}
+
+/// A `[calibrated_range]` of the IRB2000 (deg, mm).
+const RANGE: &str = "\n[controller_frame]\nposition = [2000.0, 0.0, 0.0]\nangles = [0.0, 0.0, 90.0]\n\n[calibrated_range]\njoints = [[-30.0, 30.0], [-10.5, 20.0], [-5.0, 5.0], [-90.0, 90.0], [20.0, 80.0], [-45.0, 45.0]]\ntcp_min = [800.0, -300.0, 600.0]\ntcp_max = [1400.0, 300.0, 1200.0]\n";
+
+#[test]
+fn calibrated_range_round_trips_and_flags_what_lies_outside() {
+    assert!(irb2000().calibrated_range().is_none());
+    let m = RobotModelFile::from_toml(&format!("{IRB2000}{RANGE}"), "cal.toml").unwrap();
+    let range = m.calibrated_range().unwrap().clone();
+    assert_eq!(range.joints[1], [-10.5, 20.0]);
+    assert_eq!(range.tcp_max, [1400.0, 300.0, 1200.0]);
+    let back = RobotModelFile::from_toml(&m.to_toml(), "back.toml").unwrap();
+    assert_eq!(back, m);
+    let zeros = vec![0.0; m.chain().error_parameter_count()];
+    assert_eq!(m.with_delta(&zeros).calibrated_range(), Some(&range));
+    assert!(m.with_calibrated_range(None).calibrated_range().is_none());
+
+    // Joints in rad; the TCP in the measuring frame, where the controller frame is 2 m along
+    // x, turned 90° about z: controller (1000, 0, 900) is measuring (2000, 1000, 900).
+    let inside = [0.0, 0.0, 0.0, 0.0, 0.5, 0.0];
+    let tcp = Point3::new(2000.0, 1000.0, 900.0);
+    assert!(
+        m.outside_calibrated_range(Some(&inside), Some(&tcp))
+            .is_empty()
+    );
+    // An end of a range is inside.
+    let edge = [0.0, 20f64.to_radians(), 0.0, 0.0, 0.5, 0.0];
+    assert!(m.outside_calibrated_range(Some(&edge), None).is_empty());
+    let outside = [0.0, 25f64.to_radians(), 0.0, 0.0, 0.2, 0.0];
+    let far = Point3::new(2000.0 + 350.0, 1000.0, 1300.0);
+    let found = m.outside_calibrated_range(Some(&outside), Some(&far));
+    let text = describe_excesses(&found);
+    assert_eq!(
+        text,
+        "model joint 2 = 25.000 deg outside [-10.500, 20.000]; \
+         model joint 5 = 11.459 deg outside [20.000, 80.000]; \
+         TCP y = -350.0 mm outside [-300.0, 300.0]; TCP z = 1300.0 mm outside [600.0, 1200.0]"
+    );
+    // A nominal model records no range: nothing is flagged.
+    assert!(
+        irb2000()
+            .outside_calibrated_range(Some(&outside), Some(&far))
+            .is_empty()
+    );
+
+    // The range of a set of points: joints in rad, TCP in mm.
+    let of = CalibratedRange::of(
+        &m.chain().joint_kinds(),
+        [&inside[..], &outside[..]],
+        [Point3::new(1.0, 5.0, -2.0), Point3::new(3.0, -1.0, 4.0)],
+    )
+    .unwrap();
+    // Ends rounded outwards to 1e-6, a degree round trip's residue taken as none.
+    assert_eq!(of.joints[1], [0.0, 25.0]);
+    assert_eq!(of.joints[4], [11.459155, 28.64789]);
+    assert_eq!(
+        (of.tcp_min, of.tcp_max),
+        ([1.0, -1.0, -2.0], [3.0, 5.0, 4.0])
+    );
+    assert!(CalibratedRange::of(&[], std::iter::empty(), std::iter::empty()).is_none());
+}
+
+#[test]
+fn calibrated_range_errors_are_positioned() {
+    let line = IRB2000.lines().count() + 7;
+    let with = |from: &str, to: &str| format!("{IRB2000}{}", RANGE.replace(from, to));
+    expect_error(
+        &with("[-5.0, 5.0], ", ""),
+        line,
+        10,
+        &["calibrated_range `joints` has 5 ranges, the model 6 joints"],
+    );
+    expect_error(
+        &with("[-10.5, 20.0]", "[20.0, -10.5]"),
+        line,
+        26,
+        &["joints` of joint 2", "lowest ≤ highest", "[20.0, -10.5]"],
+    );
+    expect_error(
+        &with(
+            "tcp_min = [800.0, -300.0, 600.0]",
+            "tcp_min = [800.0, -300.0]",
+        ),
+        line + 1,
+        11,
+        &["`tcp_min` must be three finite numbers"],
+    );
+    expect_error(
+        &with("tcp_max = [1400.0, 300.0", "tcp_max = [1400.0, -400.0"),
+        line + 2,
+        11,
+        &["`tcp_max` y = -400 is below `tcp_min` y = -300"],
+    );
+    expect_error(
+        &with("tcp_max", "tcp_top"),
+        line + 2,
+        1,
+        &["unknown field `tcp_top`"],
+    );
 }
 
 #[test]
