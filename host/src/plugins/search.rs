@@ -1,9 +1,10 @@
 //! Where plugins are looked for: the search directories in order, the file-name convention,
 //! and the choice between cargo's two copies of a freshly built library.
 
+use std::collections::{HashMap, HashSet};
 use std::path::{Path, PathBuf};
 
-use super::{PLUGIN_PATH_ENV, PluginError};
+use super::{FileStamp, PLUGIN_PATH_ENV, PluginError};
 
 /// Where a plugin directory came from, in search order.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -101,10 +102,27 @@ pub fn is_plugin_file_name(file_name: &str) -> bool {
 /// A missing [`DirOrigin::Explicit`] directory is an error; other missing directories are
 /// skipped (the executable may have no `deps/`, `ROBCAL_PLUGIN_PATH` may name stale entries).
 pub fn plugin_files(dirs: &[SearchDir]) -> Result<Vec<PathBuf>, PluginError> {
+    plugin_files_listed(dirs, plugin_names)
+}
+
+/// The names in folder `dir` that follow the plugin naming convention, in no order.
+pub(super) fn plugin_names(dir: &Path) -> std::io::Result<Vec<String>> {
+    Ok(std::fs::read_dir(dir)?
+        .filter_map(|entry| entry.ok()?.file_name().into_string().ok())
+        .filter(|name| is_plugin_file_name(name))
+        .collect())
+}
+
+/// [`plugin_files`], with the plugin names of each folder from `list` (a cached listing, or
+/// [`plugin_names`]).
+pub(super) fn plugin_files_listed(
+    dirs: &[SearchDir],
+    mut list: impl FnMut(&Path) -> std::io::Result<Vec<String>>,
+) -> Result<Vec<PathBuf>, PluginError> {
     let mut files = Vec::new();
     for dir in dirs {
-        let entries = match std::fs::read_dir(&dir.path) {
-            Ok(entries) => entries,
+        let names = match list(&dir.path) {
+            Ok(names) => names,
             Err(_) if dir.origin != DirOrigin::Explicit => {
                 tracing::debug!(dir = %dir.path.display(), origin = %dir.origin, "plugin directory not readable, skipped");
                 continue;
@@ -116,15 +134,10 @@ pub fn plugin_files(dirs: &[SearchDir]) -> Result<Vec<PathBuf>, PluginError> {
                 });
             }
         };
-        let mut found: Vec<PathBuf> = entries
-            .filter_map(|entry| entry.ok())
-            .map(|entry| entry.path())
-            .filter(|path| {
-                path.file_name()
-                    .and_then(|n| n.to_str())
-                    .is_some_and(is_plugin_file_name)
-                    && path.is_file()
-            })
+        let mut found: Vec<PathBuf> = names
+            .iter()
+            .map(|name| dir.path.join(name))
+            .filter(|path| path.is_file())
             .collect();
         found.sort();
         files.extend(found);
@@ -136,29 +149,93 @@ pub fn plugin_files(dirs: &[SearchDir]) -> Result<Vec<PathBuf>, PluginError> {
 /// partial rebuild (`cargo test -p …`) the two differ. Of such a pair keep only the newer file,
 /// so a stale build artefact is neither loaded nor reported as a second library.
 pub(super) fn newest_build_copies(files: Vec<PathBuf>) -> Vec<PathBuf> {
-    let modified = |p: &Path| std::fs::metadata(p).and_then(|m| m.modified()).ok();
+    let deps = Some(std::ffi::OsStr::new("deps"));
     let twin = |p: &Path| -> Option<PathBuf> {
         let (dir, name) = (p.parent()?, p.file_name()?);
-        if dir.file_name() == Some(std::ffi::OsStr::new("deps")) {
+        if dir.file_name() == deps {
             Some(dir.parent()?.join(name))
         } else {
             Some(dir.join("deps").join(name))
         }
     };
-    files
+    // Each file's modification time, read once, for the files whose twin was found too.
+    let found: HashSet<&PathBuf> = files.iter().collect();
+    let modified: HashMap<&Path, Option<std::time::SystemTime>> = files
         .iter()
-        .filter(|p| match twin(p) {
-            Some(t) if files.contains(&t) => {
-                let keep = modified(p) >= modified(&t) && (modified(p) != modified(&t) || p.parent().and_then(Path::file_name) == Some(std::ffi::OsStr::new("deps")));
-                if !keep {
-                    tracing::debug!(skipped = %p.display(), newer = %t.display(), "older build copy of a plugin");
-                }
-                keep
-            }
-            _ => true,
+        .filter(|p| twin(p).is_some_and(|t| found.contains(&t)))
+        .map(|p| {
+            let time = std::fs::metadata(p).and_then(|m| m.modified()).ok();
+            (p.as_path(), time)
         })
-        .cloned()
-        .collect()
+        .collect();
+    let keep = |p: &Path| match twin(p) {
+        Some(t) if found.contains(&t) => {
+            let (mine, theirs) = (modified[p], modified[t.as_path()]);
+            // Of two equal times (cargo's hard link) the copy in deps/ stands for both.
+            let keep =
+                mine > theirs || (mine == theirs && p.parent().and_then(Path::file_name) == deps);
+            if !keep {
+                tracing::debug!(skipped = %p.display(), newer = %t.display(), "older build copy of a plugin");
+            }
+            keep
+        }
+        _ => true,
+    };
+    files.iter().filter(|p| keep(p)).cloned().collect()
+}
+
+/// A plugin file found, and whether it is the same file as an earlier one.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub(super) struct FoundFile {
+    /// The path as found.
+    pub path: PathBuf,
+    /// Its canonical path (the path as found when that fails).
+    pub canonical: PathBuf,
+    /// The stamp of the file it names (`None` if it cannot be read).
+    pub stamp: Option<FileStamp>,
+    /// The position of an earlier file that is this same file.
+    pub same_as: Option<usize>,
+}
+
+/// The files in order, each marked with the earlier file it is the same file as: the same
+/// canonical path (a repeat, a symlink) or the same inode (a hard link, as cargo's `deps/`).
+pub(super) fn distinct_files(files: impl IntoIterator<Item = PathBuf>) -> Vec<FoundFile> {
+    let mut by_canonical: HashMap<PathBuf, usize> = HashMap::new();
+    let mut by_inode: HashMap<(u64, u64), usize> = HashMap::new();
+    // Resolving a path costs a system call per component: each folder is resolved once.
+    let mut folders: HashMap<PathBuf, Option<PathBuf>> = HashMap::new();
+    let mut found = Vec::new();
+    for (position, path) in files.into_iter().enumerate() {
+        let link = std::fs::symlink_metadata(&path).map_or(true, |m| m.file_type().is_symlink());
+        let canonical = match (link, path.parent(), path.file_name()) {
+            (false, Some(dir), Some(name)) => folders
+                .entry(dir.to_path_buf())
+                .or_insert_with(|| std::fs::canonicalize(dir).ok())
+                .as_ref()
+                .map(|dir| dir.join(name)),
+            _ => std::fs::canonicalize(&path).ok(),
+        }
+        .unwrap_or_else(|| path.clone());
+        let stamp = FileStamp::of(&canonical);
+        let inode = stamp.map(|s| s.file).filter(|&id| id != (0, 0));
+        let same_as = by_canonical
+            .get(&canonical)
+            .copied()
+            .or_else(|| inode.and_then(|id| by_inode.get(&id).copied()));
+        if same_as.is_none() {
+            by_canonical.insert(canonical.clone(), position);
+            if let Some(id) = inode {
+                by_inode.insert(id, position);
+            }
+        }
+        found.push(FoundFile {
+            path,
+            canonical,
+            stamp,
+            same_as,
+        });
+    }
+    found
 }
 
 #[cfg(test)]
