@@ -17,6 +17,7 @@ pub mod plan;
 pub mod plugins;
 pub mod program;
 pub mod report;
+pub mod role;
 pub mod serial_trace;
 pub mod simulator;
 #[cfg(test)]

@@ -526,7 +526,8 @@ fn close(a: [f64; 3], b: [f64; 3], tol: f64) -> bool {
 /// along the projection of that orientation's tool axis.
 #[test]
 fn plan_view_shows_every_planned_point_with_its_orientation() {
-    use robcal::plan::{HeldOutSet, Role};
+    use robcal::plan::HeldOutSet;
+    use robcal::role::Role;
     let (job, plan) = default_plan();
     let root = parse(&read(&default_run().join("report.html"))).unwrap();
     let regions = root.with_class("plan-region");

@@ -10,7 +10,8 @@ use crate::identification::analysis::stacked_jacobian;
 use crate::job::Job;
 use crate::pipeline::load_model;
 use crate::plan::accuracy::{predict, prior_magnitudes};
-use crate::plan::{Plan, Role, make_plan};
+use crate::plan::{Plan, make_plan};
+use crate::role::Role;
 
 /// Arguments of `robcal check`.
 #[derive(Debug, clap::Args)]

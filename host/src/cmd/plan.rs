@@ -4,10 +4,8 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use crate::components::ComponentSource;
-use crate::io::plan_file::write_plan;
 use crate::job::Job;
-use crate::pipeline::load_model;
-use crate::plan::make_plan;
+use crate::pipeline::write_plan_file;
 
 /// Arguments of `robcal plan`.
 #[derive(Debug, clap::Args)]
@@ -25,14 +23,12 @@ pub fn run(
     job: &Job,
     components: &dyn ComponentSource,
 ) -> anyhow::Result<ExitCode> {
-    let model = load_model(job, components)?;
-    let plan = make_plan(job, &model)?;
-    write_plan(&args.output, &model, &plan)?;
-    let validation: usize = plan.validation.iter().map(|v| v.targets.len()).sum();
+    let counts = write_plan_file(job, components, &args.output)?;
     println!(
-        "{} points ({} calibration and held-out, {validation} validation) written to {}",
-        plan.points.len() + validation,
-        plan.points.len(),
+        "{} points ({} calibration and held-out, {} validation) written to {}",
+        counts.points + counts.validation,
+        counts.points,
+        counts.validation,
         args.output.display()
     );
     Ok(ExitCode::SUCCESS)

@@ -12,7 +12,7 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, bail};
 use serde::{Deserialize, Serialize};
 
-use crate::plan::Role;
+use crate::role::Role;
 
 /// The journal's first line.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

@@ -12,7 +12,8 @@ use crate::identification::Observation;
 use crate::io::journal::{Journal, JournalEntry, now};
 use crate::io::limits::{MAX_ANGLE_DEG, MAX_LENGTH_MM};
 use crate::io::units::{joint_unit, joints_from_file, joints_to_file, model_joints_from_file};
-use crate::plan::{Plan, Role};
+use crate::plan::Plan;
+use crate::role::Role;
 
 /// Largest joint difference accepted between a target and what the controller then reports
 /// (rad / mm): beyond it the robot did not get there and the point must not be recorded.

@@ -14,8 +14,9 @@ use crate::identification::{
     identify_controller_model_with, position_errors, registered_controller_frame, seed_base,
 };
 use crate::job::Job;
-use crate::plan::{HeldOutSet, Plan, Role};
+use crate::plan::{HeldOutSet, Plan};
 use crate::report::{HeldOutResult, PointError, RegionResult};
+use crate::role::Role;
 
 /// Weight of orientation residuals (mm per rad) when neither the job nor the device gives
 /// one: 0.5 mm of position per mrad of orientation.

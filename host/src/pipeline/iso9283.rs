@@ -20,7 +20,8 @@ use crate::iso9283::{
 };
 use crate::job::{Iso9283Cube, Job};
 use crate::plan::feasibility::Feasibility;
-use crate::plan::{Role, planning_ik};
+use crate::plan::planning_ik;
+use crate::role::Role;
 
 /// The poses of a job's `[iso9283]` section, placed before anything moves.
 #[derive(Debug, Clone)]

@@ -22,7 +22,7 @@ use std::path::PathBuf;
 
 pub use acquire::check_limits;
 pub use observer::{Observer, Silent, Stage, StageTimer};
-pub use resolve::load_model;
+pub use resolve::{PlanFileCounts, load_model, write_plan_file};
 
 use crate::components::ComponentSource;
 use crate::job::Job;

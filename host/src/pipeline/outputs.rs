@@ -10,8 +10,9 @@ use super::calibrate::Calibrated;
 use crate::io::journal::JournalEntry;
 use crate::io::{MeasuredPoint, MeasurementSet, write_text};
 use crate::job::Job;
-use crate::plan::{Plan, Role};
+use crate::plan::Plan;
 use crate::report::{ControllerModelResult, Report};
+use crate::role::Role;
 
 /// The file the controller-model step's updated nominal model is written to, beside the report.
 pub const CONTROLLER_MODEL_FILE: &str = "controller-model.toml";

@@ -13,8 +13,10 @@ use super::acquire::Cell;
 use super::validate::Compensators;
 use crate::components::ComponentSource;
 use crate::io::journal::{Journal, JournalHeader};
+use crate::io::plan_file::{PlanFileRow, write_plan};
 use crate::job::Job;
 use crate::plan::{Plan, make_plan};
+use crate::role::Role;
 use crate::serial_trace::{trace_files, with_trace};
 use crate::simulator::Simulators;
 
@@ -48,6 +50,45 @@ pub fn load_model(job: &Job, components: &dyn ComponentSource) -> anyhow::Result
         components.create::<dyn RobotModel>(&job.robot.plugin, &job.robot.settings_text(), &ctx)?;
     let text = component.description().context(what.clone())?;
     Ok(RobotModelFile::from_toml(&text, &what)?)
+}
+
+/// How many rows a plan file got: planned points (calibration and held-out) and validation
+/// targets.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct PlanFileCounts {
+    /// Calibration and held-out points.
+    pub points: usize,
+    /// Validation targets.
+    pub validation: usize,
+}
+
+/// Writes the plan `robcal run` executes as a plan file (`robcal plan`), without moving.
+pub fn write_plan_file(
+    job: &Job,
+    components: &dyn ComponentSource,
+    path: &std::path::Path,
+) -> anyhow::Result<PlanFileCounts> {
+    let model = load_model(job, components)?;
+    let plan = make_plan(job, &model)?;
+    let points = plan.points.iter().map(|p| PlanFileRow {
+        region: &p.region,
+        role: p.role,
+        joints: &p.joints,
+        target: &p.target,
+    });
+    let validation = plan.validation.iter().flat_map(|v| {
+        v.joints.iter().zip(&v.targets).map(|(q, t)| PlanFileRow {
+            region: &v.region,
+            role: Role::ValidationNominal,
+            joints: q,
+            target: t,
+        })
+    });
+    write_plan(path, &model, points.chain(validation))?;
+    Ok(PlanFileCounts {
+        points: plan.points.len(),
+        validation: plan.validation.iter().map(|v| v.targets.len()).sum(),
+    })
 }
 
 /// Model, plan and journal first (nothing moves if the plan fails), then simulators, then the

@@ -10,8 +10,9 @@ use super::acquire::Cell;
 use super::calibrate::Calibrated;
 use super::observer::Observer;
 use crate::identification::ErrorStats;
-use crate::plan::{Plan, Role};
+use crate::plan::Plan;
 use crate::report::ValidationResult;
+use crate::role::Role;
 
 /// The compensators validation sends targets through.
 pub struct Compensators {

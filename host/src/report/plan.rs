@@ -7,7 +7,8 @@ use robcal_sdk::kinematics::{fixed_xyz_from_rotation, rotation_from_fixed_xyz};
 use serde::Serialize;
 
 use crate::job::Job;
-use crate::plan::{HeldOutSet, Plan, Role, VolumeDesign};
+use crate::plan::{HeldOutSet, Plan, VolumeDesign};
+use crate::role::Role;
 
 /// How the calibration orientations were planned, and every planned point.
 #[derive(Debug, Clone, Serialize)]
