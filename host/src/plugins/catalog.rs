@@ -16,7 +16,8 @@ use std::sync::OnceLock;
 use robcal_sdk::ComponentKind;
 use robcal_sdk::abi::{Manifest, PluginLibrary};
 
-use super::index::{FileStamp, Outcome, PluginIndex};
+use super::FileStamp;
+use super::index::{Outcome, PluginIndex};
 use super::search::{
     SearchDir, distinct_files, newest_build_copies, plugin_files_listed, plugin_names, search_dirs,
 };

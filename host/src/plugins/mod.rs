@@ -28,13 +28,15 @@ mod index;
 mod load;
 mod registry;
 mod search;
+mod stamp;
 
 pub use catalog::PluginCatalog;
 pub use error::PluginError;
-pub use index::{FileStamp, Outcome, PLUGIN_INDEX_ENV, PluginIndex};
+pub use index::{Outcome, PLUGIN_INDEX_ENV, PluginIndex};
 pub use load::load_library;
 pub use registry::{Duplicate, LibraryEntry, LibraryState, PluginRegistry, create_in};
 pub use search::{DirOrigin, SearchDir, is_plugin_file_name, plugin_files, search_dirs};
+pub use stamp::FileStamp;
 
 /// The plugin libraries a component is looked up in: every library loaded
 /// ([`PluginRegistry`]) or the one offering it ([`PluginCatalog`]).
