@@ -10,7 +10,8 @@
 
 use nalgebra::Vector3;
 
-use super::chain::{Chain, JointKind, Link};
+use super::chain::Chain;
+use super::link::{JointKind, Link};
 
 /// Where the wrist centre of a six-axis arm is, for one joint vector.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

@@ -3,38 +3,8 @@
 use nalgebra::{Isometry3, Matrix3, Matrix6xX, Rotation3, Translation3, UnitQuaternion, Vector3};
 
 use super::compliance::{Compliance, JointCompliance, gravity_torques};
-use super::step::{Step, StepKind};
-
-/// How a joint moves.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
-pub enum JointKind {
-    /// Rotation about the designated step's axis; joint value in rad.
-    Revolute,
-    /// Translation along the designated step's axis; joint value in mm.
-    Prismatic,
-}
-
-/// A joint variable added to one step of a link.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Joint {
-    /// Revolute (adds to a rotation step) or prismatic (adds to a translation step).
-    pub kind: JointKind,
-    /// Index in `link.steps` of the step the joint variable adds to.
-    pub step: usize,
-    /// Lower and upper joint limit (rad or mm).
-    pub limits: (f64, f64),
-}
-
-/// A link: an ordered product of elementary steps, optionally moved by one joint.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Link {
-    /// Link name as used in parameter names ("B", "1", …).
-    pub name: String,
-    /// The steps, applied left to right.
-    pub steps: Vec<Step>,
-    /// The joint that moves this link, if any.
-    pub joint: Option<Joint>,
-}
+use super::link::{Joint, JointKind, Link};
+use super::step::StepKind;
 
 /// What an error parameter corrects.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize)]
@@ -199,7 +169,7 @@ impl Chain {
     /// Gravity torques (N·m per joint) of the undeflected chain at `q` with δ (see
     /// [`gravity_torques`]).
     pub fn gravity_torques(&self, q: &[f64], delta: &[f64]) -> Vec<f64> {
-        gravity_torques(self, q, self.split(delta).0)
+        gravity_torques(&self.links, &self.compliance, q, self.split(delta).0)
     }
 
     /// δ split into its geometric and compliance parts (each empty when `delta` is). The
@@ -250,7 +220,7 @@ impl Chain {
         if !need_tau && values().all(|c| c == 0.0) {
             return None;
         }
-        let tau = gravity_torques(self, q, geo);
+        let tau = gravity_torques(&self.links, comp, q, geo);
         let mut qd = q.to_vec();
         for (jc, c) in comp.joints.iter().zip(values()) {
             if let Some(v) = qd.get_mut(jc.joint) {

@@ -8,7 +8,7 @@
 
 use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
 
-use super::chain::Chain;
+use super::link::Link;
 use super::step::StepKind;
 
 /// Standard gravity of a floor-mounted robot in its base frame: 9.81 m/s² along −z (m/s²).
@@ -89,17 +89,22 @@ fn elementary(kind: StepKind, value: f64) -> Isometry3<f64> {
 }
 
 /// Gravity torque about every joint (N·m, chain joint order; 0 for a prismatic joint) of the
-/// undeflected chain at joints `q` (rad/mm) with the geometric errors `delta_geometric` (the
-/// geometric part of δ, chain order; empty = nominal):
+/// undeflected chain of `links` loaded by `load` at joints `q` (rad/mm) with the geometric
+/// errors `delta_geometric` (the geometric part of δ, chain order; empty = nominal):
 /// τ_j = Σ_i a_j · ((r_i − o_j) × m_i g) over the masses i beyond joint j, with a_j the joint's
 /// axis and o_j its origin, r_i the mass's position (m). It is the generalised gravity force
 /// −∂V/∂q_j of the potential energy V = −Σ m_i g·r_i.
 ///
 /// # Panics
 /// When `q` is not one value per joint.
-pub fn gravity_torques(chain: &Chain, q: &[f64], delta_geometric: &[f64]) -> Vec<f64> {
-    assert_eq!(q.len(), chain.joint_count(), "one joint value per joint");
-    let load = &chain.compliance;
+pub fn gravity_torques(
+    links: &[Link],
+    load: &Compliance,
+    q: &[f64],
+    delta_geometric: &[f64],
+) -> Vec<f64> {
+    let joints = links.iter().filter(|l| l.joint.is_some()).count();
+    assert_eq!(q.len(), joints, "one joint value per joint");
     let mut tau = vec![0.0; q.len()];
     if !load.is_loaded() {
         return tau;
@@ -110,8 +115,8 @@ pub fn gravity_torques(chain: &Chain, q: &[f64], delta_geometric: &[f64]) -> Vec
     let mut weights: Vec<(Point3<f64>, Vector3<f64>, usize)> = Vec::new();
     let mut gravity = load.gravity;
     let (mut d, mut j) = (0usize, 0usize);
-    let last = chain.links.len().saturating_sub(1);
-    for (li, link) in chain.links.iter().enumerate() {
+    let last = links.len().saturating_sub(1);
+    for (li, link) in links.iter().enumerate() {
         let joint_step = link.joint.as_ref().map(|jt| jt.step);
         for (si, step) in link.steps.iter().enumerate() {
             let mut value = step.value;
@@ -159,7 +164,7 @@ pub fn gravity_torques(chain: &Chain, q: &[f64], delta_geometric: &[f64]) -> Vec
 mod tests {
     use super::*;
     use crate::kinematics::tests::irb2000;
-    use crate::kinematics::{Link, ParameterClass};
+    use crate::kinematics::{Chain, ParameterClass};
 
     /// The IRB2000 of Table 1 standing tilted (so gravity is not along the base link's z in the
     /// world frame), masses on links 2 and 4 off their frame origins, a payload off the TCP,
@@ -230,7 +235,7 @@ mod tests {
             [-1.0, 0.5, -0.2, 0.1, 1.1, -2.0],
             [2.0, 1.1, 0.4, -0.7, 0.2, 0.9],
         ] {
-            let tau = gravity_torques(&chain, &q, &[]);
+            let tau = gravity_torques(&chain.links, &chain.compliance, &q, &[]);
             // Shoulder and elbow carry hundreds of N·m here: a test that could fail.
             assert!(tau[1].abs() > 50.0, "{tau:?}");
             for j in 0..q.len() {
@@ -256,7 +261,7 @@ mod tests {
         let mut rigid = rigid;
         rigid.links[0] = chain.links[0].clone();
         let q = [0.4, -0.3, 0.5, 1.2, -0.8, 0.3];
-        let tau = gravity_torques(&chain, &q, &[]);
+        let tau = gravity_torques(&chain.links, &chain.compliance, &q, &[]);
         let mut qd = q;
         qd[1] += c * tau[1];
         qd[2] += c * tau[2];
@@ -337,7 +342,10 @@ mod tests {
     #[test]
     fn a_rigid_chain_is_not_loaded() {
         let chain = irb2000();
-        assert_eq!(gravity_torques(&chain, &[0.1; 6], &[]), vec![0.0; 6]);
+        assert_eq!(
+            gravity_torques(&chain.links, &chain.compliance, &[0.1; 6], &[]),
+            vec![0.0; 6]
+        );
         assert_eq!(chain.error_parameter_count(), 25);
     }
 }

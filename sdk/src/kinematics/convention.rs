@@ -1,7 +1,7 @@
 //! Link conventions: Denavit–Hartenberg (Eq. 1), Hayati–Mirmirani (Eq. 2) and the
 //! six-parameter frame used for base and tool links.
 
-use super::chain::{Joint, JointKind, Link};
+use super::link::{Joint, JointKind, Link};
 use super::step::{Step, StepKind};
 
 impl Link {

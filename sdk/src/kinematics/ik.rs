@@ -5,7 +5,8 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 
 use nalgebra::{DVector, Isometry3, Matrix6xX, Vector3, Vector6};
 
-use super::chain::{Chain, JointKind};
+use super::chain::Chain;
+use super::link::JointKind;
 use super::prepared::PreparedChain;
 
 /// Settings of [`inverse_kinematics`].

@@ -14,13 +14,15 @@ pub mod compliance;
 mod convention;
 pub mod identifiability;
 pub mod ik;
+mod link;
 mod prepared;
 pub mod registration;
 mod rotation;
 mod step;
 mod three_point_frame;
 
-pub use chain::{Chain, ErrorParameter, Joint, JointKind, Link, ParameterClass};
+pub use chain::{Chain, ErrorParameter, ParameterClass};
+pub use link::{Joint, JointKind, Link};
 pub use prepared::PreparedChain;
 pub use rotation::{
     fixed_xyz_from_rotation, intrinsic_xyz_from_rotation, rotation_from_fixed_xyz,

@@ -19,6 +19,7 @@ use nalgebra::Vector3;
 use serde::Serialize;
 use toml::Spanned;
 
+use super::bounds::prior_sigma;
 use super::error::Source;
 use super::raw::{RawCompliance, RawMass};
 use super::{LinkSpec, ModelError};
@@ -137,7 +138,7 @@ pub(super) fn parse_compliance(
     let prior = c
         .prior
         .as_ref()
-        .map(|p| super::parse::prior_sigma(src, p, "rad/(N·m)"))
+        .map(|p| prior_sigma(src, p, "rad/(N·m)"))
         .transpose()?;
     Ok(ComplianceSpec {
         value,

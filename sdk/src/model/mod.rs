@@ -11,6 +11,7 @@
 //! written back in the same form; [`RobotModelFile::chain`] is the same model in internal units
 //! (mm, rad).
 
+mod bounds;
 mod compliance;
 mod error;
 mod mapping;
@@ -24,10 +25,10 @@ mod write;
 use nalgebra::{Isometry3, Point3, Translation3};
 use serde::Serialize;
 
+pub use bounds::{MAX_ANGLE_DEG, MAX_LENGTH_MM};
 pub use compliance::{ComplianceSpec, MAX_COMPLIANCE, MAX_MASS_KG, MassSpec};
 pub use error::ModelError;
 pub use mapping::JointMapping;
-pub use parse::{MAX_ANGLE_DEG, MAX_LENGTH_MM};
 pub use range::{CalibratedRange, RangeExcess, describe_excesses};
 
 use crate::kinematics::{

@@ -6,6 +6,7 @@ use std::ops::Range;
 use nalgebra::DMatrix;
 use toml::Spanned;
 
+use super::bounds::{MAX_LENGTH_MM, max_magnitude, prior_sigma};
 use super::error::Source;
 use super::raw::{RawCalibratedRange, RawControllerFrame, RawJoint, RawLink, RawMapping, RawModel};
 use super::{
@@ -247,20 +248,6 @@ fn convention_keys(raw: &RawLink) -> [(&'static str, &Option<Spanned<f64>>); 11]
     ]
 }
 
-/// Largest magnitude accepted for a length in a model (mm): 100 m, beyond any robot.
-pub const MAX_LENGTH_MM: f64 = 1e5;
-/// Largest magnitude accepted for an angle in a model (deg).
-pub const MAX_ANGLE_DEG: f64 = 1e4;
-
-/// The largest magnitude accepted for a value in `unit` ("mm" or "deg").
-fn max_magnitude(unit: &str) -> f64 {
-    if unit == "deg" {
-        MAX_ANGLE_DEG
-    } else {
-        MAX_LENGTH_MM
-    }
-}
-
 /// A finite value no larger in magnitude than [`max_magnitude`] of `unit`.
 fn finite(src: &Source<'_>, v: &Spanned<f64>, what: &str, unit: &str) -> Result<f64, ModelError> {
     let x = *v.get_ref();
@@ -271,23 +258,6 @@ fn finite(src: &Source<'_>, v: &Spanned<f64>, what: &str, unit: &str) -> Result<
         Err(src.error(
             v.span(),
             format!("{what} is {x:?}, expected a finite number in [-{max}, {max}] {unit}"),
-        ))
-    }
-}
-
-/// A prior standard deviation: finite and positive (mm or deg).
-pub(super) fn prior_sigma(
-    src: &Source<'_>,
-    v: &Spanned<f64>,
-    unit: &str,
-) -> Result<f64, ModelError> {
-    let x = *v.get_ref();
-    if x.is_finite() && x > 0.0 {
-        Ok(x)
-    } else {
-        Err(src.error(
-            v.span(),
-            format!("prior σ is {x}, expected a positive number ({unit})"),
         ))
     }
 }
