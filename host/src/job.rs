@@ -42,7 +42,7 @@ pub struct Job {
     pub validation: Option<ValidationSection>,
     /// Identify the controller's own model from the TCP it reports, before the calibration.
     pub controller_model: Option<ControllerModelSection>,
-    /// Serial simulators started before the controller and device (`crate::simulator`).
+    /// Serial simulators started before the controller and device (`simulator`).
     pub simulator: Option<crate::simulator::SimulatorSection>,
     /// ISO 9283 pose accuracy and repeatability, uncompensated and compensated.
     pub iso9283: Option<Iso9283Section>,
@@ -155,7 +155,7 @@ pub struct PlanSection {
     pub ik_seed: Option<Vec<f64>>,
     /// Position weight of orientation residuals when the device measures orientation (mm/rad).
     /// When absent: the device's stated position σ over its stated orientation σ, or
-    /// [`crate::pipeline::calibrate::DEFAULT_ORIENTATION_WEIGHT`] when it states none.
+    /// `pipeline::calibrate::DEFAULT_ORIENTATION_WEIGHT` when it states none.
     #[serde(default)]
     pub orientation_weight: Option<f64>,
 }
@@ -174,8 +174,9 @@ fn default_held_out() -> usize {
 }
 
 /// `[identification]`: the settings of every fit of the job (see `robcal identify --help` for
-/// their meaning; the defaults are the same).
-#[derive(Debug, Clone, Deserialize)]
+/// their meaning; the defaults are the same, filled in when the job is resolved,
+/// `pipeline::settings`). An absent key is `None` here.
+#[derive(Debug, Clone, Default, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct IdentificationSection {
     /// Keep an unconverged fit (iteration limit) instead of failing the job.
@@ -184,20 +185,15 @@ pub struct IdentificationSection {
     /// The device's stated position σ per axis (mm); estimated from the data when absent.
     pub measurement_sigma: Option<f64>,
     /// `huber` or `squared`.
-    #[serde(default = "default_loss")]
-    pub loss: String,
+    pub loss: Option<String>,
     /// Huber threshold on the standardised point residual.
-    #[serde(default = "default_huber_k")]
-    pub huber_k: f64,
+    pub huber_k: Option<f64>,
     /// Standardised point residual above which a point is reported.
-    #[serde(default = "default_outlier_threshold")]
-    pub outlier_threshold: f64,
+    pub outlier_threshold: Option<f64>,
     /// Selection: smallest relative singular value of a fitted direction without a prior.
-    #[serde(default = "default_min_singular_ratio")]
-    pub min_singular_ratio: f64,
+    pub min_singular_ratio: Option<f64>,
     /// Selection: largest posterior σ / prior σ of a fitted parameter with a prior.
-    #[serde(default = "default_max_prior_ratio")]
-    pub max_prior_ratio: f64,
+    pub max_prior_ratio: Option<f64>,
     /// Links whose joint compliance (rad/(N·m)) is tried as an error parameter, kept only when
     /// the held-out gate says so (docs/compliance.md).
     #[serde(default)]
@@ -205,8 +201,7 @@ pub struct IdentificationSection {
     /// Prior σ of those compliances (rad/(N·m)) where the model gives none.
     pub compliance_prior: Option<f64>,
     /// Folds of the held-out gate.
-    #[serde(default = "default_gate_folds")]
-    pub gate_folds: usize,
+    pub gate_folds: Option<usize>,
 }
 
 /// `[payload]`: the load on the flange while measuring.
@@ -218,43 +213,6 @@ pub struct PayloadSection {
     /// Centre of mass in the tool frame (mm); default the TCP.
     #[serde(default)]
     pub com: [f64; 3],
-}
-
-impl Job {
-    /// The model the job identifies: `model` with the job's payload and the compliances of
-    /// `[identification] compliance` identified. A bad payload or link is an error naming the
-    /// key.
-    pub fn identification_model(
-        &self,
-        model: &robcal_sdk::model::RobotModelFile,
-    ) -> anyhow::Result<robcal_sdk::model::RobotModelFile> {
-        let mut out = model.clone();
-        if let Some(p) = &self.payload {
-            out = out.with_payload(Some(payload(p.kg, p.com, "[payload]")?));
-        }
-        if let Some(p) = self.identification.compliance_prior
-            && !(p.is_finite() && p > 0.0)
-        {
-            bail!(
-                "[identification] compliance_prior is {p}, expected a positive number (rad/(N·m))"
-            );
-        }
-        if self.identification.gate_folds < 2 {
-            bail!(
-                "[identification] gate_folds is {}, expected at least 2",
-                self.identification.gate_folds
-            );
-        }
-        if !self.identification.compliance.is_empty() {
-            out = out
-                .with_compliance(
-                    &self.identification.compliance,
-                    self.identification.compliance_prior,
-                )
-                .map_err(|e| anyhow::anyhow!("[identification] compliance: {}", e.message))?;
-        }
-        Ok(out)
-    }
 }
 
 /// A payload of `kg` with its centre of mass at `com` (tool frame, mm), checked; `what` names
@@ -273,91 +231,6 @@ pub fn payload(kg: f64, com: [f64; 3], what: &str) -> anyhow::Result<robcal_sdk:
     Ok(robcal_sdk::model::MassSpec { kg, com })
 }
 
-impl Default for IdentificationSection {
-    fn default() -> Self {
-        IdentificationSection {
-            accept_unconverged: false,
-            measurement_sigma: None,
-            loss: default_loss(),
-            huber_k: default_huber_k(),
-            outlier_threshold: default_outlier_threshold(),
-            min_singular_ratio: default_min_singular_ratio(),
-            max_prior_ratio: default_max_prior_ratio(),
-            compliance: Vec::new(),
-            compliance_prior: None,
-            gate_folds: default_gate_folds(),
-        }
-    }
-}
-
-impl IdentificationSection {
-    /// The calibration settings of this section, orientation rows weighted
-    /// `orientation_weight` (mm per rad); an out-of-range value is an error naming its key.
-    pub fn options(
-        &self,
-        orientation_weight: f64,
-    ) -> anyhow::Result<crate::identification::CalibrationOptions> {
-        use crate::identification::{CalibrationOptions, Loss, Selection};
-        let positive = |v: f64, key: &str| -> anyhow::Result<f64> {
-            if v.is_finite() && v > 0.0 {
-                Ok(v)
-            } else {
-                bail!("[identification] {key} is {v}, expected a positive number")
-            }
-        };
-        let loss = match self.loss.as_str() {
-            "huber" => Loss::Huber(positive(self.huber_k, "huber_k")?),
-            "squared" => Loss::Squared,
-            other => bail!("[identification] loss `{other}`: expected \"huber\" or \"squared\""),
-        };
-        if !(self.max_prior_ratio > 0.0 && self.max_prior_ratio <= 1.0) {
-            bail!(
-                "[identification] max_prior_ratio is {}, expected a number in (0, 1]",
-                self.max_prior_ratio
-            );
-        }
-        if !(0.0..1.0).contains(&self.min_singular_ratio) {
-            bail!(
-                "[identification] min_singular_ratio is {}, expected a number in [0, 1)",
-                self.min_singular_ratio
-            );
-        }
-        Ok(CalibrationOptions {
-            orientation_weight,
-            accept_unconverged: self.accept_unconverged,
-            selection: Selection {
-                min_singular_ratio: self.min_singular_ratio,
-                max_prior_ratio: self.max_prior_ratio,
-            },
-            loss,
-            outlier_threshold: positive(self.outlier_threshold, "outlier_threshold")?,
-            measurement_sigma: self
-                .measurement_sigma
-                .map(|s| positive(s, "measurement_sigma"))
-                .transpose()?,
-            ..CalibrationOptions::default()
-        })
-    }
-}
-
-fn default_loss() -> String {
-    "huber".into()
-}
-fn default_huber_k() -> f64 {
-    crate::identification::calibration::DEFAULT_HUBER_K
-}
-fn default_outlier_threshold() -> f64 {
-    crate::identification::calibration::DEFAULT_OUTLIER_THRESHOLD
-}
-fn default_min_singular_ratio() -> f64 {
-    crate::identification::calibration::DEFAULT_MIN_SINGULAR_RATIO
-}
-fn default_max_prior_ratio() -> f64 {
-    crate::identification::calibration::DEFAULT_MAX_PRIOR_RATIO
-}
-fn default_gate_folds() -> usize {
-    crate::identification::gate::DEFAULT_FOLDS
-}
 fn default_pool() -> usize {
     540
 }

@@ -3,15 +3,9 @@
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use robcal_sdk::kinematics::identifiability::analyze_with_tolerance;
-
 use crate::components::ComponentSource;
-use crate::identification::analysis::stacked_jacobian;
 use crate::job::Job;
-use crate::pipeline::load_model;
-use crate::plan::accuracy::{predict, prior_magnitudes};
-use crate::plan::{Plan, make_plan};
-use crate::role::Role;
+use crate::pipeline::check::{CheckReport, check};
 
 /// Arguments of `robcal check`.
 #[derive(Debug, clap::Args)]
@@ -23,78 +17,44 @@ pub struct CheckArgs {
 /// Runs `robcal check`: the plan per volume, reachability, and the identifiability of the
 /// calibration points (position-only, at the nominal model).
 pub fn run(job: &Job, components: &dyn ComponentSource) -> anyhow::Result<ExitCode> {
-    let model = load_model(job, components)?;
-    let plan = make_plan(job, &model)?;
-    println!(
-        "job `{}`: robot `{}`, {} joints",
-        job.job.name,
-        model.name(),
-        model.chain().joint_count()
-    );
+    let report = check(job, components)?;
+    print_plan(&report);
+    print_identifiability(&report);
+    print_predicted_accuracy(&report);
+    print_designs(&report);
+    Ok(ExitCode::SUCCESS)
+}
+
+fn print_plan(r: &CheckReport) {
+    println!("job `{}`: robot `{}`, {} joints", r.job, r.robot, r.joints);
     println!(
         "{:<16} {:>6} {:>12} {:>9} {:>11}",
         "volume", "side", "calibration", "held-out", "validation"
     );
-    for volume in &job.volumes {
-        let count = |role: Role| {
-            plan.points
-                .iter()
-                .filter(|p| p.region == volume.name && p.role == role)
-                .count()
-        };
-        let validation = plan
-            .validation
-            .iter()
-            .find(|v| v.region == volume.name)
-            .map_or(0, |v| v.targets.len());
+    for v in &r.volumes {
         println!(
             "{:<16} {:>6.0} {:>12} {:>9} {:>11}",
-            volume.name,
-            volume.side,
-            count(Role::Calibration),
-            count(Role::HeldOut),
-            validation
+            v.name, v.side_mm, v.calibration, v.held_out, v.validation
         );
     }
-    println!(
-        "all {} points reachable within the joint limits",
-        plan.points.len()
-    );
-    if let Some(iso) = crate::pipeline::iso9283::plan(job, &model)? {
+    println!("all {} points reachable within the joint limits", r.points);
+    if let Some(iso) = &r.iso9283 {
         println!(
             "ISO 9283: P1–P5 on plane {} of the {:.0} mm cube, reachable; {} cycles uncompensated and {} compensated ({} measurements)",
-            iso.plane,
-            iso.cube.side,
-            iso.cycles,
-            iso.cycles,
-            2 * iso.cycles * iso.targets.len()
+            iso.plane, iso.side_mm, iso.cycles, iso.cycles, iso.measurements
         );
     }
-    let chain = model.chain();
-    let names: Vec<String> = chain
-        .error_parameters()
-        .iter()
-        .map(|p| p.name.clone())
-        .collect();
-    let cal: Vec<Vec<f64>> = plan
-        .points
-        .iter()
-        .filter(|p| p.role == Role::Calibration)
-        .map(|p| p.joints.clone())
-        .collect();
-    let jacobian = stacked_jacobian(chain, &cal, 3);
-    // The rank at the identification's own threshold, as `identify` and `analyze` report it.
-    let ratio = job.identification.min_singular_ratio;
-    let id = analyze_with_tolerance(&jacobian, &names, ratio);
+}
+
+fn print_identifiability(r: &CheckReport) {
+    let id = &r.position;
     println!(
         "identifiability (position only, all calibration points): rank {} of {}, condition number {:.3e}",
         id.rank, id.parameters, id.condition_number
     );
-    // A 6-DoF device (a tracker's probe) also measures orientation: more directions.
-    let with_orientation = analyze_with_tolerance(&stacked_jacobian(chain, &cal, 6), &names, ratio);
     println!(
         "identifiability (with orientation, a 6-DoF device): rank {} of {}",
-        with_orientation.rank, with_orientation.parameters
+        r.with_orientation.rank, r.with_orientation.parameters
     );
     if id.rank < id.parameters {
         println!(
@@ -106,96 +66,34 @@ pub fn run(job: &Job, components: &dyn ComponentSource) -> anyhow::Result<ExitCo
             println!("warning: cannot be told apart: {}", group.join(", "));
         }
     }
-    let (kept, not_fitted) = robcal_sdk::kinematics::identifiability::minimal_set_with_tolerance(
-        &jacobian, &names, ratio,
-    );
     println!(
-        "identification would fit {} of {} without priors ([identification] min_singular_ratio = {ratio:e}){}",
-        kept.len(),
-        names.len(),
-        if not_fitted.is_empty() {
+        "identification would fit {} of {} without priors ([identification] min_singular_ratio = {:e}){}",
+        r.fitted.len(),
+        r.parameters.len(),
+        r.min_singular_ratio,
+        if r.not_fitted.is_empty() {
             String::new()
         } else {
-            format!("; not fitted: {}", not_fitted.join(", "))
+            format!("; not fitted: {}", r.not_fitted.join(", "))
         }
     );
-    predicted_accuracy(job, &model, &plan);
-    if !plan.designs.is_empty() {
-        println!(
-            "\n{:<16} {:>10} {:>5} {:>9} {:>12} {:>12} {:>12}",
-            "orientations", "candidates", "dim", "criterion", "chosen", "fixed", "random"
-        );
-        let show = |v: f64| {
-            if v.is_finite() {
-                format!("{v:.3}")
-            } else {
-                "singular".to_string()
-            }
-        };
-        for d in &plan.designs {
-            println!(
-                "{:<16} {:>10} {:>5} {:>9} {:>12} {:>12} {:>12}",
-                d.region,
-                d.candidates,
-                d.dimension,
-                d.criterion.as_str(),
-                show(d.chosen),
-                d.nominal.map_or("-".to_string(), show),
-                show(d.random)
-            );
-        }
-        println!(
-            "(criterion on the column-scaled position Jacobian over the pool's identifiable \
-             directions: the chosen orientations, the nominal orientation at every point, a \
-             random feasible orientation per point; larger is better)"
-        );
-    }
-    Ok(ExitCode::SUCCESS)
 }
 
-/// Per volume: the predicted error of the calibrated model at the plan's evaluation poses and
-/// what the unidentified directions can still cause there; a warning names the regions off.
-fn predicted_accuracy(job: &Job, model: &robcal_sdk::model::RobotModelFile, plan: &Plan) {
-    let chain = model.chain();
-    let noise = job
-        .plan
-        .noise_mm
-        .or_else(|| {
-            ["noise_mm", "sigma_mm"]
-                .iter()
-                .find_map(|k| job.device.settings.get(*k).and_then(|v| v.as_float()))
-        })
-        .unwrap_or(DEFAULT_NOISE_MM);
-    let prior = prior_magnitudes(chain, job.plan.prior_mm, job.plan.prior_deg);
+fn print_predicted_accuracy(r: &CheckReport) {
+    let (prior_mm, prior_deg) = r.prior;
     println!(
-        "\npredicted accuracy (noise {noise} mm; unidentified directions at {} mm / {}°):",
-        job.plan.prior_mm, job.plan.prior_deg
+        "\npredicted accuracy (noise {} mm; unidentified directions at {prior_mm} mm / {prior_deg}°):",
+        r.noise_mm
     );
     println!(
         "{:<16} {:>6} {:>22} {:>26}",
         "volume", "rank", "from noise mean/max", "unidentified mean/max"
     );
-    let mut off = Vec::new();
-    for volume in &job.volumes {
-        let joints = |held_out: bool| -> Vec<Vec<f64>> {
-            plan.points
-                .iter()
-                .filter(|p| p.region == volume.name && (p.role == Role::HeldOut) == held_out)
-                .map(|p| p.joints.clone())
-                .collect()
-        };
-        let calibration = joints(false);
-        let mut evaluation = joints(true);
-        if let Some(v) = plan.validation.iter().find(|v| v.region == volume.name) {
-            evaluation.extend(v.joints.iter().cloned());
-        }
-        if evaluation.is_empty() {
-            evaluation = calibration.clone();
-        }
-        let p = predict(chain, &calibration, &evaluation, noise, &prior);
+    for region in &r.predicted {
+        let p = &region.accuracy;
         println!(
             "{:<16} {:>6} {:>22} {:>26}",
-            volume.name,
+            region.name,
             format!("{}/{}", p.rank, p.parameters),
             format!("{:.3} / {:.3} mm", p.noise_mean_mm, p.noise_max_mm),
             format!(
@@ -203,27 +101,51 @@ fn predicted_accuracy(job: &Job, model: &robcal_sdk::model::RobotModelFile, plan
                 p.unidentified_mean_mm, p.unidentified_max_mm
             )
         );
-        if p.unidentified_mean_mm > UNIDENTIFIED_WARNING_MM {
-            off.push((volume.name.clone(), p));
-        }
     }
-    for (name, p) in off {
+    for region in r.predicted.iter().filter(|p| p.off) {
+        let p = &region.accuracy;
         println!(
-            "warning: region `{name}` will be off: {} unidentified directions can still cause \
+            "warning: region `{}` will be off: {} unidentified directions can still cause \
              {:.2} mm mean, {:.2} mm at worst, at the held-out and validation poses (for errors \
-             of {} mm / {}°), though its own points will fit",
+             of {prior_mm} mm / {prior_deg}°), though its own points will fit",
+            region.name,
             p.parameters - p.rank,
             p.unidentified_mean_mm,
             p.unidentified_max_mm,
-            job.plan.prior_mm,
-            job.plan.prior_deg
         );
     }
 }
 
-/// 3-D RMS measurement noise when neither the plan nor the device states one (mm): the
-/// ROMER arm's accuracy.
-const DEFAULT_NOISE_MM: f64 = 0.087;
-
-/// Mean error from unidentified directions above which a region is named as off (mm).
-const UNIDENTIFIED_WARNING_MM: f64 = 0.05;
+fn print_designs(r: &CheckReport) {
+    if r.designs.is_empty() {
+        return;
+    }
+    println!(
+        "\n{:<16} {:>10} {:>5} {:>9} {:>12} {:>12} {:>12}",
+        "orientations", "candidates", "dim", "criterion", "chosen", "fixed", "random"
+    );
+    let show = |v: f64| {
+        if v.is_finite() {
+            format!("{v:.3}")
+        } else {
+            "singular".to_string()
+        }
+    };
+    for d in &r.designs {
+        println!(
+            "{:<16} {:>10} {:>5} {:>9} {:>12} {:>12} {:>12}",
+            d.region,
+            d.candidates,
+            d.dimension,
+            d.criterion.as_str(),
+            show(d.chosen),
+            d.nominal.map_or("-".to_string(), show),
+            show(d.random)
+        );
+    }
+    println!(
+        "(criterion on the column-scaled position Jacobian over the pool's identifiable \
+         directions: the chosen orientations, the nominal orientation at every point, a \
+         random feasible orientation per point; larger is better)"
+    );
+}

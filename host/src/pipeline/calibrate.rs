@@ -8,12 +8,12 @@ use robcal_sdk::model::{ControllerFrame, RobotModelFile};
 
 use super::acquire::Acquisition;
 use super::observer::Observer;
+use super::settings::Settings;
 use crate::identification::controller_model::{controller_observation, controller_parameters};
 use crate::identification::{
     Calibration, ControllerModel, ErrorStats, calibrate_gated, fitted_range,
     identify_controller_model_with, position_errors, registered_controller_frame, seed_base,
 };
-use crate::job::Job;
 use crate::plan::{HeldOutSet, Plan};
 use crate::report::{HeldOutResult, PointError, RegionResult};
 use crate::role::Role;
@@ -45,28 +45,23 @@ pub struct Calibrated {
 
 /// Calibrates every region and the whole cell.
 pub fn calibrate_regions(
-    job: &Job,
-    model: &RobotModelFile,
+    settings: &Settings,
     plan: &Plan,
     acquisition: &Acquisition,
     solver: &mut dyn Solver,
     observer: &mut dyn Observer,
 ) -> anyhow::Result<Calibrated> {
+    let identification = &settings.identification;
     // Orientation residuals: the job's weight, else the devices' stated σ (position over
     // orientation), else the default.
-    let orientation_weight = job
-        .plan
-        .orientation_weight
-        .or_else(|| acquisition.orientation_weight(plan))
-        .unwrap_or(DEFAULT_ORIENTATION_WEIGHT);
-    let options = job.identification.options(orientation_weight)?;
+    let options = identification.options(acquisition.orientation_weight(plan));
     // The job's payload and the compliances it tries (the held-out gate keeps or drops them).
-    let model = &job.identification_model(model)?;
-    let folds = job.identification.gate_folds;
-    let controller_model = match &job.controller_model {
-        Some(section) => Some(controller_model_step(
+    let model = &identification.model;
+    let folds = identification.gate_folds;
+    let controller_model = match &identification.controller_model {
+        Some(params) => Some(controller_model_step(
             model,
-            section.params.as_deref(),
+            params.as_deref(),
             plan,
             acquisition,
             solver,
@@ -86,7 +81,7 @@ pub fn calibrate_regions(
     let position_only = all.iter().all(|o| o.orientation.is_none());
     let mut regions = Vec::new();
     let mut region_models = Vec::new();
-    for volume in &job.volumes {
+    for volume in &settings.regions {
         let name = Some(volume.name.as_str());
         let cal = acquisition.observations(model, plan, Role::Calibration, name);
         let held = held_out(acquisition, model, plan, &volume.name, HeldOutSet::Spread);
@@ -108,7 +103,7 @@ pub fn calibrate_regions(
             across_orientations: set(HeldOutSet::Spread),
             outside: set(HeldOutSet::Outside),
             name: volume.name.clone(),
-            side_mm: volume.side,
+            side_mm: volume.side_mm,
             calibration_points: cal.len(),
             evaluation_points: eval_on.len(),
             before: ErrorStats::of(&before_errors_mm),

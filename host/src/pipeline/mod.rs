@@ -1,6 +1,7 @@
 //! `robcal run`: a job as a pipeline of stages, one module each, in the order the data flows:
 //!
-//! 1. [`resolve`]: job → robot model, plan, journal, simulators and components;
+//! 1. [`resolve`]: job → robot model, plan, journal, simulators, components, and the
+//!    [`settings`] every later stage takes instead of the job;
 //! 2. [`acquire`]: plan → journaled points (each on disk before the robot moves again);
 //! 3. [`calibrate`]: points → per-region and overall calibrations (and the controller model);
 //! 4. [`validate`]: validation targets sent uncompensated and compensated, and measured;
@@ -11,11 +12,13 @@
 
 pub mod acquire;
 pub mod calibrate;
+pub mod check;
 pub mod expected;
 pub mod iso9283;
 pub mod observer;
 pub mod outputs;
 pub mod resolve;
+pub mod settings;
 pub mod validate;
 
 use std::path::PathBuf;
@@ -23,11 +26,11 @@ use std::path::PathBuf;
 pub use acquire::check_limits;
 pub use observer::{Observer, Silent, Stage, StageTimer};
 pub use resolve::{PlanFileCounts, load_model, write_plan_file};
+pub use settings::{IdentificationSettings, Region, Settings};
 
 use crate::components::ComponentSource;
 use crate::job::Job;
-use crate::report::plan::PlanReport;
-use crate::report::{CalibrationSummary, JobInfo, Report};
+use crate::report::{CalibrationSummary, Report};
 
 /// How to run a job.
 #[derive(Debug, Clone, Default)]
@@ -82,11 +85,11 @@ pub fn run_job_observed(
 
     observer.stage_started(Stage::Calibrate, 0);
     let calibrated =
-        calibrate::calibrate_regions(job, model, plan, &acquisition, r.solver.as_mut(), observer)?;
+        calibrate::calibrate_regions(&r.settings, plan, &acquisition, r.solver.as_mut(), observer)?;
     observer.stage_finished(Stage::Calibrate);
 
     let validation = match &mut r.compensators {
-        Some(compensators) if job.validation.is_some() => {
+        Some(compensators) if r.settings.validate => {
             let targets = plan
                 .validation
                 .iter()
@@ -129,15 +132,15 @@ pub fn run_job_observed(
     };
     observer.stage_started(Stage::Write, 0);
     let report = Report {
-        job: JobInfo::new(job, model, components)?,
+        job: r.job_info,
         regions: calibrated.regions.clone(),
         calibration: CalibrationSummary::from(&calibrated.overall),
         validation,
         controller_model: outputs::controller_model_result(&calibrated),
         iso9283,
-        plan: PlanReport::new(job, plan),
+        plan: r.plan_report,
     };
-    outputs::write_outputs(&r.output, job, &calibrated, &report)?;
+    outputs::write_outputs(&r.output, &calibrated, &report)?;
     observer.stage_finished(Stage::Write);
     Ok(RunOutcome {
         report,

@@ -9,7 +9,6 @@ use super::acquire::Acquisition;
 use super::calibrate::Calibrated;
 use crate::io::journal::JournalEntry;
 use crate::io::{MeasuredPoint, MeasurementSet, write_text};
-use crate::job::Job;
 use crate::plan::Plan;
 use crate::report::{ControllerModelResult, Report};
 use crate::role::Role;
@@ -44,7 +43,6 @@ pub fn write_measurement_files(
 /// Writes the models and the report of a run into `output`.
 pub fn write_outputs(
     output: &Path,
-    job: &Job,
     calibrated: &Calibrated,
     report: &Report,
 ) -> anyhow::Result<()> {
@@ -55,9 +53,9 @@ pub fn write_outputs(
         &output.join("calibrated.toml"),
         &calibrated.calibrated.to_toml(),
     )?;
-    for (volume, m) in job.volumes.iter().zip(&calibrated.region_models) {
+    for (region, m) in calibrated.regions.iter().zip(&calibrated.region_models) {
         write_text(
-            &output.join(format!("calibrated-{}.toml", volume.name)),
+            &output.join(format!("calibrated-{}.toml", region.name)),
             &m.to_toml(),
         )?;
     }

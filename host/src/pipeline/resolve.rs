@@ -10,18 +10,27 @@ use sha2::{Digest, Sha256};
 
 use super::RunOptions;
 use super::acquire::Cell;
+use super::settings::Settings;
 use super::validate::Compensators;
 use crate::components::ComponentSource;
 use crate::io::journal::{Journal, JournalHeader};
 use crate::io::plan_file::{PlanFileRow, write_plan};
 use crate::job::Job;
 use crate::plan::{Plan, make_plan};
+use crate::report::JobInfo;
+use crate::report::plan::PlanReport;
 use crate::role::Role;
 use crate::serial_trace::{trace_files, with_trace};
 use crate::simulator::Simulators;
 
 /// Everything a run needs, resolved from the job.
 pub struct Resolved {
+    /// The job's settings for the stages that follow.
+    pub settings: Settings,
+    /// The job and its inputs, for the report.
+    pub job_info: JobInfo,
+    /// The plan's orientation design and points, for the report.
+    pub plan_report: PlanReport,
     /// The nominal robot model.
     pub model: RobotModelFile,
     /// The acquisition plan.
@@ -100,6 +109,7 @@ pub fn resolve(
 ) -> anyhow::Result<Resolved> {
     let ctx = job.path.display().to_string();
     let model = load_model(job, components)?;
+    let settings = Settings::resolve(job, &model)?;
     let plan = make_plan(job, &model)?;
     let iso9283 = super::iso9283::plan(job, &model)?;
     let output = options
@@ -159,6 +169,9 @@ pub fn resolve(
         _ => None,
     };
     Ok(Resolved {
+        job_info: JobInfo::new(job, &model, components)?,
+        plan_report: PlanReport::new(job, &plan),
+        settings,
         cell: Cell {
             controller,
             device,
