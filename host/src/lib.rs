@@ -6,6 +6,7 @@
 //! `plugins`, `simulator`.
 
 pub mod cmd;
+pub mod compensation;
 pub mod components;
 pub mod html;
 pub mod identification;

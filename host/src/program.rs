@@ -9,6 +9,7 @@
 //! is each target's own tool: `wobj · target`.
 
 mod configuration;
+pub mod file;
 
 use std::collections::HashMap;
 

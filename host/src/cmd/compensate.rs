@@ -3,20 +3,17 @@
 //! robot program file compensated in place ([`crate::program`]).
 
 use std::fmt::Write as _;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::process::ExitCode;
 
-use anyhow::{Context, bail};
-use nalgebra::Isometry3;
-use robcal_sdk::kinematics::{JointKind, fixed_xyz_from_rotation};
-use robcal_sdk::model::RobotModelFile;
-use robcal_sdk::{CompensationRequest, Compensator};
+use anyhow::bail;
+use robcal_sdk::{Compensator, ProgramFormat};
 
+pub use crate::compensation::TargetFrame;
+use crate::compensation::{TargetCompensation, compensate_targets};
 use crate::identification::{EXIT_OUTSIDE_RANGE, range_summary, range_warning};
-use crate::io::targets::POSE_COLUMNS;
-use crate::io::units::model_joints_from_file;
-use crate::io::{OutputFiles, read_robot, read_targets};
-use crate::program::{FrameArg, ProgramCompensation, ProgramFrames};
+use crate::program::FrameArg;
+use crate::program::file::{ProgramFileCompensation, compensate_program_file};
 
 /// Exit code when every row was read but some targets could not be compensated.
 pub const EXIT_SOME_TARGETS_FAILED: u8 = 2;
@@ -116,15 +113,6 @@ pub struct CompensateArgs {
     pub seed: Option<Vec<f64>>,
 }
 
-/// The frame desired poses are given in.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
-pub enum TargetFrame {
-    /// The measuring device's frame, the calibrated model's.
-    Measuring,
-    /// The controller's base frame, the nominal model's.
-    Controller,
-}
-
 impl CompensateArgs {
     /// The compensator settings these arguments ask for, as the TOML table handed to the
     /// compensator plugin when it is created (only the keys given on the command line). A
@@ -148,219 +136,40 @@ impl CompensateArgs {
 /// [`EXIT_SOME_TARGETS_FAILED`] when some were not (each reported on stderr as `file:line:
 /// reason` and marked in the output); unreadable input is an error.
 pub fn run(args: &CompensateArgs, compensator: &mut dyn Compensator) -> anyhow::Result<ExitCode> {
-    let (nominal_text, nominal) = read_robot(&args.nominal)?;
-    let (calibrated_text, calibrated) = read_robot(&args.calibrated)?;
-    let frame = calibrated_controller_frame(&args.calibrated, &calibrated)?;
-    let joint_kinds = nominal.chain().joint_kinds();
-    let Some(targets_path) = &args.targets else {
+    let Some(targets) = &args.targets else {
         bail!("--targets FILE or --program FILE is required");
     };
-    let targets = read_targets(targets_path)?;
-    let to_measuring = match args.frame {
-        TargetFrame::Measuring => Isometry3::identity(),
-        TargetFrame::Controller => frame,
+    let job = TargetCompensation {
+        nominal: args.nominal.clone(),
+        calibrated: args.calibrated.clone(),
+        targets: targets.clone(),
+        frame: args.frame,
+        seed: args.seed.clone(),
+        output: args.output.clone(),
     };
-
-    let seed = seed(args, &nominal)?;
-    let request = CompensationRequest {
-        nominal: nominal_text,
-        calibrated: calibrated_text,
-        targets: targets.iter().map(|t| to_measuring * t.pose).collect(),
-        seed,
-        controller_frame: Some(frame),
-    };
-    let results = compensator
-        .compensate(&request)
-        .context("compensation failed")?;
-    if results.len() != targets.len() {
-        bail!(
-            "the compensator returned {} results for {} targets",
-            results.len(),
-            targets.len()
-        );
-    }
-
-    let with_range = calibrated.calibrated_range().is_some();
-    let mut writer = csv::Writer::from_writer(Vec::new());
-    let mut header: Vec<String> = POSE_COLUMNS.iter().map(|c| c.to_string()).collect();
-    header.extend((1..=joint_kinds.len()).map(|i| format!("q{i}")));
-    header.extend(
-        ["predicted_residual_mm", "correction_mm", "iterations"]
-            .into_iter()
-            .chain(with_range.then_some("outside_range"))
-            .chain(["status"])
-            .map(String::from),
-    );
-    writer.write_record(&header)?;
-
-    let source = targets_path.display().to_string();
-    let (mut failed, mut outside) = (0usize, 0usize);
-    for ((row, result), desired) in targets.iter().zip(&results).zip(&request.targets) {
-        // Where the calibration holds: the joints the robot will take, the target's position.
-        let excesses = calibrated.outside_calibrated_range(
-            result.as_ref().ok().map(|t| t.joints.as_slice()),
-            Some(&desired.translation.vector.into()),
-        );
-        if !excesses.is_empty() {
-            outside += 1;
-            eprintln!(
-                "warning: {}",
-                range_warning(&format!("{source}:{}", row.line), &excesses)
-            );
+    let report = compensate_targets(&job, compensator)?;
+    let source = targets.display().to_string();
+    for t in &report.targets {
+        if !t.outside_range.is_empty() {
+            let at = format!("{source}:{}", t.line);
+            eprintln!("warning: {}", range_warning(&at, &t.outside_range));
         }
-        let mut record: Vec<String> = match result {
-            Ok(target) => {
-                let p = target.pose.translation.vector;
-                let r = fixed_xyz_from_rotation(&target.pose.rotation);
-                let mut fields = vec![mm(p.x), mm(p.y), mm(p.z), deg(r[0]), deg(r[1]), deg(r[2])];
-                // The controller's convention, through the nominal (controller) model's mapping.
-                let joints = nominal.mapping().to_controller(&target.joints);
-                fields.extend(
-                    joints
-                        .iter()
-                        .zip(&joint_kinds)
-                        .map(|(&q, &kind)| match kind {
-                            JointKind::Revolute => deg(q),
-                            JointKind::Prismatic => mm(q),
-                        }),
-                );
-                fields.push(format!("{:.3e}", target.predicted_residual));
-                fields.push(mm(target.correction));
-                fields.push(target.iterations.to_string());
-                fields
-            }
-            Err(err) => {
-                failed += 1;
-                eprintln!("{}:{}: {err}", targets_path.display(), row.line);
-                vec![String::new(); header.len() - 1 - usize::from(with_range)]
-            }
-        };
-        if with_range {
-            record.push(if excesses.is_empty() { "0" } else { "1" }.to_string());
+        if let Some(err) = &t.error {
+            eprintln!("{source}:{}: {err}", t.line);
         }
-        record.push(match result {
-            Ok(_) => "ok".to_string(),
-            Err(err) => format!("error: {err}"),
-        });
-        writer.write_record(&record)?;
     }
+    let (failed, outside, count) = (report.failed(), report.outside(), report.targets.len());
     if outside > 0 {
-        eprintln!(
-            "warning: {}",
-            range_summary(outside, targets.len(), "targets")
-        );
+        eprintln!("warning: {}", range_summary(outside, count, "targets"));
     }
-    let text = String::from_utf8(writer.into_inner()?)?;
-    let mut outputs = OutputFiles::new(&[&args.nominal, &args.calibrated, targets_path]);
-    outputs.add(&args.output, &text)?;
-    outputs.commit()?;
-
     if failed > 0 {
-        eprintln!(
-            "{failed} of {} targets could not be compensated",
-            targets.len()
-        );
+        eprintln!("{failed} of {count} targets could not be compensated");
         Ok(ExitCode::from(EXIT_SOME_TARGETS_FAILED))
     } else if args.strict && outside > 0 {
         Ok(ExitCode::from(EXIT_OUTSIDE_RANGE))
     } else {
         Ok(ExitCode::SUCCESS)
     }
-}
-
-/// The IK seed `--seed` gives, in model joints (empty: none given).
-fn seed(args: &CompensateArgs, nominal: &RobotModelFile) -> anyhow::Result<Vec<f64>> {
-    let joint_count = nominal.chain().joint_count();
-    match &args.seed {
-        None => Ok(Vec::new()),
-        Some(values) if values.len() != joint_count => bail!(
-            "--seed: expected {joint_count} joint values (deg or mm), found {}",
-            values.len()
-        ),
-        Some(values) => Ok(model_joints_from_file(nominal, values)),
-    }
-}
-
-/// The program format `--format` names, or the one of `formats` (name and file name
-/// extensions) whose extensions include the program's; none or several is an error that lists
-/// the formats and asks for `--format`.
-pub fn program_format(
-    args: &CompensateArgs,
-    formats: &[(String, Vec<String>)],
-) -> anyhow::Result<String> {
-    if let Some(format) = &args.format {
-        return Ok(format.clone());
-    }
-    let Some(path) = &args.program else {
-        bail!("--format is only used with --program");
-    };
-    let extension = path.extension().and_then(|e| e.to_str()).unwrap_or("");
-    let reading: Vec<&str> = formats
-        .iter()
-        .filter(|(_, extensions)| {
-            extensions
-                .iter()
-                .any(|e| e.trim_start_matches('.').eq_ignore_ascii_case(extension))
-        })
-        .map(|(name, _)| name.as_str())
-        .collect();
-    match reading[..] {
-        [one] => Ok(one.to_owned()),
-        [] => {
-            let known: Vec<String> = formats
-                .iter()
-                .map(|(name, extensions)| {
-                    let dotted: Vec<String> = extensions
-                        .iter()
-                        .map(|e| format!(".{}", e.trim_start_matches('.')))
-                        .collect();
-                    format!("{name}: {}", dotted.join(", "))
-                })
-                .collect();
-            bail!(
-                "{}: cannot tell the program format from the extension `{extension}`: no \
-                 program format reads it ({}); give --format",
-                path.display(),
-                if known.is_empty() {
-                    "no program-format plugin is loaded".to_owned()
-                } else {
-                    known.join("; ")
-                }
-            )
-        }
-        _ => bail!(
-            "{}: cannot tell the program format from the extension `{extension}`: the program \
-             formats {} all read it; give --format",
-            path.display(),
-            reading.join(", ")
-        ),
-    }
-}
-
-/// Every program format the registry offers, with the file name extensions it reads.
-pub fn program_formats(
-    registry: &crate::plugins::PluginRegistry,
-) -> anyhow::Result<Vec<(String, Vec<String>)>> {
-    let mut formats = Vec::new();
-    for (info, path) in registry.components() {
-        if info.kind != robcal_sdk::ComponentKind::ProgramFormat {
-            continue;
-        }
-        let format = registry
-            .create::<dyn robcal_sdk::ProgramFormat>(&info.name, "", "command line")
-            .with_context(|| "cannot ask the program formats which extensions they read")?;
-        let extensions = format.extensions().with_context(|| {
-            format!(
-                "program format `{}` ({}) does not say which extensions it reads; give --format",
-                info.name,
-                path.display()
-            )
-        })?;
-        formats.push((info.name.clone(), extensions));
-    }
-    formats.sort();
-    formats.dedup();
-    Ok(formats)
 }
 
 /// Runs `robcal compensate --program`: the program's targets compensated through
@@ -370,78 +179,26 @@ pub fn program_formats(
 pub fn run_program(
     args: &CompensateArgs,
     compensator: &mut dyn Compensator,
-    format: &dyn robcal_sdk::ProgramFormat,
+    format: &dyn ProgramFormat,
     format_name: &str,
 ) -> anyhow::Result<ExitCode> {
     let Some(path) = &args.program else {
         bail!("--program FILE is required");
     };
-    if !(args.max_joint_change.is_finite() && args.max_joint_change > 0.0) {
-        bail!(
-            "--max-joint-change: expected a positive angle (deg), got {}",
-            args.max_joint_change
-        );
-    }
-    let (nominal_text, nominal) = read_robot(&args.nominal)?;
-    let (calibrated_text, calibrated) = read_robot(&args.calibrated)?;
-    let controller_frame = calibrated_controller_frame(&args.calibrated, &calibrated)?;
-    let text = std::fs::read_to_string(path)
-        .with_context(|| format!("cannot read program {}", path.display()))?;
-    // The frames files' frames first, so that `--tool`/`--wobj` given by name override them.
-    let (mut tools, mut work_objects) = (Vec::new(), Vec::new());
-    for file in &args.frames {
-        let text = std::fs::read_to_string(file)
-            .with_context(|| format!("cannot read {}", file.display()))?;
-        let declared = format
-            .parse(&text)
-            .map_err(|e| anyhow::anyhow!("{}:{e:#}", file.display()))?;
-        let declares = |frames: &[robcal_sdk::ProgramFrame]| frames.iter().any(|f| f.line > 0);
-        if !declares(&declared.tools) && !declares(&declared.work_objects) {
-            bail!(
-                "{}: declares no tool or work object that the program format `{format_name}` reads",
-                file.display()
-            );
-        }
-        let named = |f: robcal_sdk::ProgramFrame| FrameArg::Named(f.name, f.pose);
-        tools.extend(declared.tools.into_iter().map(named));
-        work_objects.extend(declared.work_objects.into_iter().map(named));
-    }
-    tools.extend(args.tool.iter().cloned());
-    work_objects.extend(args.wobj.iter().cloned());
-    let frames = ProgramFrames {
-        tools,
-        work_objects,
+    let job = ProgramFileCompensation {
+        nominal: args.nominal.clone(),
+        calibrated: args.calibrated.clone(),
+        program: path.clone(),
+        frames: args.frames.clone(),
+        tools: args.tool.clone(),
+        work_objects: args.wobj.clone(),
         model_tool: args.model_tool.clone(),
+        seed: args.seed.clone(),
+        max_joint_change_deg: args.max_joint_change,
+        output: args.output.clone(),
+        report: args.report.clone(),
     };
-    let compensation = ProgramCompensation {
-        nominal_text: &nominal_text,
-        nominal: nominal.chain(),
-        calibrated_text: &calibrated_text,
-        controller_frame,
-        seed: seed(args, &nominal)?,
-        max_joint_change: args.max_joint_change.to_radians(),
-        calibrated_range: calibrated.calibrated_range(),
-    };
-    let result = crate::program::compensate_program(
-        format,
-        format_name,
-        &text,
-        &frames,
-        &compensation,
-        compensator,
-    )
-    .map_err(|e| anyhow::anyhow!("{}:{e:#}", path.display()))?;
-    let mut inputs: Vec<&Path> = vec![&args.nominal, &args.calibrated, path];
-    inputs.extend(args.frames.iter().map(PathBuf::as_path));
-    let mut outputs = OutputFiles::new(&inputs);
-    outputs.add(&args.output, &result.text)?;
-    if let Some(report) = &args.report {
-        outputs.add(
-            report,
-            &crate::program::report_text(report, &result.targets)?,
-        )?;
-    }
-    outputs.commit()?;
+    let result = compensate_program_file(&job, compensator, format, format_name)?;
     let failed: Vec<_> = result.targets.iter().filter(|t| !t.ok()).collect();
     for t in &failed {
         eprintln!("{}:{}: {}: {}", path.display(), t.line, t.name, t.status);
@@ -477,41 +234,18 @@ pub fn run_program(
     }
 }
 
-/// The calibrated model's `[controller_frame]` (measuring ← controller), which the
-/// compensation needs: the base a calibration fits absorbs link errors the data cannot tell
-/// apart from it, so the calibrated base is not the controller's frame.
-pub fn calibrated_controller_frame(
-    path: &std::path::Path,
-    calibrated: &RobotModelFile,
-) -> anyhow::Result<Isometry3<f64>> {
-    calibrated
-        .controller_frame()
-        .map(|f| f.isometry())
-        .with_context(|| {
-            format!(
-                "{}: the calibrated model has no [controller_frame] (the controller's base frame \
-                 in the measuring frame); write it with `robcal identify --output` or take a \
-                 job's calibrated.toml",
-                path.display()
-            )
-        })
-}
-
-fn mm(value: f64) -> String {
-    format!("{value:.6}")
-}
-
-fn deg(value: f64) -> String {
-    format!("{:.9}", value.to_degrees())
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::program::file::program_format;
     use crate::test_support::Scratch;
+    use nalgebra::Isometry3;
     use robcal_pose_redefinition::PoseRedefinition;
+    use robcal_sdk::kinematics::fixed_xyz_from_rotation;
     use robcal_sdk::kinematics::rotation_from_fixed_xyz;
     use robcal_sdk::model::ControllerFrame;
+    use robcal_sdk::model::RobotModelFile;
+    use std::path::PathBuf;
 
     const IRB2000: &str = include_str!("../../../configs/robots/irb2000.toml");
 
@@ -713,17 +447,27 @@ mod tests {
         };
         let two = formats(&[("alpha", &["al", "alx"]), ("beta", &[".be"])]);
         a.program = Some(PathBuf::from("cell.ALX"));
-        assert_eq!(program_format(&a, &two).unwrap(), "alpha");
+        assert_eq!(
+            program_format(a.format.as_deref(), a.program.as_deref().unwrap(), &two).unwrap(),
+            "alpha"
+        );
         a.program = Some(PathBuf::from("cell.be"));
-        assert_eq!(program_format(&a, &two).unwrap(), "beta");
+        assert_eq!(
+            program_format(a.format.as_deref(), a.program.as_deref().unwrap(), &two).unwrap(),
+            "beta"
+        );
 
         a.program = Some(PathBuf::from("cell.txt"));
         assert_eq!(
-            program_format(&a, &two).unwrap_err().to_string(),
+            program_format(a.format.as_deref(), a.program.as_deref().unwrap(), &two)
+                .unwrap_err()
+                .to_string(),
             "cell.txt: cannot tell the program format from the extension `txt`: no program \
              format reads it (alpha: .al, .alx; beta: .be); give --format"
         );
-        let err = program_format(&a, &[]).unwrap_err().to_string();
+        let err = program_format(a.format.as_deref(), a.program.as_deref().unwrap(), &[])
+            .unwrap_err()
+            .to_string();
         assert!(
             err.contains("(no program-format plugin is loaded)"),
             "{err}"
@@ -732,12 +476,17 @@ mod tests {
         let clash = formats(&[("alpha", &["al"]), ("gamma", &["AL"])]);
         a.program = Some(PathBuf::from("cell.al"));
         assert_eq!(
-            program_format(&a, &clash).unwrap_err().to_string(),
+            program_format(a.format.as_deref(), a.program.as_deref().unwrap(), &clash)
+                .unwrap_err()
+                .to_string(),
             "cell.al: cannot tell the program format from the extension `al`: the program \
              formats alpha, gamma all read it; give --format"
         );
         a.format = Some("gamma".into());
-        assert_eq!(program_format(&a, &clash).unwrap(), "gamma");
+        assert_eq!(
+            program_format(a.format.as_deref(), a.program.as_deref().unwrap(), &clash).unwrap(),
+            "gamma"
+        );
     }
 
     #[test]

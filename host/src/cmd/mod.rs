@@ -139,13 +139,14 @@ fn dispatch(command: &Command) -> anyhow::Result<std::process::ExitCode> {
                 &w.args.args.settings_toml()?,
                 "command line",
             )?;
-            if w.args.args.program.is_some() {
+            if let Some(program) = &w.args.args.program {
                 let formats = match &w.args.args.format {
                     Some(_) => Vec::new(),
                     // Every program format is asked which extensions it reads: all loaded.
-                    None => compensate::program_formats(catalog.load_all())?,
+                    None => crate::program::file::program_formats(catalog.load_all())?,
                 };
-                let format_name = compensate::program_format(&w.args.args, &formats)?;
+                let format = w.args.args.format.as_deref();
+                let format_name = crate::program::file::program_format(format, program, &formats)?;
                 let format = plugins.create::<dyn robcal_sdk::ProgramFormat>(
                     &format_name,
                     "",

@@ -60,7 +60,7 @@ impl IdentificationSettings {
                 .orientation_weight
                 .or(device_weight)
                 .unwrap_or(DEFAULT_ORIENTATION_WEIGHT),
-            ..self.options.clone()
+            ..self.options
         }
     }
 
