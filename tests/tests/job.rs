@@ -501,3 +501,96 @@ fn an_unconverged_fit_fails_the_job_unless_accepted() {
         serde_json::from_str(&std::fs::read_to_string(out2.join("report.json")).unwrap()).unwrap();
     assert_eq!(report["calibration"]["converged"], false);
 }
+
+/// The command and the library run a job through the same stages: `robcal run` and
+/// `pipeline::run_job` in-process write the same report (date aside), table and models, byte
+/// for byte.
+#[test]
+fn the_command_and_the_library_run_the_same_job() {
+    let dir = tempfile::tempdir().unwrap();
+    let command = dir.path().join("command");
+    let from_command = without_date(run_default(&command));
+    let library = robcal_tests::run_into_temp(&default_job());
+    let report: Value =
+        serde_json::from_str(&std::fs::read_to_string(library.join("report.json")).unwrap())
+            .unwrap();
+    assert_eq!(without_date(report), from_command);
+    for file in [
+        "regions.txt",
+        "calibrated.toml",
+        "calibrated-internal-600.toml",
+        "measurements.csv",
+        "held-out.csv",
+    ] {
+        let read = |dir: &Path| std::fs::read(dir.join(file)).unwrap();
+        assert!(read(&library) == read(&command), "{file} differs");
+    }
+}
+
+/// `robcal check` prints what `pipeline::check::check` finds for the same job.
+#[test]
+fn check_prints_the_library_s_check_report() {
+    let job = robcal::job::Job::read(&default_job()).unwrap();
+    let report = robcal::pipeline::check::check(&job, &robcal_tests::registry()).unwrap();
+    let o = robcal(&["check", default_job().to_str().unwrap()]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    let id = &report.position;
+    for line in [
+        format!(
+            "identifiability (position only, all calibration points): rank {} of {}, condition number {:.3e}",
+            id.rank, id.parameters, id.condition_number
+        ),
+        format!(
+            "identification would fit {} of {} without priors",
+            report.fitted.len(),
+            report.parameters.len()
+        ),
+        format!(
+            "all {} points reachable within the joint limits",
+            report.points
+        ),
+    ] {
+        assert!(stdout.contains(&line), "{line}\nnot in\n{stdout}");
+    }
+    assert_eq!(report.volumes.len(), job.volumes.len());
+    for (v, p) in report.volumes.iter().zip(&report.predicted) {
+        let row = format!(
+            "{:<16} {:>6.0} {:>12} {:>9} {:>11}",
+            v.name, v.side_mm, v.calibration, v.held_out, v.validation
+        );
+        assert!(stdout.contains(&row), "{row}\nnot in\n{stdout}");
+        let noise = format!(
+            "{:.3} / {:.3} mm",
+            p.accuracy.noise_mean_mm, p.accuracy.noise_max_mm
+        );
+        assert!(stdout.contains(&noise), "{noise}\nnot in\n{stdout}");
+    }
+}
+
+/// A bad `[identification]` value is found when the job is resolved, before anything moves:
+/// no output folder, no journal.
+#[test]
+fn a_bad_identification_setting_stops_the_run_before_the_first_point() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    let job = job_variant(
+        dir.path(),
+        "[solver]",
+        "[identification]\nloss = \"cauchy\"\n\n[solver]",
+    );
+    let o = robcal(&[
+        "run",
+        job.to_str().unwrap(),
+        "--quiet",
+        "--output",
+        out.to_str().unwrap(),
+    ]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success(), "{err}");
+    assert!(
+        err.contains("[identification] loss `cauchy`: expected \"huber\" or \"squared\""),
+        "{err}"
+    );
+    assert!(!out.join("journal.jsonl").exists(), "a point was acquired");
+}
