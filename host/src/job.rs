@@ -509,31 +509,7 @@ impl Job {
         if self.volumes.is_empty() {
             bail!("no [[volume]]: a job needs at least one calibration volume");
         }
-        let mut names = std::collections::HashSet::new();
-        for v in &self.volumes {
-            let at = format!("[[volume]] `{}`", v.name.escape_debug());
-            limits::file_name_part(&v.name, "[[volume]] name")?;
-            v.pattern()?;
-            for (axis, c) in ["x", "y", "z"].iter().zip(v.center) {
-                limits::length(c, &format!("{at}: center {axis}"))?;
-            }
-            let (lo, hi) = (limits::MIN_SIDE_MM, limits::MAX_LENGTH_MM);
-            if !(v.side >= lo && v.side <= hi) {
-                bail!(
-                    "{at}: side = {:?}; expected a cube side in [{lo}, {hi}] mm",
-                    v.side
-                );
-            }
-            if let Some(o) = v.orientation {
-                orientation(o, &format!("{at}: orientation"))?;
-            }
-            if !names.insert(v.name.as_str()) {
-                bail!(
-                    "volume `{}` appears twice; volume names must be unique",
-                    v.name
-                );
-            }
-        }
+        validate_volumes(&self.volumes)?;
         orientation(self.plan.orientation, "[plan] orientation")?;
         let spread = self.plan.orientation_spread;
         if !(0.0..=limits::MAX_SPREAD_DEG).contains(&spread) {
@@ -589,6 +565,37 @@ impl Job {
         let base = self.path.parent().unwrap_or(Path::new("."));
         self.job.plugin_dirs.iter().map(|d| base.join(d)).collect()
     }
+}
+
+/// Every `[[volume]]`: a usable, unique name, a point pattern, its centre, side and
+/// orientation within range.
+fn validate_volumes(volumes: &[Volume]) -> anyhow::Result<()> {
+    let mut names = std::collections::HashSet::new();
+    for v in volumes {
+        let at = format!("[[volume]] `{}`", v.name.escape_debug());
+        limits::file_name_part(&v.name, "[[volume]] name")?;
+        v.pattern()?;
+        for (axis, c) in ["x", "y", "z"].iter().zip(v.center) {
+            limits::length(c, &format!("{at}: center {axis}"))?;
+        }
+        let (lo, hi) = (limits::MIN_SIDE_MM, limits::MAX_LENGTH_MM);
+        if !(v.side >= lo && v.side <= hi) {
+            bail!(
+                "{at}: side = {:?}; expected a cube side in [{lo}, {hi}] mm",
+                v.side
+            );
+        }
+        if let Some(o) = v.orientation {
+            orientation(o, &format!("{at}: orientation"))?;
+        }
+        if !names.insert(v.name.as_str()) {
+            bail!(
+                "volume `{}` appears twice; volume names must be unique",
+                v.name
+            );
+        }
+    }
+    Ok(())
 }
 
 /// A TCP orientation (deg, fixed-axis XYZ) of finite angles within ±360°.

@@ -3,10 +3,10 @@
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use crate::identification::evaluation::{base_registered, evaluate};
+use crate::html::evaluation::evaluation_page;
+use crate::identification::evaluation::evaluate;
 use crate::identification::{
-    EXIT_OUTSIDE_RANGE, Observation, by_region, observations, outside_limits, range_summary,
-    range_warning,
+    EXIT_OUTSIDE_RANGE, by_region, observations, outside_limits, range_summary, range_warning,
 };
 use crate::io::{MeasurementSet, OutputFiles, load_robot};
 
@@ -68,44 +68,16 @@ pub fn run(args: &EvaluateArgs) -> anyhow::Result<ExitCode> {
     }
     if let Some(path) = &args.html {
         let mut outputs = OutputFiles::new(&[&args.robot, &args.data]);
-        outputs.add(path, &evaluate_page(args, &model, &groups)?.render())?;
+        outputs.add(
+            path,
+            &evaluation_page(&model, &args.robot, &args.data, &groups)?.render(),
+        )?;
         outputs.commit()?;
     }
     if args.json {
         println!("{}", serde_json::to_string_pretty(&rows)?);
     } else {
-        let split = model.calibrated_range().is_some();
-        let mut header = format!(
-            "{:<16} {:>6} {:>24} {:>24}",
-            "region", "points", "as given Ē ± σ (mm)", "base registered Ē ± σ"
-        );
-        if split {
-            header += &format!(
-                " {:>24} {:>24}",
-                "inside range Ē ± σ (n)", "outside Ē ± σ (n)"
-            );
-        }
-        println!("{header}");
-        let stats =
-            |e: &crate::identification::ErrorStats| format!("{:.4} ± {:.4}", e.mean, e.std_dev);
-        for r in &rows {
-            let mut line = format!(
-                "{:<16} {:>6} {:>24} {:>24}",
-                r.region,
-                r.as_given.n,
-                stats(&r.as_given),
-                stats(&r.base_registered)
-            );
-            for part in [&r.inside, &r.outside].into_iter().flatten() {
-                let text = if part.n == 0 {
-                    "-".to_string()
-                } else {
-                    format!("{} ({})", stats(part), part.n)
-                };
-                line += &format!(" {text:>24}");
-            }
-            println!("{line}");
-        }
+        print_table(&rows, model.calibrated_range().is_some());
     }
     if args.strict && !outside.is_empty() {
         return Ok(ExitCode::from(EXIT_OUTSIDE_RANGE));
@@ -113,48 +85,37 @@ pub fn run(args: &EvaluateArgs) -> anyhow::Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
-/// The HTML page of `robcal evaluate`: per region, the model as given and with its base
-/// re-registered to the region's points.
-fn evaluate_page(
-    args: &EvaluateArgs,
-    model: &robcal_sdk::model::RobotModelFile,
-    groups: &[(String, Vec<Observation>)],
-) -> anyhow::Result<crate::html::Page> {
-    use crate::html::{InputFile, Page, RegionErrors};
-    let chain = model.chain();
-    let zeros = vec![0.0; chain.error_parameters().len()];
-    let regions = groups
-        .iter()
-        .map(|(name, obs)| {
-            let registered = base_registered(model, obs);
-            let detail = format!("{} points of the measurement file", obs.len());
-            RegionErrors::from_observations(name, &detail, chain, &zeros, &registered, obs)
-        })
-        .collect();
-    Ok(Page {
-        title: format!("{} on {}", model.name(), args.data.display()),
-        facts: vec![
-            ("command".to_string(), "robcal evaluate".to_string()),
-            ("robot".to_string(), model.name().to_string()),
-            (
-                "date".to_string(),
-                humantime::format_rfc3339_seconds(std::time::SystemTime::now()).to_string(),
-            ),
-            ("robcal".to_string(), env!("CARGO_PKG_VERSION").to_string()),
-        ],
-        inputs: vec![
-            InputFile::read("robot model", &args.robot)?,
-            InputFile::read("measurements", &args.data)?,
-        ],
-        series: ["as given".to_string(), "base registered".to_string()],
-        points_note: "Eq. 8 of the model as given (a calibrated model is already in the \
-                      measuring frame) and with only its base fitted to each group of points."
-            .to_string(),
-        regions,
-        calibration: None,
-        validation: Vec::new(),
-        iso9283: None,
-        held_out: Vec::new(),
-        plan: None,
-    })
+/// The table of `robcal evaluate`: per group, Eq. 8 as given and base registered, and with
+/// `split` (the model records its calibrated range) inside and outside that range.
+fn print_table(rows: &[crate::identification::evaluation::Evaluation], split: bool) {
+    let mut header = format!(
+        "{:<16} {:>6} {:>24} {:>24}",
+        "region", "points", "as given Ē ± σ (mm)", "base registered Ē ± σ"
+    );
+    if split {
+        header += &format!(
+            " {:>24} {:>24}",
+            "inside range Ē ± σ (n)", "outside Ē ± σ (n)"
+        );
+    }
+    println!("{header}");
+    let stats = |e: &crate::identification::ErrorStats| format!("{:.4} ± {:.4}", e.mean, e.std_dev);
+    for r in rows {
+        let mut line = format!(
+            "{:<16} {:>6} {:>24} {:>24}",
+            r.region,
+            r.as_given.n,
+            stats(&r.as_given),
+            stats(&r.base_registered)
+        );
+        for part in [&r.inside, &r.outside].into_iter().flatten() {
+            let text = if part.n == 0 {
+                "-".to_string()
+            } else {
+                format!("{} ({})", stats(part), part.n)
+            };
+            line += &format!(" {text:>24}");
+        }
+        println!("{line}");
+    }
 }

@@ -9,6 +9,7 @@
 //! (every element closed, attributes quoted, only the five XML entities), so an XML parser
 //! reads it too.
 
+pub mod evaluation;
 mod gate;
 pub mod held_out;
 pub mod iso9283;

@@ -8,10 +8,10 @@ use robcal_sdk::model::{ControllerFrame, RobotModelFile};
 
 use super::acquire::Acquisition;
 use super::observer::Observer;
-use super::settings::Settings;
+use super::settings::{Region, Settings};
 use crate::identification::controller_model::{controller_observation, controller_parameters};
 use crate::identification::{
-    Calibration, ControllerModel, ErrorStats, calibrate_gated, fitted_range,
+    Calibration, ControllerModel, ErrorStats, Observation, calibrate_gated, fitted_range,
     identify_controller_model_with, position_errors, registered_controller_frame, seed_base,
 };
 use crate::plan::{HeldOutSet, Plan};
@@ -77,7 +77,6 @@ pub fn calibrate_regions(
     let zeros = vec![0.0; chain.error_parameters().len()];
     let reference = seed_base(chain, &all, &zeros).unwrap_or_else(|| zeros.clone());
     let controller_frame = registered_controller_frame(model, &all);
-    let frame = Some(ControllerFrame::from_isometry(&controller_frame));
     let position_only = all.iter().all(|o| o.orientation.is_none());
     let mut regions = Vec::new();
     let mut region_models = Vec::new();
@@ -87,44 +86,25 @@ pub fn calibrate_regions(
         let held = held_out(acquisition, model, plan, &volume.name, HeldOutSet::Spread);
         let result = calibrate_gated(model, &cal, solver, &options, folds)
             .with_context(|| format!("identification of region `{}`", volume.name))?;
-        let eval_on = if held.is_empty() { &cal } else { &held };
-        let before_errors_mm = position_errors(chain, &reference, eval_on);
-        let after_errors_mm = position_errors(chain, &result.delta, eval_on);
-        let set = |set: HeldOutSet| {
-            let obs = held_out(acquisition, model, plan, &volume.name, set);
-            (!obs.is_empty()).then(|| HeldOutResult {
-                points: obs.len(),
-                before: ErrorStats::of(&position_errors(chain, &reference, &obs)),
-                after: ErrorStats::of(&position_errors(chain, &result.delta, &obs)),
-            })
-        };
-        let region = RegionResult {
-            at_orientation: set(HeldOutSet::Nominal),
-            across_orientations: set(HeldOutSet::Spread),
-            outside: set(HeldOutSet::Outside),
-            name: volume.name.clone(),
-            side_mm: volume.side_mm,
-            calibration_points: cal.len(),
-            evaluation_points: eval_on.len(),
-            before: ErrorStats::of(&before_errors_mm),
-            after: ErrorStats::of(&after_errors_mm),
-            iterations: result.solution.iterations,
-            stop: result.solution.stop.as_str().to_string(),
-            rank: result.identifiability.rank,
-            points: PointError::of(chain, &reference, &result.delta, eval_on),
-            before_errors_mm,
-            after_errors_mm,
-            gate: result.gate.clone(),
-        };
+        let region = region_result(
+            volume,
+            &cal,
+            &held,
+            &result,
+            &reference,
+            acquisition,
+            model,
+            plan,
+        );
         observer.region_calibrated(&region);
         regions.push(region);
-        region_models.push(
-            model
-                .with_delta(&result.delta)
-                .with_controller_frame(frame)
-                .with_position_only(position_only)
-                .with_calibrated_range(fitted_range(model, &cal, &controller_frame)),
-        );
+        region_models.push(calibrated_model(
+            model,
+            &result.delta,
+            &cal,
+            &controller_frame,
+            position_only,
+        ));
     }
     let overall = calibrate_gated(model, &all, solver, &options, folds)
         .context("identification over all regions")?;
@@ -132,15 +112,78 @@ pub fn calibrate_regions(
         reference,
         regions,
         region_models,
-        calibrated: model
-            .with_delta(&overall.delta)
-            .with_controller_frame(frame)
-            .with_position_only(position_only)
-            .with_calibrated_range(fitted_range(model, &all, &controller_frame)),
+        calibrated: calibrated_model(
+            model,
+            &overall.delta,
+            &all,
+            &controller_frame,
+            position_only,
+        ),
         overall,
         controller_model,
         controller_frame,
     })
+}
+
+/// A region's result: Eq. 8 before (the reference) and after (the region's own fit) on its
+/// held-out points (`held`, else its calibration points `cal`), and on each held-out set.
+#[allow(clippy::too_many_arguments)]
+fn region_result(
+    volume: &Region,
+    cal: &[Observation],
+    held: &[Observation],
+    result: &Calibration,
+    reference: &[f64],
+    acquisition: &Acquisition,
+    model: &RobotModelFile,
+    plan: &Plan,
+) -> RegionResult {
+    let chain = model.chain();
+    let eval_on = if held.is_empty() { &cal } else { &held };
+    let before_errors_mm = position_errors(chain, reference, eval_on);
+    let after_errors_mm = position_errors(chain, &result.delta, eval_on);
+    let set = |set: HeldOutSet| {
+        let obs = held_out(acquisition, model, plan, &volume.name, set);
+        (!obs.is_empty()).then(|| HeldOutResult {
+            points: obs.len(),
+            before: ErrorStats::of(&position_errors(chain, reference, &obs)),
+            after: ErrorStats::of(&position_errors(chain, &result.delta, &obs)),
+        })
+    };
+    RegionResult {
+        at_orientation: set(HeldOutSet::Nominal),
+        across_orientations: set(HeldOutSet::Spread),
+        outside: set(HeldOutSet::Outside),
+        name: volume.name.clone(),
+        side_mm: volume.side_mm,
+        calibration_points: cal.len(),
+        evaluation_points: eval_on.len(),
+        before: ErrorStats::of(&before_errors_mm),
+        after: ErrorStats::of(&after_errors_mm),
+        iterations: result.solution.iterations,
+        stop: result.solution.stop.as_str().to_string(),
+        rank: result.identifiability.rank,
+        points: PointError::of(chain, reference, &result.delta, eval_on),
+        before_errors_mm,
+        after_errors_mm,
+        gate: result.gate.clone(),
+    }
+}
+
+/// The model calibrated to `delta` on the observations `on`, in the measuring frame with
+/// the registered controller frame and the range the observations cover.
+fn calibrated_model(
+    model: &RobotModelFile,
+    delta: &[f64],
+    on: &[Observation],
+    controller_frame: &Isometry3<f64>,
+    position_only: bool,
+) -> RobotModelFile {
+    model
+        .with_delta(delta)
+        .with_controller_frame(Some(ControllerFrame::from_isometry(controller_frame)))
+        .with_position_only(position_only)
+        .with_calibrated_range(fitted_range(model, on, controller_frame))
 }
 
 /// The observations of one held-out set of a region.

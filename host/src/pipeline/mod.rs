@@ -88,32 +88,15 @@ pub fn run_job_observed(
         calibrate::calibrate_regions(&r.settings, plan, &acquisition, r.solver.as_mut(), observer)?;
     observer.stage_finished(Stage::Calibrate);
 
-    let validation = match &mut r.compensators {
-        Some(compensators) if r.settings.validate => {
-            let targets = plan
-                .validation
-                .iter()
-                .map(|v| v.targets.len())
-                .sum::<usize>();
-            let sends = if compensators.iterated.is_some() {
-                3
-            } else {
-                2
-            };
-            observer.stage_started(Stage::Validate, sends * targets);
-            let results = validate::validate(
-                &mut r.cell,
-                model,
-                plan,
-                &calibrated,
-                compensators,
-                observer,
-            )?;
-            observer.stage_finished(Stage::Validate);
-            results
-        }
-        _ => Vec::new(),
-    };
+    let compensators = r.compensators.as_mut().filter(|_| r.settings.validate);
+    let validation = validation_stage(
+        &mut r.cell,
+        model,
+        plan,
+        &calibrated,
+        compensators,
+        observer,
+    )?;
     let iso9283 = match (&r.iso9283, &mut r.compensators) {
         (Some(iso), Some(compensators)) => {
             observer.stage_started(Stage::Iso9283, 2 * iso.cycles * iso.targets.len());
@@ -147,4 +130,33 @@ pub fn run_job_observed(
         output: r.output,
         reanalysed: r.finished,
     })
+}
+
+/// Stage 4, when the job validates: the validation targets sent uncompensated and
+/// compensated, and measured.
+fn validation_stage(
+    cell: &mut acquire::Cell,
+    model: &robcal_sdk::model::RobotModelFile,
+    plan: &crate::plan::Plan,
+    calibrated: &calibrate::Calibrated,
+    compensators: Option<&mut validate::Compensators>,
+    observer: &mut dyn Observer,
+) -> anyhow::Result<Vec<crate::report::ValidationResult>> {
+    let Some(compensators) = compensators else {
+        return Ok(Vec::new());
+    };
+    let targets = plan
+        .validation
+        .iter()
+        .map(|v| v.targets.len())
+        .sum::<usize>();
+    let sends = if compensators.iterated.is_some() {
+        3
+    } else {
+        2
+    };
+    observer.stage_started(Stage::Validate, sends * targets);
+    let results = validate::validate(cell, model, plan, calibrated, compensators, observer)?;
+    observer.stage_finished(Stage::Validate);
+    Ok(results)
 }

@@ -147,27 +147,7 @@ pub fn resolve(
     )?;
     let solver =
         components.create::<dyn Solver>(&job.solver.plugin, &job.solver.settings_text(), &ctx)?;
-    let compensators = match (&job.validation, &job.compensator) {
-        (section, Some(comp)) if section.is_some() || job.iso9283.is_some() => {
-            let create = |iterate: bool| {
-                components.create::<dyn Compensator>(
-                    &comp.plugin,
-                    &with_key(&comp.settings, "iterate", iterate),
-                    &ctx,
-                )
-            };
-            let iterated = if section.as_ref().is_some_and(|s| s.iterate) {
-                Some(create(true)?)
-            } else {
-                None
-            };
-            Some(Compensators {
-                linear: create(false)?,
-                iterated,
-            })
-        }
-        _ => None,
-    };
+    let compensators = compensators(job, components)?;
     Ok(Resolved {
         job_info: JobInfo::new(job, &model, components)?,
         plan_report: PlanReport::new(job, &plan),
@@ -187,6 +167,35 @@ pub fn resolve(
         compensators,
         iso9283,
         finished,
+    })
+}
+
+/// The compensators, when the job validates (linearised, and iterated when it compares) or
+/// runs `[iso9283]`.
+fn compensators(
+    job: &Job,
+    components: &dyn ComponentSource,
+) -> anyhow::Result<Option<Compensators>> {
+    Ok(match (&job.validation, &job.compensator) {
+        (section, Some(comp)) if section.is_some() || job.iso9283.is_some() => {
+            let create = |iterate: bool| {
+                components.create::<dyn Compensator>(
+                    &comp.plugin,
+                    &with_key(&comp.settings, "iterate", iterate),
+                    &job.path.display().to_string(),
+                )
+            };
+            let iterated = if section.as_ref().is_some_and(|s| s.iterate) {
+                Some(create(true)?)
+            } else {
+                None
+            };
+            Some(Compensators {
+                linear: create(false)?,
+                iterated,
+            })
+        }
+        _ => None,
     })
 }
 
