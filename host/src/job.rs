@@ -155,7 +155,7 @@ pub struct PlanSection {
     pub ik_seed: Option<Vec<f64>>,
     /// Position weight of orientation residuals when the device measures orientation (mm/rad).
     /// When absent: the device's stated position σ over its stated orientation σ, or
-    /// `pipeline::calibrate::DEFAULT_ORIENTATION_WEIGHT` when it states none.
+    /// `pipeline::settings::DEFAULT_ORIENTATION_WEIGHT` when it states none.
     #[serde(default)]
     pub orientation_weight: Option<f64>,
 }

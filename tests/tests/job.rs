@@ -337,6 +337,17 @@ fn resume_refuses_journal_entries_that_are_not_the_plans() {
     }
 }
 
+/// `robcal run JOB --quiet --output OUT`.
+fn run_job(job: &Path, out: &Path) -> std::process::Output {
+    robcal(&[
+        "run",
+        job.to_str().unwrap(),
+        "--quiet",
+        "--output",
+        out.to_str().unwrap(),
+    ])
+}
+
 fn job_variant(dir: &Path, from: &str, to: &str) -> PathBuf {
     let text = std::fs::read_to_string(default_job()).unwrap();
     assert!(
@@ -365,13 +376,7 @@ fn unreachable_volume_is_rejected_before_any_move() {
         err.contains("external-left") && err.contains("not reachable"),
         "{err}"
     );
-    let o = robcal(&[
-        "run",
-        job.to_str().unwrap(),
-        "--quiet",
-        "--output",
-        out.to_str().unwrap(),
-    ]);
+    let o = run_job(&job, &out);
     assert!(!o.status.success());
     assert!(
         !out.join("journal.jsonl").exists(),
@@ -462,13 +467,7 @@ fn an_unconverged_fit_fails_the_job_unless_accepted() {
         "lambda = 5.0",
         "lambda = 5.0\nmax_iterations = 2",
     );
-    let o = robcal(&[
-        "run",
-        job.to_str().unwrap(),
-        "--quiet",
-        "--output",
-        out.to_str().unwrap(),
-    ]);
+    let o = run_job(&job, &out);
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(!o.status.success(), "{err}");
     assert!(
@@ -489,13 +488,7 @@ fn an_unconverged_fit_fails_the_job_unless_accepted() {
     )
     .unwrap();
     let out2 = dir.path().join("out2");
-    let o = robcal(&[
-        "run",
-        accepted.to_str().unwrap(),
-        "--quiet",
-        "--output",
-        out2.to_str().unwrap(),
-    ]);
+    let o = run_job(&accepted, &out2);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let report: Value =
         serde_json::from_str(&std::fs::read_to_string(out2.join("report.json")).unwrap()).unwrap();
@@ -579,13 +572,7 @@ fn a_bad_identification_setting_stops_the_run_before_the_first_point() {
         "[solver]",
         "[identification]\nloss = \"cauchy\"\n\n[solver]",
     );
-    let o = robcal(&[
-        "run",
-        job.to_str().unwrap(),
-        "--quiet",
-        "--output",
-        out.to_str().unwrap(),
-    ]);
+    let o = run_job(&job, &out);
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(!o.status.success(), "{err}");
     assert!(

@@ -35,7 +35,10 @@ pub struct JournalEntry {
     /// What the point is for: `calibration`, `held-out`, `validation-nominal`,
     /// `validation-compensated`, `validation-iterated`.
     pub role: Role,
-    /// Joint values the controller reported (deg, mm for prismatic joints).
+    /// Joint values the controller reported (deg, mm for prismatic joints). The calibration
+    /// reads them from here, not from the values in memory, so that a resumed or re-analysed
+    /// run computes from the same numbers as the run that wrote them (docs/architecture.md,
+    /// "Units on the way").
     pub joints: Vec<f64>,
     /// TCP position the controller reported (mm), when it reports one.
     pub controller_tcp: Option<[f64; 3]>,

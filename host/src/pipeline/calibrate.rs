@@ -18,10 +18,6 @@ use crate::plan::{HeldOutSet, Plan};
 use crate::report::{HeldOutResult, PointError, RegionResult};
 use crate::role::Role;
 
-/// Weight of orientation residuals (mm per rad) when neither the job nor the device gives
-/// one: 0.5 mm of position per mrad of orientation.
-pub const DEFAULT_ORIENTATION_WEIGHT: f64 = 500.0;
-
 /// What the calibration stage produced.
 #[derive(Debug, Clone)]
 pub struct Calibrated {

@@ -6,13 +6,16 @@
 use anyhow::bail;
 use robcal_sdk::model::RobotModelFile;
 
-use super::calibrate::DEFAULT_ORIENTATION_WEIGHT;
 use crate::identification::calibration::{
     DEFAULT_HUBER_K, DEFAULT_MAX_PRIOR_RATIO, DEFAULT_MIN_SINGULAR_RATIO, DEFAULT_OUTLIER_THRESHOLD,
 };
 use crate::identification::gate::DEFAULT_FOLDS;
 use crate::identification::{CalibrationOptions, Loss, Selection};
 use crate::job::{IdentificationSection, Job, payload};
+
+/// Weight of orientation residuals (mm per rad) when neither the job nor the device gives
+/// one: 0.5 mm of position per mrad of orientation.
+pub const DEFAULT_ORIENTATION_WEIGHT: f64 = 500.0;
 
 /// How every fit of a job runs (`[identification]`, `[payload]`, `[controller_model]` and
 /// `[plan] orientation_weight`).
