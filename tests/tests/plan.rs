@@ -273,7 +273,8 @@ fn the_default_jobs_plan_file_is_the_straightforward_exchanges() {
         robcal::plan::make_plan_with(&job, &model, DesignSpace::select_recomputing).unwrap();
     assert_eq!(straightforward.designs.len(), 5);
     let expected = dir.path().join("straightforward.csv");
-    robcal::io::plan_file::write_plan(&expected, &model, &straightforward).unwrap();
+    let rows = robcal::pipeline::resolve::plan_file_rows(&straightforward);
+    robcal::io::plan_file::write_plan(&expected, &model, rows).unwrap();
     let (written, expected) = (
         std::fs::read_to_string(&written).unwrap(),
         std::fs::read_to_string(&expected).unwrap(),

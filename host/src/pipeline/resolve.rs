@@ -71,14 +71,9 @@ pub struct PlanFileCounts {
     pub validation: usize,
 }
 
-/// Writes the plan `robcal run` executes as a plan file (`robcal plan`), without moving.
-pub fn write_plan_file(
-    job: &Job,
-    components: &dyn ComponentSource,
-    path: &std::path::Path,
-) -> anyhow::Result<PlanFileCounts> {
-    let model = load_model(job, components)?;
-    let plan = make_plan(job, &model)?;
+/// The rows of `plan`'s file: the planned points in plan order, then each region's
+/// validation targets.
+pub fn plan_file_rows(plan: &Plan) -> impl Iterator<Item = PlanFileRow<'_>> {
     let points = plan.points.iter().map(|p| PlanFileRow {
         region: &p.region,
         role: p.role,
@@ -93,7 +88,18 @@ pub fn write_plan_file(
             target: t,
         })
     });
-    write_plan(path, &model, points.chain(validation))?;
+    points.chain(validation)
+}
+
+/// Writes the plan `robcal run` executes as a plan file (`robcal plan`), without moving.
+pub fn write_plan_file(
+    job: &Job,
+    components: &dyn ComponentSource,
+    path: &std::path::Path,
+) -> anyhow::Result<PlanFileCounts> {
+    let model = load_model(job, components)?;
+    let plan = make_plan(job, &model)?;
+    write_plan(path, &model, plan_file_rows(&plan))?;
     Ok(PlanFileCounts {
         points: plan.points.len(),
         validation: plan.validation.iter().map(|v| v.targets.len()).sum(),
