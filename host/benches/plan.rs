@@ -20,7 +20,7 @@ use robcal::plan::Criterion as Design;
 use robcal::plan::design::DesignSpace;
 use robcal::plan::feasibility::Feasibility;
 use robcal::plan::pool::{OrientationRange, candidates_at, tool_axis};
-use robcal::plan::{cube_points, make_plan, make_plan_with};
+use robcal::plan::{Method, PlanningIk, cube_points, make_plan, make_plan_with};
 use robcal_sdk::kinematics::rotation_from_fixed_xyz;
 
 /// Median wall time (ms) of `runs` calls of each of `a` and `b`, run alternately.
@@ -50,10 +50,10 @@ fn bench(c: &mut Criterion) {
     for d in &plan.designs {
         println!("{}: pool of {} feasible candidates", d.region, d.candidates);
     }
-    let straightforward_plan = || make_plan_with(&job, &model, DesignSpace::select_recomputing);
+    let straightforward_plan = || make_plan_with(&job, &model, Method::STRAIGHTFORWARD);
     assert!(
         straightforward_plan().unwrap() == plan,
-        "the straightforward exchange plans otherwise"
+        "the straightforward paths plan otherwise"
     );
     let range = OrientationRange {
         nominal: rotation_from_fixed_xyz(0.0, 90f64.to_radians(), 0.0),
@@ -66,11 +66,22 @@ fn bench(c: &mut Criterion) {
     let pool = || -> Vec<Vec<Vec<f64>>> {
         let mut rng = ChaCha8Rng::seed_from_u64(1);
         let mut start = vec![0.0; 6];
+        let mut ik = PlanningIk::new(chain);
         positions
             .iter()
             .map(|p| {
-                let c = candidates_at(chain, *p, &range, &feasibility, 20, 80, &start, &mut rng)
-                    .unwrap();
+                let c = candidates_at(
+                    &mut ik,
+                    chain,
+                    *p,
+                    &range,
+                    &feasibility,
+                    20,
+                    80,
+                    &start,
+                    &mut rng,
+                )
+                .unwrap();
                 start = c[0].joints.clone();
                 c.into_iter().map(|c| c.joints).collect()
             })
@@ -119,7 +130,7 @@ fn bench(c: &mut Criterion) {
     group.bench_function("default_job/make_plan", |b| {
         b.iter(|| make_plan(black_box(&job), &model).unwrap())
     });
-    group.bench_function("default_job/make_plan_straightforward_exchange", |b| {
+    group.bench_function("default_job/make_plan_straightforward", |b| {
         b.iter(|| straightforward_plan().unwrap())
     });
     group.bench_function("cube27/pool_540", |b| b.iter(pool));
@@ -141,7 +152,7 @@ fn bench(c: &mut Criterion) {
     println!("ratios from alternating runs in this process (median ms):");
     let rows: [(&str, (f64, f64)); 4] = [
         (
-            "default_job make_plan vs straightforward exchange",
+            "default_job make_plan vs straightforward paths",
             alternate(
                 9,
                 || drop(black_box(make_plan(&job, &model))),

@@ -10,11 +10,11 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use robcal::identification::{CalibrationOptions, Observation, calibrate, position_errors};
 use robcal::job::PlanSection;
-use robcal::plan::Criterion;
 use robcal::plan::accuracy::{predict, prior_magnitudes};
 use robcal::plan::design::DesignSpace;
 use robcal::plan::feasibility::Feasibility;
 use robcal::plan::pool::{OrientationRange, candidates_at, tool_axis};
+use robcal::plan::{Criterion, Method, PlanningIk};
 use robcal_sdk::kinematics::ik::{MultiStartOptions, inverse_kinematics_nearest};
 use robcal_sdk::kinematics::rotation_from_fixed_xyz;
 use robcal_sdk::model::RobotModelFile;
@@ -101,11 +101,22 @@ fn d_optimal_orientations_beat_random_feasible_ones() {
     for seed in 0..seeds {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         let mut start = vec![0.0, 0.0, 0.0, 0.0, 0.5, 0.0];
+        let mut ik = PlanningIk::new(chain);
         let pool: Vec<Vec<Vec<f64>>> = positions
             .iter()
             .map(|p| {
-                let c = candidates_at(chain, *p, &range, &feasibility, 20, 80, &start, &mut rng)
-                    .unwrap();
+                let c = candidates_at(
+                    &mut ik,
+                    chain,
+                    *p,
+                    &range,
+                    &feasibility,
+                    20,
+                    80,
+                    &start,
+                    &mut rng,
+                )
+                .unwrap();
                 start = c[0].joints.clone();
                 c.into_iter().map(|c| c.joints).collect()
             })
@@ -260,8 +271,9 @@ fn plan_file_calibration_rows_identify_a_model_good_across_orientations() {
 }
 
 /// `robcal plan` of the default job writes, byte for byte, the plan of the straightforward
-/// exchange (every candidate's criterion from its own information matrix) planned in this
-/// process: the same points, orientations and joints, the same choice in every volume.
+/// paths (every candidate's criterion from its own information matrix, every target solved by
+/// the multi-start IK) planned in this process: the same points, orientations and joints, the
+/// same choice in every volume.
 #[test]
 fn the_default_jobs_plan_file_is_the_straightforward_exchanges() {
     let dir = tempfile::tempdir().unwrap();
@@ -270,7 +282,7 @@ fn the_default_jobs_plan_file_is_the_straightforward_exchanges() {
     let job = robcal::job::Job::read(&path).unwrap();
     let model = robcal::pipeline::resolve::load_model(&job, &robcal_tests::registry()).unwrap();
     let straightforward =
-        robcal::plan::make_plan_with(&job, &model, DesignSpace::select_recomputing).unwrap();
+        robcal::plan::make_plan_with(&job, &model, Method::STRAIGHTFORWARD).unwrap();
     assert_eq!(straightforward.designs.len(), 5);
     let expected = dir.path().join("straightforward.csv");
     robcal::io::plan_file::write_plan(&expected, &model, &straightforward).unwrap();

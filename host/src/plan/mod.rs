@@ -17,7 +17,8 @@ use nalgebra::{Isometry3, Point3, Translation3, Unit, Vector3};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use robcal_sdk::kinematics::Chain;
-use robcal_sdk::kinematics::ik::{IkError, InverseKinematics, MultiStartOptions};
+use robcal_sdk::kinematics::ik::{IkError, IkOptions, InverseKinematics, MultiStartOptions};
+use robcal_sdk::kinematics::reach::{OutOfReach, WristReach};
 use robcal_sdk::kinematics::rotation_from_fixed_xyz;
 use robcal_sdk::model::RobotModelFile;
 
@@ -191,15 +192,58 @@ pub fn planning_ik() -> MultiStartOptions {
 pub struct PlanningIk {
     ik: InverseKinematics,
     options: MultiStartOptions,
+    /// The wrist's reach and joint 3's limits (rad), to refuse before any solve a target no
+    /// start can reach; `None` for a chain without a shoulder and a spherical wrist, or for
+    /// the exhaustive path.
+    reach: Option<(WristReach, (f64, f64))>,
+    /// Targets refused by the reach.
+    refused: usize,
+    /// Solve refused targets too and count those solved (none, if the refusal is right).
+    #[cfg(test)]
+    audit: Option<usize>,
 }
 
+/// Why the planner's inverse kinematics found no joints for a target.
+#[derive(Debug, Clone, PartialEq)]
+pub enum NotReached {
+    /// Every start of the multi-start IK failed; the closest one's error.
+    Ik(IkError),
+    /// Refused before any start: no joint 3 within its limits reaches the wrist centre.
+    OutOfReach(OutOfReach),
+}
+
+impl std::fmt::Display for NotReached {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            NotReached::Ik(e) => e.fmt(f),
+            NotReached::OutOfReach(e) => write!(f, "target unreachable: {e}"),
+        }
+    }
+}
+
+impl std::error::Error for NotReached {}
+
 impl PlanningIk {
-    /// The planner's IK of `chain` (nominal, δ = 0).
+    /// The planner's IK of `chain` (nominal, δ = 0), refusing out-of-reach targets first.
     pub fn new(chain: &Chain) -> PlanningIk {
+        let mut ik = PlanningIk::exhaustive(chain);
+        if !ik.options.ik.position_only {
+            ik.reach = WristReach::new(chain).map(|r| (r, chain.joint_limits()[2]));
+        }
+        ik
+    }
+
+    /// [`PlanningIk::new`] solving every target by the multi-start IK, none refused before:
+    /// the straightforward path, which finds the same joints for every target.
+    pub fn exhaustive(chain: &Chain) -> PlanningIk {
         let options = planning_ik();
         PlanningIk {
             ik: InverseKinematics::new(chain, &[], &options.ik),
             options,
+            reach: None,
+            refused: 0,
+            #[cfg(test)]
+            audit: None,
         }
     }
 
@@ -210,7 +254,37 @@ impl PlanningIk {
         target: &Isometry3<f64>,
         seed: &[f64],
         start: &[f64],
-    ) -> Result<Vec<f64>, IkError> {
+    ) -> Result<Vec<f64>, NotReached> {
+        if let Some((reach, q3)) = &self.reach {
+            // Every start would end at joint 3's limit, short of the target.
+            let IkOptions {
+                tolerance_mm,
+                tolerance_rad,
+                ..
+            } = self.options.ik;
+            if let Err(e) = reach.check(target, *q3, tolerance_mm, tolerance_rad) {
+                self.refused += 1;
+                #[cfg(test)]
+                if self.audit.is_some() && self.solve_all_starts(target, seed, start).is_ok() {
+                    self.audit = self.audit.map(|solved| solved + 1);
+                }
+                return Err(NotReached::OutOfReach(e));
+            }
+        }
+        self.solve_all_starts(target, seed, start)
+    }
+
+    /// How many targets were refused by the wrist's reach before any solve.
+    pub fn refused(&self) -> usize {
+        self.refused
+    }
+
+    fn solve_all_starts(
+        &mut self,
+        target: &Isometry3<f64>,
+        seed: &[f64],
+        start: &[f64],
+    ) -> Result<Vec<f64>, NotReached> {
         let MultiStartOptions {
             extra_starts, jump, ..
         } = self.options;
@@ -223,6 +297,7 @@ impl PlanningIk {
                 }
                 self.ik.solve_nearest(target, start, extra_starts, jump)
             })
+            .map_err(NotReached::Ik)
     }
 }
 
@@ -233,7 +308,8 @@ const REDRAWS: usize = 200;
 /// orientations from `range`; an infeasible draw is replaced.
 #[allow(clippy::too_many_arguments)]
 fn draw_poses(
-    chain: &robcal_sdk::kinematics::Chain,
+    ik: &mut PlanningIk,
+    chain: &Chain,
     volume: &Volume,
     what: &str,
     count: usize,
@@ -244,7 +320,6 @@ fn draw_poses(
     start: &[f64],
     rng: &mut ChaCha8Rng,
 ) -> anyhow::Result<Vec<(Isometry3<f64>, Vec<f64>)>> {
-    let mut ik = PlanningIk::new(chain);
     let mut out = Vec::with_capacity(count);
     for k in 0..count {
         let mut last = String::new();
@@ -284,15 +359,56 @@ fn draw_poses(
 /// and validation points are drawn and redrawn until feasible. A calibration position no
 /// orientation in range can reach is an error naming the volume, the point and why.
 pub fn make_plan(job: &Job, model: &RobotModelFile) -> anyhow::Result<Plan> {
-    make_plan_with(job, model, DesignSpace::select)
+    make_plan_with(job, model, Method::FAST)
 }
 
-/// [`make_plan`] choosing each volume's orientations with `select` (e.g.
-/// [`DesignSpace::select_recomputing`], the straightforward exchange).
-pub fn make_plan_with(
+/// The ways to the same plan: the planner's fast paths, or the straightforward ones they are
+/// checked against.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Method {
+    /// Score every swap of the exchange from its own information matrix
+    /// ([`DesignSpace::select_recomputing`]) rather than by the determinant lemma.
+    pub recomputing_exchange: bool,
+    /// Solve every target by the multi-start IK ([`PlanningIk::exhaustive`]), none refused
+    /// before by the wrist's reach.
+    pub exhaustive_ik: bool,
+}
+
+impl Method {
+    /// The planner's own paths.
+    pub const FAST: Method = Method {
+        recomputing_exchange: false,
+        exhaustive_ik: false,
+    };
+    /// The straightforward paths throughout.
+    pub const STRAIGHTFORWARD: Method = Method {
+        recomputing_exchange: true,
+        exhaustive_ik: true,
+    };
+}
+
+/// [`make_plan`] by `method`: every method plans alike.
+pub fn make_plan_with(job: &Job, model: &RobotModelFile, method: Method) -> anyhow::Result<Plan> {
+    let select = if method.recomputing_exchange {
+        DesignSpace::select_recomputing
+    } else {
+        DesignSpace::select
+    };
+    let mut ik = if method.exhaustive_ik {
+        PlanningIk::exhaustive(model.chain())
+    } else {
+        PlanningIk::new(model.chain())
+    };
+    plan_by(job, model, select, &mut ik)
+}
+
+/// [`make_plan`] choosing orientations by `select` and solving every target by `ik` (a
+/// [`PlanningIk`] of the model's chain).
+fn plan_by(
     job: &Job,
     model: &RobotModelFile,
-    select: impl Fn(&DesignSpace, Criterion) -> Vec<usize>,
+    select: fn(&DesignSpace, Criterion) -> Vec<usize>,
+    ik: &mut PlanningIk,
 ) -> anyhow::Result<Plan> {
     let chain = model.chain();
     let n = chain.joint_count();
@@ -354,7 +470,6 @@ pub fn make_plan_with(
         };
         if calibration_range.is_fixed() {
             // The nominal orientation everywhere, in the cube's order.
-            let mut ik = PlanningIk::new(chain);
             for (k, position) in positions.iter().enumerate() {
                 let target = Isometry3::from_parts(Translation3::from(position.coords), nominal);
                 let q = ik
@@ -377,6 +492,7 @@ pub fn make_plan_with(
             let mut nominal_first = true;
             for (k, position) in positions.iter().enumerate() {
                 let candidates = candidates_at(
+                    ik,
                     chain,
                     *position,
                     &calibration_range,
@@ -461,6 +577,7 @@ pub fn make_plan_with(
                 check_feasibility.clone()
             };
             for (target, q) in draw_poses(
+                ik,
                 chain,
                 volume,
                 "held-out",
@@ -486,6 +603,7 @@ pub fn make_plan_with(
         }
         if let Some(v) = &job.validation {
             let drawn = draw_poses(
+                ik,
                 chain,
                 volume,
                 "validation",
@@ -647,11 +765,33 @@ mod tests {
         for criterion in [Criterion::D, Criterion::O1] {
             let (job, model) = default_job(|j| j.plan.criterion = criterion);
             let fast = make_plan(&job, &model).unwrap();
-            let straightforward =
-                make_plan_with(&job, &model, DesignSpace::select_recomputing).unwrap();
+            let recomputing = Method {
+                recomputing_exchange: true,
+                ..Method::FAST
+            };
+            let straightforward = make_plan_with(&job, &model, recomputing).unwrap();
             assert_eq!(fast.designs.len(), 5);
             assert!(fast == straightforward, "{criterion:?}: the plans differ");
         }
+    }
+
+    /// On the default job, every target the wrist's reach refuses is one the multi-start IK
+    /// fails on from every start (each refused target solved anyway), some are refused, and
+    /// the plan is the one solving every target gives.
+    #[test]
+    fn targets_refused_by_the_reach_are_those_no_start_reaches() {
+        let (job, model) = default_job(|_| {});
+        let mut audited = PlanningIk::new(model.chain());
+        audited.audit = Some(0);
+        let plan = plan_by(&job, &model, DesignSpace::select, &mut audited).unwrap();
+        println!("{} targets refused by the reach", audited.refused());
+        assert_eq!(audited.audit, Some(0), "a refused target was solved");
+        assert!(audited.refused() > 20, "{} refused", audited.refused());
+        let exhaustive = Method {
+            exhaustive_ik: true,
+            ..Method::FAST
+        };
+        assert!(plan == make_plan_with(&job, &model, exhaustive).unwrap());
     }
 
     /// `cone = 0` keeps the fixed-orientation plan: the nominal orientation in cube order.

@@ -86,11 +86,12 @@ pub struct NoFeasiblePose {
 }
 
 /// Up to `count` feasible candidates at `position`: the nominal orientation first (when
-/// feasible), then random ones from `range`, each IK solved from the previous solution (then
-/// `start`, see [`super::PlanningIk`]); at most `attempts` orientations are tried. An error only
-/// when none is feasible.
+/// feasible), then random ones from `range`, each solved by `ik` (a [`super::PlanningIk`] of
+/// `chain`) from the previous solution, then `start`; at most `attempts` orientations are
+/// tried. An error only when none is feasible.
 #[allow(clippy::too_many_arguments)]
 pub fn candidates_at(
+    ik: &mut super::PlanningIk,
     chain: &Chain,
     position: Point3<f64>,
     range: &OrientationRange,
@@ -100,7 +101,6 @@ pub fn candidates_at(
     start: &[f64],
     rng: &mut ChaCha8Rng,
 ) -> Result<Vec<Candidate>, NoFeasiblePose> {
-    let mut ik = super::PlanningIk::new(chain);
     let mut out: Vec<Candidate> = Vec::with_capacity(count);
     let mut reason = String::new();
     let mut previous = start.to_vec();

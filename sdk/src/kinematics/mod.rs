@@ -15,6 +15,7 @@ mod convention;
 pub mod identifiability;
 pub mod ik;
 mod prepared;
+pub mod reach;
 pub mod registration;
 mod rotation;
 mod step;
