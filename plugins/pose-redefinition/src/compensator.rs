@@ -35,6 +35,18 @@ use crate::settings::PoseRedefinitionSettings;
 #[derive(Debug, Clone, Default)]
 pub struct PoseRedefinition {
     settings: PoseRedefinitionSettings,
+    /// The models of the last request, parsed: a caller sending one target per request (each
+    /// with its own seed) sends the same two models every time.
+    parsed: Option<Box<ParsedModels>>,
+}
+
+/// Two models' TOML texts and what they parse to.
+#[derive(Debug, Clone)]
+struct ParsedModels {
+    nominal_toml: String,
+    calibrated_toml: String,
+    nominal: RobotModelFile,
+    calibrated: RobotModelFile,
 }
 
 /// The two models of one request, built once, with the nominal IK and its joint buffers, so
@@ -51,7 +63,10 @@ struct Models {
 impl PoseRedefinition {
     /// A compensator with the given settings.
     pub fn new(settings: PoseRedefinitionSettings) -> PoseRedefinition {
-        PoseRedefinition { settings }
+        PoseRedefinition {
+            settings,
+            parsed: None,
+        }
     }
 
     /// A compensator from its settings table (TOML text; see [`PoseRedefinitionSettings`]).
@@ -213,12 +228,38 @@ impl Compensator for PoseRedefinition {
         &mut self,
         request: &CompensationRequest,
     ) -> Result<Vec<Result<CompensatedTarget>>> {
-        // The source name prefixes the model error: "nominal model:12:3: …".
-        let parse = |text: &str, which: &str| {
-            RobotModelFile::from_toml(text, which).map_err(|e| Error::Config(e.to_string()))
+        let cached = self.parsed.take().filter(|p| {
+            p.nominal_toml == request.nominal && p.calibrated_toml == request.calibrated
+        });
+        let parsed = match cached {
+            Some(parsed) => parsed,
+            None => {
+                // The source name prefixes the model error: "nominal model:12:3: …".
+                let parse = |text: &str, which: &str| {
+                    RobotModelFile::from_toml(text, which).map_err(|e| Error::Config(e.to_string()))
+                };
+                Box::new(ParsedModels {
+                    nominal: parse(&request.nominal, "nominal model")?,
+                    calibrated: parse(&request.calibrated, "calibrated model")?,
+                    nominal_toml: request.nominal.clone(),
+                    calibrated_toml: request.calibrated.clone(),
+                })
+            }
         };
-        let nominal = parse(&request.nominal, "nominal model")?;
-        let calibrated = parse(&request.calibrated, "calibrated model")?;
+        let result = self.compensate_parsed(&parsed, request);
+        self.parsed = Some(parsed);
+        result
+    }
+}
+
+impl PoseRedefinition {
+    /// [`Compensator::compensate`] of `request` with its models parsed.
+    fn compensate_parsed(
+        &self,
+        parsed: &ParsedModels,
+        request: &CompensationRequest,
+    ) -> Result<Vec<Result<CompensatedTarget>>> {
+        let (nominal, calibrated) = (&parsed.nominal, &parsed.calibrated);
         // A model calibrated from positions alone says so itself: whoever sends the request,
         // its orientations are not corrected.
         let compensator = if calibrated.position_only() && self.settings.correct_orientation {

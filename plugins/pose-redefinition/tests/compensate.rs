@@ -433,3 +433,39 @@ fn target_beyond_a_joint_limit_fails_alone() {
     assert!(matches!(err, Error::Invalid(_)), "{err:?}");
     assert!(err.to_string().contains("limit"), "{err}");
 }
+
+/// One compensator serving requests with other models in turn (it keeps the last request's
+/// models parsed) compensates each as a fresh one does, bit for bit, and a model that no
+/// longer parses is still refused.
+#[test]
+fn a_compensator_reused_across_models_answers_each_request_as_a_fresh_one() {
+    let truth = true_robot();
+    let calibrated_chain = chain(&truth);
+    let desired: Vec<Isometry3<f64>> = joint_samples(4, 12)
+        .iter()
+        .map(|q| calibrated_chain.forward(q, &[]))
+        .collect();
+    let request = |calibrated: &str, target: &Isometry3<f64>| CompensationRequest {
+        nominal: IRB2000.to_string(),
+        calibrated: calibrated.to_string(),
+        targets: vec![*target],
+        seed: Vec::new(),
+        controller_frame: None,
+    };
+    let mut reused = PoseRedefinition::from_settings("iterate = true").unwrap();
+    for calibrated in [truth.as_str(), IRB2000, truth.as_str()] {
+        for target in &desired {
+            let r = request(calibrated, target);
+            let fresh = PoseRedefinition::from_settings("iterate = true")
+                .unwrap()
+                .compensate(&r)
+                .unwrap();
+            assert_eq!(reused.compensate(&r).unwrap(), fresh);
+        }
+    }
+    let broken = truth.replacen('[', "[[", 1);
+    let err = reused
+        .compensate(&request(&broken, &desired[0]))
+        .unwrap_err();
+    assert!(err.to_string().contains("calibrated model"), "{err}");
+}
