@@ -75,20 +75,18 @@ impl DesignSpace {
     pub fn new(chain: &Chain, joints: &[Vec<Vec<f64>>]) -> DesignSpace {
         let n = chain.error_parameter_count();
         let prepared = chain.prepare(&[]);
-        let mut jacobian = Matrix6xX::zeros(n);
-        let raw: Vec<Vec<DMatrix<f64>>> = joints
-            .iter()
-            .map(|c| {
-                c.iter()
-                    .map(|q| {
-                        prepared.parameter_jacobian_into(q, &mut jacobian);
-                        DMatrix::from_iterator(3, n, jacobian.rows(0, 3).iter().cloned())
-                    })
-                    .collect()
-            })
-            .collect();
+        let flat: Vec<&[f64]> = joints.iter().flatten().map(Vec::as_slice).collect();
+        let raw: Vec<DMatrix<f64>> = in_halves(&flat, |qs| {
+            let mut jacobian = Matrix6xX::zeros(n);
+            qs.iter()
+                .map(|q| {
+                    prepared.parameter_jacobian_into(q, &mut jacobian);
+                    DMatrix::from_iterator(3, n, jacobian.rows(0, 3).iter().cloned())
+                })
+                .collect()
+        });
         let mut norms = vec![0.0; n];
-        for b in raw.iter().flatten() {
+        for b in &raw {
             for (c, norm) in norms.iter_mut().enumerate() {
                 *norm += b.column(c).norm_squared();
             }
@@ -97,13 +95,21 @@ impl DesignSpace {
             .iter()
             .map(|s| if *s > 0.0 { 1.0 / s.sqrt() } else { 0.0 })
             .collect();
-        let scaled: Vec<Vec<DMatrix<f64>>> = raw
-            .iter()
-            .map(|c| c.iter().map(|b| scale_columns(b, &scale)).collect())
-            .collect();
+        // Each candidate's scaled block and its Gram matrix on both cores; the Gram matrices
+        // summed in the pool's order, as one running sum would.
+        let scaled: Vec<(DMatrix<f64>, DMatrix<f64>)> = in_halves(&raw, |bs| {
+            bs.iter()
+                .map(|b| {
+                    let bs = scale_columns(b, &scale);
+                    let mut gram = DMatrix::zeros(n, n);
+                    add_gram(&mut gram, &bs);
+                    (bs, gram)
+                })
+                .collect()
+        });
         let mut info = DMatrix::zeros(n, n);
-        for bs in scaled.iter().flatten() {
-            add_gram(&mut info, bs);
+        for (_, gram) in &scaled {
+            info += gram;
         }
         let eig = SymmetricEigen::new(info);
         let max = eig.eigenvalues.iter().cloned().fold(0.0, f64::max);
@@ -111,9 +117,13 @@ impl DesignSpace {
             .filter(|&i| eig.eigenvalues[i] > (IDENTIFIABLE_RATIO * IDENTIFIABLE_RATIO) * max)
             .collect();
         let basis = eig.eigenvectors.select_columns(&keep);
-        let blocks = scaled
+        let mut projected = in_halves(&scaled, |bs| {
+            bs.iter().map(|(bs, _)| product(bs, &basis)).collect()
+        })
+        .into_iter();
+        let blocks = joints
             .iter()
-            .map(|c| c.iter().map(|bs| product(bs, &basis)).collect())
+            .map(|c| projected.by_ref().take(c.len()).collect())
             .collect();
         DesignSpace {
             blocks,
@@ -229,6 +239,27 @@ impl DesignSpace {
         }
         choice
     }
+}
+
+/// `f` of the first and second halves of `items` on two threads when there are two cores,
+/// concatenated in order: each result is a function of its item alone.
+fn in_halves<T: Sync, U: Send>(items: &[T], f: impl Fn(&[T]) -> Vec<U> + Sync) -> Vec<U> {
+    static CORES: std::sync::OnceLock<usize> = std::sync::OnceLock::new();
+    let cores = *CORES.get_or_init(|| std::thread::available_parallelism().map_or(1, |c| c.get()));
+    if cores < 2 || items.len() < 64 {
+        return f(items);
+    }
+    let (first, second) = items.split_at(items.len() / 2);
+    std::thread::scope(|scope| {
+        let other = scope.spawn(|| f(second));
+        let mut out = f(first);
+        out.extend(
+            other
+                .join()
+                .unwrap_or_else(|p| std::panic::resume_unwind(p)),
+        );
+        out
+    })
 }
 
 /// `b` (3×n) with column c scaled by `scale[c]`: nalgebra's `b * S` for the diagonal S, whose
