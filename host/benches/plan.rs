@@ -1,9 +1,11 @@
 //! Planning time of the default job: the whole plan (candidate pools, selection, held-out and
 //! validation draws), and per volume the pool of one 27-point cube, its design space and its
-//! D-optimal selection; each beside its baseline in the same process (the whole plan with the
-//! straightforward exchange, the pool with an IK prepared per target, the design space with
-//! dense products, the selection recomputing every candidate's criterion), after checking
-//! both give the same result. The ratios are printed at the end, from alternating runs.
+//! D-optimal selection; each beside its baseline in the same process (the whole plan by the
+//! straightforward paths — every target solved by the multi-start IK, the exchange recomputing
+//! every candidate's criterion — and with the IK alone exhaustive, the pool with an IK prepared
+//! per target and no reach check, the design space with dense products on one core, the
+//! selection recomputing every candidate's criterion), after checking both give the same
+//! result. The ratios are printed at the end, from alternating runs.
 //!
 //! `cargo bench -p robcal --bench plan`
 
@@ -150,13 +152,29 @@ fn bench(c: &mut Criterion) {
     group.finish();
 
     println!("ratios from alternating runs in this process (median ms):");
-    let rows: [(&str, (f64, f64)); 4] = [
+    let exhaustive_ik = Method {
+        exhaustive_ik: true,
+        ..Method::FAST
+    };
+    assert!(
+        make_plan_with(&job, &model, exhaustive_ik).unwrap() == plan,
+        "the exhaustive IK plans otherwise"
+    );
+    let rows: [(&str, (f64, f64)); 5] = [
         (
             "default_job make_plan vs straightforward paths",
             alternate(
                 9,
                 || drop(black_box(make_plan(&job, &model))),
                 || drop(black_box(straightforward_plan())),
+            ),
+        ),
+        (
+            "default_job make_plan vs every target solved by the multi-start IK",
+            alternate(
+                9,
+                || drop(black_box(make_plan(&job, &model))),
+                || drop(black_box(make_plan_with(&job, &model, exhaustive_ik))),
             ),
         ),
         (
