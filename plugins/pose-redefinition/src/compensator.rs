@@ -268,7 +268,7 @@ impl PoseRedefinition {
                 ..self.settings.clone()
             })
         } else {
-            &*self
+            self
         };
         compensator.compensate_in_frame(
             nominal.chain(),
