@@ -1,9 +1,11 @@
 //! Planning time of the default job: the whole plan (candidate pools, selection, held-out and
 //! validation draws), and per volume the pool of one 27-point cube, its design space and its
-//! D-optimal selection; each beside its baseline in the same process (the whole plan with the
-//! straightforward exchange, the pool with an IK prepared per target, the design space with
-//! dense products, the selection recomputing every candidate's criterion), after checking
-//! both give the same result. The ratios are printed at the end, from alternating runs.
+//! D-optimal selection; each beside its baseline in the same process (the whole plan by the
+//! straightforward paths — every target solved by the multi-start IK, the exchange recomputing
+//! every candidate's criterion — and with the IK alone exhaustive, the pool with an IK prepared
+//! per target and no reach check, the design space with dense products on one core, the
+//! selection recomputing every candidate's criterion), after checking both give the same
+//! result. The ratios are printed at the end, from alternating runs.
 //!
 //! `cargo bench -p robcal --bench plan`
 
@@ -20,7 +22,7 @@ use robcal::plan::Criterion as Design;
 use robcal::plan::design::DesignSpace;
 use robcal::plan::feasibility::Feasibility;
 use robcal::plan::pool::{OrientationRange, candidates_at, tool_axis};
-use robcal::plan::{cube_points, make_plan, make_plan_with};
+use robcal::plan::{Method, PlanningIk, cube_points, make_plan, make_plan_with};
 use robcal_sdk::kinematics::rotation_from_fixed_xyz;
 
 /// Median wall time (ms) of `runs` calls of each of `a` and `b`, run alternately.
@@ -50,10 +52,10 @@ fn bench(c: &mut Criterion) {
     for d in &plan.designs {
         println!("{}: pool of {} feasible candidates", d.region, d.candidates);
     }
-    let straightforward_plan = || make_plan_with(&job, &model, DesignSpace::select_recomputing);
+    let straightforward_plan = || make_plan_with(&job, &model, Method::STRAIGHTFORWARD);
     assert!(
         straightforward_plan().unwrap() == plan,
-        "the straightforward exchange plans otherwise"
+        "the straightforward paths plan otherwise"
     );
     let range = OrientationRange {
         nominal: rotation_from_fixed_xyz(0.0, 90f64.to_radians(), 0.0),
@@ -66,11 +68,22 @@ fn bench(c: &mut Criterion) {
     let pool = || -> Vec<Vec<Vec<f64>>> {
         let mut rng = ChaCha8Rng::seed_from_u64(1);
         let mut start = vec![0.0; 6];
+        let mut ik = PlanningIk::new(chain);
         positions
             .iter()
             .map(|p| {
-                let c = candidates_at(chain, *p, &range, &feasibility, 20, 80, &start, &mut rng)
-                    .unwrap();
+                let c = candidates_at(
+                    &mut ik,
+                    chain,
+                    *p,
+                    &range,
+                    &feasibility,
+                    20,
+                    80,
+                    &start,
+                    &mut rng,
+                )
+                .unwrap();
                 start = c[0].joints.clone();
                 c.into_iter().map(|c| c.joints).collect()
             })
@@ -119,7 +132,7 @@ fn bench(c: &mut Criterion) {
     group.bench_function("default_job/make_plan", |b| {
         b.iter(|| make_plan(black_box(&job), &model).unwrap())
     });
-    group.bench_function("default_job/make_plan_straightforward_exchange", |b| {
+    group.bench_function("default_job/make_plan_straightforward", |b| {
         b.iter(|| straightforward_plan().unwrap())
     });
     group.bench_function("cube27/pool_540", |b| b.iter(pool));
@@ -139,13 +152,29 @@ fn bench(c: &mut Criterion) {
     group.finish();
 
     println!("ratios from alternating runs in this process (median ms):");
-    let rows: [(&str, (f64, f64)); 4] = [
+    let exhaustive_ik = Method {
+        exhaustive_ik: true,
+        ..Method::FAST
+    };
+    assert!(
+        make_plan_with(&job, &model, exhaustive_ik).unwrap() == plan,
+        "the exhaustive IK plans otherwise"
+    );
+    let rows: [(&str, (f64, f64)); 5] = [
         (
-            "default_job make_plan vs straightforward exchange",
+            "default_job make_plan vs straightforward paths",
             alternate(
                 9,
                 || drop(black_box(make_plan(&job, &model))),
                 || drop(black_box(straightforward_plan())),
+            ),
+        ),
+        (
+            "default_job make_plan vs every target solved by the multi-start IK",
+            alternate(
+                9,
+                || drop(black_box(make_plan(&job, &model))),
+                || drop(black_box(make_plan_with(&job, &model, exhaustive_ik))),
             ),
         ),
         (
