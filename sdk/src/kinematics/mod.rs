@@ -16,6 +16,7 @@ pub mod identifiability;
 pub mod ik;
 mod link;
 mod prepared;
+pub mod reach;
 pub mod registration;
 mod rotation;
 mod step;
