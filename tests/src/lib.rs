@@ -119,6 +119,17 @@ pub fn run_into_temp(job_file: &Path) -> PathBuf {
     out
 }
 
+/// `robcal run JOB --quiet --output OUT` with the built binary.
+pub fn run_job(job: &Path, out: &Path) -> std::process::Output {
+    robcal(&[
+        "run",
+        job.to_str().unwrap(),
+        "--quiet",
+        "--output",
+        out.to_str().unwrap(),
+    ])
+}
+
 /// Position-only observations of `scenario`'s synthetic measurements at joints `q`.
 pub fn observations(
     scenario: &robcal_virtual_cell::synthetic::Scenario,

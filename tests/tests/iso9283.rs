@@ -3,23 +3,12 @@
 //! positions in the journal, and bad sections refused.
 
 use std::collections::BTreeMap;
-use std::path::Path;
 
-use robcal_tests::robcal;
+use robcal_tests::run_job as run;
 use serde_json::Value;
 
 fn default_job() -> std::path::PathBuf {
     robcal_tests::workspace_root().join("configs/jobs/irb2000-virtual.toml")
-}
-
-fn run(job: &Path, out: &Path) -> std::process::Output {
-    robcal(&[
-        "run",
-        job.to_str().unwrap(),
-        "--quiet",
-        "--output",
-        out.to_str().unwrap(),
-    ])
 }
 
 fn vec3(v: &Value) -> [f64; 3] {

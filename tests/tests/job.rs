@@ -3,7 +3,7 @@
 
 use std::path::{Path, PathBuf};
 
-use robcal_tests::robcal;
+use robcal_tests::{robcal, run_job};
 use serde_json::Value;
 
 fn default_job() -> PathBuf {
@@ -335,17 +335,6 @@ fn resume_refuses_journal_entries_that_are_not_the_plans() {
             "{what}: {err}"
         );
     }
-}
-
-/// `robcal run JOB --quiet --output OUT`.
-fn run_job(job: &Path, out: &Path) -> std::process::Output {
-    robcal(&[
-        "run",
-        job.to_str().unwrap(),
-        "--quiet",
-        "--output",
-        out.to_str().unwrap(),
-    ])
 }
 
 fn job_variant(dir: &Path, from: &str, to: &str) -> PathBuf {
