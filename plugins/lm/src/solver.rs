@@ -273,6 +273,10 @@ impl Solver for LevenbergMarquardt {
                     .sum();
                 damping_term > curvature
             };
+            // No other point is left to try: a radius below the rounding of x, or the largest
+            // damping. A stall unless the stopping tests below call it a minimum (an exact fit
+            // at the rounding floor of its residuals ends on the step size, not here).
+            let mut stuck = false;
             if accepted {
                 point = trial.expect("accepted implies a finite trial point");
                 scale.update(&point.jtj);
@@ -280,22 +284,9 @@ impl Solver for LevenbergMarquardt {
                 normal = None;
                 damping.accepted(ratio);
             } else if trust_region {
-                // A radius below the rounding of x cannot give another point.
-                if radius.radius() <= f64::EPSILON * scaled_x_norm || radius.radius() == 0.0 {
-                    return Err(stalled(
-                        COMPONENT,
-                        history.len() + 1,
-                        point.cost,
-                        trial_finite,
-                    ));
-                }
+                stuck = radius.radius() <= f64::EPSILON * scaled_x_norm || radius.radius() == 0.0;
             } else if damping.at_max() {
-                return Err(stalled(
-                    COMPONENT,
-                    history.len() + 1,
-                    point.cost,
-                    trial_finite,
-                ));
+                stuck = true;
             } else {
                 damping.rejected();
             }
@@ -341,6 +332,9 @@ impl Solver for LevenbergMarquardt {
             };
             if let Some(reason) = stopping.after_step(&measures) {
                 break reason;
+            }
+            if stuck {
+                return Err(stalled(COMPONENT, history.len(), point.cost, trial_finite));
             }
         };
 
