@@ -161,6 +161,22 @@ pub fn analyze_with_tolerance(
     names: &[String],
     relative_tolerance: f64,
 ) -> Identifiability {
+    analyze_factor(jacobian, jacobian.nrows(), names, relative_tolerance)
+}
+
+/// [`analyze_with_tolerance`] of a Jacobian of `rows` rows given by its triangular factor R
+/// (or by any matrix with J's singular values, right singular vectors and column norms): the
+/// observability index O1 divides by √rows.
+///
+/// # Panics
+/// When `names.len()` differs from the number of columns.
+pub fn analyze_factor(
+    factor: &DMatrix<f64>,
+    rows: usize,
+    names: &[String],
+    relative_tolerance: f64,
+) -> Identifiability {
+    let jacobian = factor;
     let mut scaled = reduce(jacobian);
     for mut c in scaled.column_iter_mut() {
         let norm = c.norm();
@@ -169,7 +185,7 @@ pub fn analyze_with_tolerance(
         }
     }
     let (_, dropped) = minimal_set_with_tolerance(jacobian, names, relative_tolerance);
-    summarise(scaled, jacobian.nrows(), names, relative_tolerance, dropped)
+    summarise(scaled, rows, names, relative_tolerance, dropped)
 }
 
 /// Groups the parameters by the null space spanned by the columns `rank..n` of V: the

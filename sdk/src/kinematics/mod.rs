@@ -15,11 +15,13 @@ pub mod identifiability;
 pub mod ik;
 mod prepared;
 pub mod registration;
+mod role;
 mod rotation;
 mod step;
 
 pub use chain::{Chain, ErrorParameter, Joint, JointKind, Link, ParameterClass};
 pub use prepared::PreparedChain;
+pub use role::ParameterRole;
 pub use rotation::{
     fixed_xyz_from_rotation, intrinsic_xyz_from_rotation, rotation_from_fixed_xyz,
     rotation_from_intrinsic_xyz, so3_right_jacobian_inverse,

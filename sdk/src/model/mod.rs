@@ -29,7 +29,8 @@ pub use mapping::JointMapping;
 pub use parse::{MAX_ANGLE_DEG, MAX_LENGTH_MM};
 
 use crate::kinematics::{
-    Chain, Joint, JointKind, Link, Step, StepKind, fixed_xyz_from_rotation, rotation_from_fixed_xyz,
+    Chain, Joint, JointKind, Link, ParameterRole, Step, StepKind, fixed_xyz_from_rotation,
+    rotation_from_fixed_xyz,
 };
 
 /// How a link's steps are written in the file.
@@ -200,6 +201,8 @@ pub struct RobotModelFile {
     /// Parameters the controller-model identification fits by default (`controller_model`).
     #[serde(default)]
     controller_model: Vec<String>,
+    /// Which member of a group the data cannot tell apart is fitted (`representatives`).
+    representatives: Vec<String>,
     /// The controller's base frame in the measuring frame, in a calibrated model.
     controller_frame: Option<ControllerFrame>,
     /// Whether the model was calibrated from TCP positions alone (`position_only = true`).
@@ -308,6 +311,7 @@ impl RobotModelFile {
             links,
             mapping,
             controller_model: Vec::new(),
+            representatives: Vec::new(),
             controller_frame: None,
             position_only: false,
             priors: PriorDefaults::default(),
@@ -423,6 +427,47 @@ impl RobotModelFile {
     /// TOML's `controller_model` list; Table 2 for the IRB2000). `None` when the file has none.
     pub fn controller_model(&self) -> Option<&[String]> {
         (!self.controller_model.is_empty()).then_some(self.controller_model.as_slice())
+    }
+
+    /// The model's `representatives` list as written: parameter names and `<link>.*` entries
+    /// to keep first when the data cannot tell parameters apart.
+    pub fn representatives(&self) -> &[String] {
+        &self.representatives
+    }
+
+    /// The order of preference over the error parameters (indices into δ) when the data
+    /// cannot tell some apart: the `representatives` list first (a `<link>.*` entry stands for
+    /// that link's parameters in chain order; entries that are not identified are skipped),
+    /// then the rest in [`ParameterRole::default_order`]: tool point, tool orientation, joint
+    /// offsets, link parameters, base, compliances.
+    pub fn representative_order(&self) -> Vec<usize> {
+        let parameters = self.chain.error_parameters();
+        let mut order: Vec<usize> = Vec::with_capacity(parameters.len());
+        let take = |i: usize, order: &mut Vec<usize>| {
+            if !order.contains(&i) {
+                order.push(i);
+            }
+        };
+        for entry in &self.representatives {
+            match entry.strip_suffix(".*") {
+                Some(link) => {
+                    for (i, p) in parameters.iter().enumerate() {
+                        if self.chain.links[p.link].name == link {
+                            take(i, &mut order);
+                        }
+                    }
+                }
+                None => {
+                    if let Some(i) = parameters.iter().position(|p| &p.name == entry) {
+                        take(i, &mut order);
+                    }
+                }
+            }
+        }
+        for i in ParameterRole::default_order(&self.chain) {
+            take(i, &mut order);
+        }
+        order
     }
 
     /// The controller's base frame in the measuring frame (`[controller_frame]`), which a

@@ -71,6 +71,7 @@ pub(super) fn parse(text: &str, name: &str) -> Result<RobotModelFile, ModelError
         }
         controller_model.push(name.get_ref().clone());
     }
+    let representatives = parse_representatives(&src, raw.representatives.as_deref(), &links)?;
     let controller_frame = match &raw.controller_frame {
         Some(f) => Some(parse_controller_frame(&src, f.get_ref())?),
         None => None,
@@ -106,12 +107,47 @@ pub(super) fn parse(text: &str, name: &str) -> Result<RobotModelFile, ModelError
     let mut model =
         RobotModelFile::from_parts(raw.name.into_inner(), raw.description, links, mapping);
     model.controller_model = controller_model;
+    model.representatives = representatives;
     model.controller_frame = controller_frame;
     model.position_only = raw.position_only;
     model.priors = priors;
     model.payload = payload;
     model.gravity = gravity;
     Ok(model.rebuilt())
+}
+
+/// `representatives`: parameter names `<link>.<step>` or whole links `<link>.*`, each once.
+fn parse_representatives(
+    src: &Source<'_>,
+    raw: Option<&[Spanned<String>]>,
+    links: &[LinkSpec],
+) -> Result<Vec<String>, ModelError> {
+    let all = super::step_names(links);
+    let mut out: Vec<String> = Vec::new();
+    for entry in raw.unwrap_or_default() {
+        let name = entry.get_ref();
+        let known = match name.strip_suffix(".*") {
+            Some(link) => links.iter().any(|l| l.name == link),
+            None => all.contains(name),
+        };
+        if !known {
+            return Err(src.error(
+                entry.span(),
+                format!(
+                    "representatives: `{name}` is neither a parameter `<link>.<step>` nor a link                      `<link>.*` of this model (parameters: {})",
+                    all.join(", ")
+                ),
+            ));
+        }
+        if out.contains(name) {
+            return Err(src.error(
+                entry.span(),
+                format!("representatives: `{name}` is listed twice"),
+            ));
+        }
+        out.push(name.clone());
+    }
+    Ok(out)
 }
 
 /// `[controller_frame]`: `position` (mm) and `angles` (deg, fixed-axis XYZ), three finite

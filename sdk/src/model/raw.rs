@@ -18,6 +18,8 @@ pub(crate) struct RawModel {
     #[serde(default)]
     pub controller_model: Option<Vec<Spanned<String>>>,
     #[serde(default)]
+    pub representatives: Option<Vec<Spanned<String>>>,
+    #[serde(default)]
     pub controller_frame: Option<Spanned<RawControllerFrame>>,
     #[serde(default)]
     pub position_only: bool,

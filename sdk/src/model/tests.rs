@@ -577,3 +577,65 @@ fn error_bad_mass_entries() {
         &["invalid type", "expected f64"],
     );
 }
+
+/// The IRB2000 with a `representatives` line inserted after its name.
+fn irb2000_preferring(list: &str) -> String {
+    IRB2000.replacen(
+        "name = \"ABB IRB2000\"\n",
+        &format!("name = \"ABB IRB2000\"\nrepresentatives = {list}\n"),
+        1,
+    )
+}
+
+#[test]
+fn representatives_order_the_parameters_and_round_trip() {
+    let m = irb2000();
+    let names = m.parameter_names();
+    let named =
+        |order: Vec<usize>| -> Vec<String> { order.iter().map(|&i| names[i].clone()).collect() };
+    // Default: tool point, joint offsets, link parameters, base.
+    let default = named(m.representative_order());
+    assert_eq!(&default[..3], ["6.Tx", "6.Ty", "6.Tz"]);
+    assert_eq!(&default[3..7], ["2.Rz", "3.Rz", "4.Rz", "5.Rz"]);
+    assert_eq!(
+        &default[19..],
+        ["B.Tx", "B.Ty", "B.Tz", "B.Rx", "B.Ry", "B.Rz"]
+    );
+    assert_eq!(default.len(), names.len());
+    // Stated: the listed first, a `<link>.*` entry in chain order, the rest as by default.
+    let text = irb2000_preferring("[\"B.*\", \"1.Tz\"]");
+    let stated = RobotModelFile::from_toml(&text, "p.toml").unwrap();
+    let order = named(stated.representative_order());
+    assert_eq!(
+        &order[..8],
+        [
+            "B.Tx", "B.Ty", "B.Tz", "B.Rx", "B.Ry", "B.Rz", "1.Tz", "6.Tx"
+        ]
+    );
+    assert_eq!(order.len(), names.len());
+    let again = RobotModelFile::from_toml(&stated.to_toml(), "w.toml").unwrap();
+    assert_eq!(again.representatives(), ["B.*", "1.Tz"]);
+    assert_eq!(again.representative_order(), stated.representative_order());
+}
+
+#[test]
+fn error_representatives_unknown_or_twice() {
+    expect_error(
+        &irb2000_preferring("[\"6.Tx\", \"7.*\"]"),
+        19,
+        28,
+        &["representatives", "`7.*`", "<link>.*"],
+    );
+    expect_error(
+        &irb2000_preferring("[\"6.Tq\"]"),
+        19,
+        20,
+        &["representatives", "`6.Tq`", "6.Tz"],
+    );
+    expect_error(
+        &irb2000_preferring("[\"6.Tx\", \"6.Tx\"]"),
+        19,
+        28,
+        &["listed twice"],
+    );
+}

@@ -40,6 +40,10 @@ pub(super) fn to_toml(model: &RobotModelFile) -> String {
         let names: Vec<String> = model.controller_model.iter().map(|n| quote(n)).collect();
         let _ = writeln!(w, "controller_model = [{}]", names.join(", "));
     }
+    if !model.representatives.is_empty() {
+        let names: Vec<String> = model.representatives.iter().map(|n| quote(n)).collect();
+        let _ = writeln!(w, "representatives = [{}]", names.join(", "));
+    }
     if model.position_only {
         let _ = writeln!(
             w,

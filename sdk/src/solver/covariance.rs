@@ -81,36 +81,8 @@ impl ParameterStatistics {
                 "parameter statistics: the Jacobian or the residuals hold NaN or infinity".into(),
             ));
         }
-        // With fewer rows than columns the thin SVD misses part of the null space; zero rows
-        // change neither the singular values nor V.
-        let padded;
-        let j = if m < n {
-            let mut p = DMatrix::zeros(n, n);
-            p.view_mut((0, 0), (m, n)).copy_from(jacobian);
-            padded = p;
-            &padded
-        } else {
-            jacobian
-        };
-        let svd = nalgebra::SVD::try_new(j.clone(), false, true, f64::EPSILON, 1000).ok_or_else(
-            || {
-                Error::Numerical(
-                    "parameter statistics: the SVD of the Jacobian did not converge".into(),
-                )
-            },
-        )?;
-        let v_t = svd
-            .v_t
-            .as_ref()
-            .ok_or_else(|| Error::Numerical("parameter statistics: SVD gave no V".into()))?;
-        let s = &svd.singular_values;
-        let s_max = s.max();
-        let threshold = rank_tolerance * s_max;
-        let rank = if s_max > 0.0 {
-            s.iter().filter(|&&v| v > threshold).count()
-        } else {
-            0
-        };
+        let unit = unit_covariance(jacobian, rank_tolerance)?;
+        let rank = unit.rank;
         if m <= rank {
             return Err(Error::Numerical(format!(
                 "parameter statistics: no degrees of freedom ({m} residuals, rank {rank}); \
@@ -120,22 +92,14 @@ impl ParameterStatistics {
         let degrees_of_freedom = m - rank;
         let r = DVector::from_column_slice(residuals);
         let sigma = (r.norm_squared() / degrees_of_freedom as f64).sqrt();
-
-        // (JᵀJ)⁺ = Σ_k v_k v_kᵀ / s_k² over the retained singular values.
-        let mut pinv = DMatrix::zeros(n, n);
-        for k in 0..rank {
-            let v = v_t.row(k).transpose();
-            pinv.ger(1.0 / (s[k] * s[k]), &v, &v, 1.0);
-        }
-        let covariance = pinv * (sigma * sigma);
+        let covariance = unit.matrix * (sigma * sigma);
         let standard_errors = covariance
             .diagonal()
             .iter()
             .map(|c| c.max(0.0).sqrt())
             .collect();
-
-        let null_space = v_t.rows(rank, n - rank).transpose();
-        let identifiable = null_space
+        let identifiable = unit
+            .null_space
             .row_iter()
             .map(|row| row.norm() <= IDENTIFIABILITY_TOLERANCE)
             .collect();
@@ -144,13 +108,73 @@ impl ParameterStatistics {
             sigma,
             rank,
             degrees_of_freedom,
-            singular_values: s.iter().take(m.min(n)).copied().collect(),
+            singular_values: unit.singular_values.into_iter().take(m.min(n)).collect(),
             covariance,
             standard_errors,
             identifiable,
-            null_space,
+            null_space: unit.null_space,
         })
     }
+}
+
+/// (JᵀJ)⁺ of a least-squares problem, from a matrix with the singular values and right
+/// singular vectors of J: J itself, or its triangular factor R
+/// ([`super::TriangularFactor`]), or R's columns of a parameter subset.
+#[derive(Debug, Clone, PartialEq)]
+pub struct UnitCovariance {
+    /// (JᵀJ)⁺ = V Σ⁻² Vᵀ over the singular values kept (parameter units squared per residual
+    /// unit squared); times σ² it is the covariance.
+    pub matrix: DMatrix<f64>,
+    /// Singular values above the tolerance.
+    pub rank: usize,
+    /// Every singular value, descending (n of them).
+    pub singular_values: Vec<f64>,
+    /// Orthonormal basis of the numerical null space, n × (n − rank).
+    pub null_space: DMatrix<f64>,
+}
+
+/// [`UnitCovariance`] of `factor` (m × n, any m), singular values below
+/// `rank_tolerance · σ_max` counting as zero. Errors: non-finite entries, or an SVD that does
+/// not converge.
+pub fn unit_covariance(factor: &DMatrix<f64>, rank_tolerance: f64) -> Result<UnitCovariance> {
+    let (m, n) = factor.shape();
+    if factor.iter().any(|v| !v.is_finite()) {
+        return Err(Error::Numerical(
+            "parameter statistics: the Jacobian holds NaN or infinity".into(),
+        ));
+    }
+    // With fewer rows than columns the thin SVD misses part of the null space; zero rows
+    // change neither the singular values nor V.
+    let mut padded = DMatrix::zeros(m.max(n), n);
+    padded.view_mut((0, 0), (m, n)).copy_from(factor);
+    let svd = nalgebra::SVD::try_new(padded, false, true, f64::EPSILON, 1000).ok_or_else(|| {
+        Error::Numerical("parameter statistics: the SVD of the Jacobian did not converge".into())
+    })?;
+    let v_t = svd
+        .v_t
+        .as_ref()
+        .ok_or_else(|| Error::Numerical("parameter statistics: SVD gave no V".into()))?;
+    // nalgebra sorts the singular values in descending order.
+    let s = &svd.singular_values;
+    let s_max = s.max();
+    let threshold = rank_tolerance * s_max;
+    let rank = if s_max > 0.0 {
+        s.iter().filter(|&&v| v > threshold).count()
+    } else {
+        0
+    };
+    // (JᵀJ)⁺ = Σ_k v_k v_kᵀ / s_k² over the retained singular values.
+    let mut matrix = DMatrix::zeros(n, n);
+    for k in 0..rank {
+        let v = v_t.row(k).transpose();
+        matrix.ger(1.0 / (s[k] * s[k]), &v, &v, 1.0);
+    }
+    Ok(UnitCovariance {
+        matrix,
+        rank,
+        singular_values: s.iter().copied().collect(),
+        null_space: v_t.rows(rank, n - rank).transpose(),
+    })
 }
 
 #[cfg(test)]

@@ -7,11 +7,16 @@ pub mod covariance;
 pub mod normal;
 pub mod settings;
 pub mod stopping;
+pub mod triangular;
 
-pub use covariance::{DEFAULT_RANK_TOLERANCE, IDENTIFIABILITY_TOLERANCE, ParameterStatistics};
-pub use normal::{NormalEquations, RowBlock};
+pub use covariance::{
+    DEFAULT_RANK_TOLERANCE, IDENTIFIABILITY_TOLERANCE, ParameterStatistics, UnitCovariance,
+    unit_covariance,
+};
+pub use normal::{NormalEquations, RowBlock, RowSink, accumulate_rows};
 pub use settings::{parse_settings, require_open_interval, require_positive};
 pub use stopping::{
     Convergence, StepMeasures, StoppingCriteria, cost_reduction, predicted_reduction,
     scaled_gradient, scaled_gradient_normal, scaled_norm, stalled,
 };
+pub use triangular::TriangularFactor;

@@ -109,61 +109,12 @@ impl NormalEquations {
     }
 
     /// The normal equations of `count` items (e.g. poses) of rows: `fill(range, block)` pushes
-    /// the rows of the items in `range`, in order, into `block`. The items are cut into chunks
-    /// of [`CHUNK_ITEMS`] that the cores take in turn (a core slowed by other work takes fewer);
-    /// the chunks' sums are added in item order, so the result does not depend on the number of
-    /// cores or on which core took which chunk. The first error of a chunk (in item order) is
-    /// the result.
+    /// the rows of the items in `range`, in order, into `block` (see [`accumulate_rows`]).
     pub fn accumulate<F>(n: usize, count: usize, fill: F) -> Result<Self>
     where
         F: Fn(Range<usize>, &mut RowBlock) -> Result<()> + Sync,
     {
-        let chunks = count.div_ceil(CHUNK_ITEMS).max(1);
-        let run = |chunk: usize| -> Result<NormalEquations> {
-            let mut block = RowBlock::new(n);
-            fill(
-                chunk * CHUNK_ITEMS..((chunk + 1) * CHUNK_ITEMS).min(count),
-                &mut block,
-            )?;
-            Ok(block.finish())
-        };
-        let threads = cores().min(chunks);
-        let mut parts: Vec<(usize, Result<NormalEquations>)> = if threads == 1 {
-            (0..chunks).map(|c| (c, run(c))).collect()
-        } else {
-            let next = AtomicUsize::new(0);
-            let work = || {
-                let mut done = Vec::new();
-                loop {
-                    let chunk = next.fetch_add(1, Ordering::Relaxed);
-                    if chunk >= chunks {
-                        break done;
-                    }
-                    done.push((chunk, run(chunk)));
-                }
-            };
-            std::thread::scope(|scope| {
-                let handles: Vec<_> = (1..threads).map(|_| scope.spawn(work)).collect();
-                let mut parts = work();
-                for handle in handles {
-                    // A panic in `fill` is raised again on the caller's thread, where the
-                    // ABI guard turns it into an error.
-                    parts.extend(
-                        handle
-                            .join()
-                            .unwrap_or_else(|p| std::panic::resume_unwind(p)),
-                    );
-                }
-                parts
-            })
-        };
-        parts.sort_by_key(|(chunk, _)| *chunk);
-        let mut parts = parts.into_iter().map(|(_, part)| part);
-        let mut out = parts.next().expect("at least one chunk")?;
-        for part in parts {
-            out.append(part?);
-        }
-        Ok(out)
+        accumulate_rows(n, count, fill)
     }
 
     fn mirror(&mut self) {
@@ -176,27 +127,121 @@ impl NormalEquations {
     }
 }
 
+/// What a [`RowBlock`] folds its rows into: the normal equations, or a triangular factor
+/// ([`super::TriangularFactor`]).
+pub trait RowSink: Sized + Send {
+    /// No rows yet, for `n` parameters.
+    fn empty(n: usize) -> Self;
+    /// Adds rows `rows` of the column-major Jacobian `data` (column stride `stride`) with their
+    /// residuals `r`.
+    fn add_rows(&mut self, data: &[f64], stride: usize, rows: Range<usize>, r: &[f64]);
+    /// The rows of `other` after those of `self` (same n).
+    fn append(&mut self, other: Self);
+    /// Done: `residuals` are every residual pushed, in order.
+    fn finish(self, residuals: Vec<f64>) -> Self;
+}
+
+impl RowSink for NormalEquations {
+    fn empty(n: usize) -> Self {
+        NormalEquations::zeros(n)
+    }
+
+    fn add_rows(&mut self, data: &[f64], stride: usize, rows: Range<usize>, r: &[f64]) {
+        add_block(data, stride, rows, r, self);
+    }
+
+    fn append(&mut self, other: Self) {
+        NormalEquations::append(self, other);
+    }
+
+    fn finish(mut self, residuals: Vec<f64>) -> Self {
+        self.mirror();
+        self.residuals = residuals;
+        self
+    }
+}
+
+/// The rows of `count` items (e.g. poses) folded into `S`: `fill(range, block)` pushes the rows
+/// of the items in `range`, in order, into `block`. The items are cut into chunks of
+/// [`CHUNK_ITEMS`] that the cores take in turn (a core slowed by other work takes fewer); the
+/// chunks' results are joined in item order, so the result does not depend on the number of
+/// cores or on which core took which chunk. The first error of a chunk (in item order) is the
+/// result.
+pub fn accumulate_rows<S, F>(n: usize, count: usize, fill: F) -> Result<S>
+where
+    S: RowSink,
+    F: Fn(Range<usize>, &mut RowBlock<S>) -> Result<()> + Sync,
+{
+    let chunks = count.div_ceil(CHUNK_ITEMS).max(1);
+    let run = |chunk: usize| -> Result<S> {
+        let mut block = RowBlock::new(n);
+        fill(
+            chunk * CHUNK_ITEMS..((chunk + 1) * CHUNK_ITEMS).min(count),
+            &mut block,
+        )?;
+        Ok(block.finish())
+    };
+    let threads = cores().min(chunks);
+    let mut parts: Vec<(usize, Result<S>)> = if threads == 1 {
+        (0..chunks).map(|c| (c, run(c))).collect()
+    } else {
+        let next = AtomicUsize::new(0);
+        let work = || {
+            let mut done = Vec::new();
+            loop {
+                let chunk = next.fetch_add(1, Ordering::Relaxed);
+                if chunk >= chunks {
+                    break done;
+                }
+                done.push((chunk, run(chunk)));
+            }
+        };
+        std::thread::scope(|scope| {
+            let handles: Vec<_> = (1..threads).map(|_| scope.spawn(work)).collect();
+            let mut parts = work();
+            for handle in handles {
+                // A panic in `fill` is raised again on the caller's thread, where the ABI
+                // guard turns it into an error.
+                parts.extend(
+                    handle
+                        .join()
+                        .unwrap_or_else(|p| std::panic::resume_unwind(p)),
+                );
+            }
+            parts
+        })
+    };
+    parts.sort_by_key(|(chunk, _)| *chunk);
+    let mut parts = parts.into_iter().map(|(_, part)| part);
+    let mut out = parts.next().expect("at least one chunk")?;
+    for part in parts {
+        out.append(part?);
+    }
+    Ok(out)
+}
+
 /// The cores this process may use (at least 1), asked once.
 fn cores() -> usize {
     static CORES: OnceLock<usize> = OnceLock::new();
     *CORES.get_or_init(|| std::thread::available_parallelism().map_or(1, |c| c.get()))
 }
 
-/// A block of rows [J | r], stored column by column and folded into its normal equations each
-/// time it fills, so that memory stays O(n·512 + m) whatever the number of rows m.
+/// A block of rows [J | r], stored column by column and folded into its [`RowSink`] (the
+/// normal equations by default) each time it fills, so that memory stays O(n·512 + m) whatever
+/// the number of rows m.
 #[derive(Debug, Clone)]
-pub struct RowBlock {
+pub struct RowBlock<S = NormalEquations> {
     n: usize,
     rows: usize,
     /// ROWS × n, column-major with column stride STRIDE.
     jacobian: Vec<f64>,
     /// Every residual pushed so far, in order.
     residuals: Vec<f64>,
-    /// The folded blocks' sums (upper triangle of JᵀJ).
-    sums: NormalEquations,
+    /// The folded blocks.
+    sums: S,
 }
 
-impl RowBlock {
+impl<S: RowSink> RowBlock<S> {
     /// An empty block for `n` parameters.
     pub fn new(n: usize) -> Self {
         RowBlock {
@@ -204,7 +249,7 @@ impl RowBlock {
             rows: 0,
             jacobian: vec![0.0; STRIDE * n],
             residuals: Vec::new(),
-            sums: NormalEquations::zeros(n),
+            sums: S::empty(n),
         }
     }
 
@@ -224,19 +269,16 @@ impl RowBlock {
     fn fold(&mut self) {
         let end = self.residuals.len();
         let r = &self.residuals[end - self.rows..end];
-        add_block(&self.jacobian, STRIDE, 0..self.rows, r, &mut self.sums);
+        self.sums.add_rows(&self.jacobian, STRIDE, 0..self.rows, r);
         self.rows = 0;
     }
 
-    /// The normal equations of every row pushed.
-    pub fn finish(mut self) -> NormalEquations {
+    /// Every row pushed, folded.
+    pub fn finish(mut self) -> S {
         if self.rows > 0 {
             self.fold();
         }
-        let mut out = self.sums;
-        out.mirror();
-        out.residuals = self.residuals;
-        out
+        self.sums.finish(self.residuals)
     }
 }
 
