@@ -57,9 +57,19 @@ fn bench(c: &mut Criterion) {
     group.bench_function("cube27/pool_540", |b| b.iter(pool));
     let joints = pool();
     group.bench_function("cube27/design_space", |b| {
-        b.iter(|| DesignSpace::new(chain, black_box(&joints)))
+        b.iter(|| {
+            DesignSpace::new(
+                chain,
+                black_box(&joints),
+                robcal::identification::calibration::DEFAULT_MIN_SINGULAR_RATIO,
+            )
+        })
     });
-    let space = DesignSpace::new(chain, &joints);
+    let space = DesignSpace::new(
+        chain,
+        &joints,
+        robcal::identification::calibration::DEFAULT_MIN_SINGULAR_RATIO,
+    );
     group.bench_function("cube27/select_d_optimal", |b| {
         b.iter(|| space.select(black_box(Design::D)))
     });

@@ -192,9 +192,16 @@ pub struct IdentificationSection {
     /// Standardised point residual above which a point is reported.
     #[serde(default = "default_outlier_threshold")]
     pub outlier_threshold: f64,
-    /// Selection: smallest relative singular value of a fitted direction without a prior.
+    /// Selection, the numerical guard: smallest relative singular value of a fitted direction.
     #[serde(default = "default_min_singular_ratio")]
     pub min_singular_ratio: f64,
+    /// Selection: folds of the cross-validation deciding the parameters without a prior (0: fit
+    /// every direction the guard keeps), and of `select = "cv"`.
+    #[serde(default = "default_folds")]
+    pub folds: usize,
+    /// `rule` (the selection rule) or `cv` (candidate sets compared by k-fold held-out error).
+    #[serde(default = "default_select")]
+    pub select: String,
     /// Selection: largest posterior σ / prior σ of a fitted parameter with a prior.
     #[serde(default = "default_max_prior_ratio")]
     pub max_prior_ratio: f64,
@@ -282,6 +289,8 @@ impl Default for IdentificationSection {
             huber_k: default_huber_k(),
             outlier_threshold: default_outlier_threshold(),
             min_singular_ratio: default_min_singular_ratio(),
+            folds: default_folds(),
+            select: default_select(),
             max_prior_ratio: default_max_prior_ratio(),
             compliance: Vec::new(),
             compliance_prior: None,
@@ -291,6 +300,11 @@ impl Default for IdentificationSection {
 }
 
 impl IdentificationSection {
+    /// How the parameters are chosen (`select`); an unknown value is an error naming the key.
+    pub fn select_mode(&self) -> anyhow::Result<crate::identification::SelectMode> {
+        crate::identification::SelectMode::parse(&self.select, "[identification] select")
+    }
+
     /// The calibration settings of this section, orientation rows weighted
     /// `orientation_weight` (mm per rad); an out-of-range value is an error naming its key.
     pub fn options(
@@ -322,12 +336,16 @@ impl IdentificationSection {
                 self.min_singular_ratio
             );
         }
+        if self.folds == 1 {
+            bail!("[identification] folds is 1, expected 0 (no cross-validation) or at least 2");
+        }
         Ok(CalibrationOptions {
             orientation_weight,
             accept_unconverged: self.accept_unconverged,
             selection: Selection {
                 min_singular_ratio: self.min_singular_ratio,
                 max_prior_ratio: self.max_prior_ratio,
+                folds: self.folds,
             },
             loss,
             outlier_threshold: positive(self.outlier_threshold, "outlier_threshold")?,
@@ -351,6 +369,12 @@ fn default_outlier_threshold() -> f64 {
 }
 fn default_min_singular_ratio() -> f64 {
     crate::identification::calibration::DEFAULT_MIN_SINGULAR_RATIO
+}
+fn default_folds() -> usize {
+    crate::identification::selection::DEFAULT_FOLDS
+}
+fn default_select() -> String {
+    "rule".into()
 }
 fn default_max_prior_ratio() -> f64 {
     crate::identification::calibration::DEFAULT_MAX_PRIOR_RATIO

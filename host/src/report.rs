@@ -220,12 +220,20 @@ pub struct CalibrationSummary {
     pub scale_mm: f64,
     /// Whether `scale_mm` was estimated from the data (median point residual).
     pub scale_estimated: bool,
+    /// The median σ per axis the points state (mm, `sx,sy,sz` or the device's stated
+    /// uncertainty), which weights their rows against each other; `null` when none does.
+    pub stated_sigma_mm: Option<f64>,
     /// The loss (`squared` or `huber` with its threshold k on the standardised residual).
     pub loss: Loss,
     /// Reweighting rounds.
     pub rounds: usize,
-    /// Selection thresholds (`min_singular_ratio`, `max_prior_ratio`).
+    /// The selection rule's settings (`min_singular_ratio`, `max_prior_ratio`, `folds`).
     pub selection: Selection,
+    /// The cross-validation that decided the parameters without a prior; `null` when it did
+    /// not run (a named set, `folds = 0`).
+    pub cross_validation: Option<crate::identification::CrossValidation>,
+    /// The candidate sets compared by held-out error (`--select cv`); `null` otherwise.
+    pub candidates: Option<crate::identification::CandidateComparison>,
     /// Parameters not fitted and the criterion each failed.
     pub dropped: Vec<DroppedParameter>,
     /// Points with a standardised residual above the outlier threshold.
@@ -256,9 +264,12 @@ impl From<&Calibration> for CalibrationSummary {
             sigma: c.sigma,
             scale_mm: c.scale,
             scale_estimated: c.scale_estimated,
+            stated_sigma_mm: c.stated_sigma,
             loss: c.loss,
             rounds: c.rounds,
             selection: c.selection,
+            cross_validation: c.cross_validation.clone(),
+            candidates: c.candidates.clone(),
             dropped: c.dropped.clone(),
             outliers: c.outliers.clone(),
             correlations: c.correlations.clone(),
@@ -348,15 +359,32 @@ impl CalibrationSummary {
                 self.stop, self.final_cost
             ));
         }
-        out.push_str(&format!(
-            "selection: fit a parameter without a prior when its direction's relative singular value ≥ {:e}; with a prior when its posterior σ < {} × prior σ\n",
-            self.selection.min_singular_ratio, self.selection.max_prior_ratio
-        ));
+        out.push_str(&self.selection.statement());
+        out.push('\n');
+        if let Some(cv) = &self.cross_validation {
+            out.push_str(&format!(
+                "cross-validation ({}-fold, linearised at the fit): held-out RMS {:.4} mm with every parameter the guard keeps, {:.4} mm with those kept{}\n",
+                cv.folds,
+                cv.held_out_all_mm,
+                cv.held_out_kept_mm,
+                if cv.left_out.is_empty() {
+                    String::new()
+                } else {
+                    format!(" (left out: {})", cv.left_out.join(", "))
+                }
+            ));
+        }
         for d in &self.dropped {
             out.push_str(&format!("not fitted: {}: {}\n", d.name, d.reason));
         }
+        let stated = self.stated_sigma_mm.map_or(String::new(), |s| {
+            format!(
+                ", {:.2} × the {s:.4} mm the points state",
+                self.scale_mm / s
+            )
+        });
         out.push_str(&format!(
-            "measurement σ {:.4} mm per axis ({}), loss {}, {} rounds\n",
+            "measurement σ {:.4} mm per axis ({}{stated}), loss {}, {} rounds\n",
             self.scale_mm,
             if self.scale_estimated {
                 "estimated from the data"
@@ -375,8 +403,13 @@ impl CalibrationSummary {
             } else {
                 format!("point {}", o.index)
             };
+            let what = if o.left_out {
+                "outlier, left out of the fit"
+            } else {
+                "large residual, kept in the fit (squared loss)"
+            };
             out.push_str(&format!(
-                "outlier: {at}: residual {:.4} mm ({:.1} σ)\n",
+                "{what}: {at}: residual {:.4} mm ({:.1} σ)\n",
                 o.residual_mm, o.standardised
             ));
         }
@@ -387,6 +420,30 @@ impl CalibrationSummary {
             ));
         }
         out
+    }
+}
+
+impl CalibrationSummary {
+    /// The fitted tool point (the last link's translation steps: nominal + δ, with standard
+    /// errors), one line; empty when the model has none.
+    pub fn tool_point(&self) -> String {
+        let parts: Vec<String> = self
+            .parameters
+            .iter()
+            .filter(|p| p.role == robcal_sdk::kinematics::ParameterRole::ToolPoint)
+            .map(|p| {
+                let value = p.nominal + p.delta;
+                match p.std_error {
+                    Some(e) => format!("{} = {value:.4} ± {e:.4} {}", p.name, p.unit),
+                    None => format!("{} = {value:.4} {} (not fitted)", p.name, p.unit),
+                }
+            })
+            .collect();
+        if parts.is_empty() {
+            String::new()
+        } else {
+            format!("tool point: {}\n", parts.join(", "))
+        }
     }
 }
 

@@ -101,7 +101,9 @@ pub struct Measurement {
     pub position: Point3<f64>,
     /// Measured TCP orientation, where the device measures one.
     pub orientation: Option<UnitQuaternion<f64>>,
-    /// The device's stated position uncertainty (mm, one standard deviation or its spec).
+    /// The device's stated position uncertainty (mm, one standard deviation or its spec), a
+    /// 3-D figure: the RMS length of the error vector, σ/√3 per axis. The host weights the
+    /// point's residuals by it.
     pub uncertainty: f64,
     /// The device's stated orientation uncertainty (rad, one standard deviation per axis),
     /// where it measures an orientation and states one.

@@ -141,7 +141,8 @@ fn calibrated_model_reaches_the_statistical_floor() {
 }
 
 /// Noise-free data with the TCP orientation varied: every identifiable parameter comes back to
-/// 1e-6 (mm / rad), and B.Tz/1.Tz are flagged as one group that cannot be told apart.
+/// 1e-6 (mm / rad), and B.Tz/1.Tz are flagged as one group that cannot be told apart, of which
+/// 1.Tz is fitted.
 #[test]
 fn noise_free_data_recover_the_true_parameters() {
     let model = irb2000();
@@ -180,11 +181,9 @@ fn noise_free_data_recover_the_true_parameters() {
     truth[..6].copy_from_slice(&[t.x, t.y, t.z, angles[0], angles[1], angles[2]]);
     for (i, p) in result.parameters.iter().enumerate() {
         if p.name == "B.Tz" || p.name == "1.Tz" {
-            assert!(
-                !p.identifiable || p.name == "B.Tz",
-                "{} should not be separately identifiable",
-                p.name
-            );
+            // One of the pair is fitted: the link's offset, the base's left at its
+            // registration (the base comes last in the order of preference).
+            assert_eq!(p.identifiable, p.name == "1.Tz", "{p:?}");
             continue;
         }
         assert!(p.identifiable, "{} not identifiable", p.name);
@@ -660,8 +659,10 @@ fn per_point_sigma_weights_the_fit() {
 }
 
 /// `analyze` (and `check`, which runs the same analysis) and `identify` count the rank with
-/// one threshold, `min_singular_ratio`: at the default, and at a coarse ratio that leaves out
-/// directions the machine-precision rank would still count (24 → 18).
+/// one threshold, the numerical guard `min_singular_ratio`: at the default, and at a coarse
+/// ratio that leaves out directions the machine-precision rank would still count. With the
+/// guard alone (`folds = 0`) identify fits exactly that many; with the default rule the
+/// cross-validation may leave some of them out, never more in.
 #[test]
 fn analyze_and_identify_agree_on_the_rank() {
     let model = irb2000();
@@ -671,29 +672,41 @@ fn analyze_and_identify_agree_on_the_rank() {
         length: 0.5,
         angle: 0.25f64.to_radians(),
     };
+    let guard = robcal::identification::calibration::DEFAULT_MIN_SINGULAR_RATIO;
     let mut scenario = Scenario::with_random_errors(chain.clone(), sigma, 7, far_base());
     scenario.noise_sigma = 0.01;
-    for (tilt, ratio) in [(0.0, 1e-4), (15.0, 1e-4), (15.0, 1e-2)] {
+    for (tilt, ratio) in [(0.0, guard), (15.0, guard), (15.0, 1e-2)] {
         let q = joints(&model, &grid, f64::to_radians(tilt), 1);
         let obs = observations(&scenario, &q);
-        let analysis = robcal::identification::analysis::analyze_poses(&model, &q, true, ratio);
-        let options = CalibrationOptions {
-            selection: robcal::identification::Selection {
-                min_singular_ratio: ratio,
-                ..Default::default()
-            },
-            ..CalibrationOptions::default()
-        };
-        let mut lm = solver("lm", "");
-        let c = calibrate(&model, &obs, lm.as_mut(), &options).unwrap();
-        let fitted = c.parameters.iter().filter(|p| p.identifiable).count();
-        println!(
-            "tilt {tilt}°, ratio {ratio:e}: analyze rank {}, fits {}; identify rank {}, fits {fitted}",
-            analysis.identifiability.rank, analysis.fitted_rank, c.identifiability.rank
+        let analysis = robcal::identification::analysis::analyze_poses(
+            &model,
+            &q,
+            true,
+            ratio,
+            Default::default(),
         );
-        assert_eq!(analysis.identifiability.rank, c.identifiability.rank);
+        let mut fitted = Vec::new();
+        for folds in [0, 10] {
+            let options = CalibrationOptions {
+                selection: robcal::identification::Selection {
+                    min_singular_ratio: ratio,
+                    folds,
+                    ..Default::default()
+                },
+                ..CalibrationOptions::default()
+            };
+            let mut lm = solver("lm", "");
+            let c = calibrate(&model, &obs, lm.as_mut(), &options).unwrap();
+            assert_eq!(analysis.identifiability.rank, c.identifiability.rank);
+            fitted.push(c.parameters.iter().filter(|p| p.identifiable).count());
+        }
+        println!(
+            "tilt {tilt}°, ratio {ratio:e}: analyze rank {}, fits {}; identify fits {} (guard only), {} (rule)",
+            analysis.identifiability.rank, analysis.fitted_rank, fitted[0], fitted[1]
+        );
         assert_eq!(analysis.fitted_rank, analysis.identifiability.rank);
-        assert_eq!(fitted, c.identifiability.rank);
+        assert_eq!(fitted[0], analysis.identifiability.rank);
+        assert!(fitted[1] <= fitted[0]);
         let smax = analysis.identifiability.singular_values[0];
         let above = analysis
             .identifiability

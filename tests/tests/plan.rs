@@ -111,7 +111,11 @@ fn d_optimal_orientations_beat_random_feasible_ones() {
             .collect();
         let candidates: usize = pool.iter().map(Vec::len).sum();
         assert!(candidates >= 500, "seed {seed}: {candidates} candidates");
-        let space = DesignSpace::new(chain, &pool);
+        let space = DesignSpace::new(
+            chain,
+            &pool,
+            robcal::identification::calibration::DEFAULT_MIN_SINGULAR_RATIO,
+        );
         let chosen = space.select(Criterion::D);
         let random: Vec<usize> = pool.iter().map(|c| rng.random_range(0..c.len())).collect();
         assert!(space.value(Criterion::D, &chosen) > space.value(Criterion::D, &random));
@@ -127,7 +131,15 @@ fn d_optimal_orientations_beat_random_feasible_ones() {
                 .zip(choice)
                 .map(|(c, &i)| c[i].clone())
                 .collect();
-            predicted[k] += predict(chain, &q, &held, NOISE_MM * 3f64.sqrt(), &prior).noise_mean_mm
+            predicted[k] += predict(
+                chain,
+                &q,
+                &held,
+                NOISE_MM * 3f64.sqrt(),
+                &prior,
+                robcal::identification::calibration::DEFAULT_MIN_SINGULAR_RATIO,
+            )
+            .noise_mean_mm
                 / seeds as f64;
             let cal = calibrate(
                 &model,

@@ -3,10 +3,8 @@
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use robcal_sdk::kinematics::identifiability::analyze_with_tolerance;
-
 use crate::components::ComponentSource;
-use crate::identification::analysis::stacked_jacobian;
+use crate::identification::analysis::{Assumed, analyze_poses};
 use crate::job::Job;
 use crate::pipeline::load_model;
 use crate::plan::accuracy::{predict, prior_magnitudes};
@@ -69,31 +67,31 @@ pub fn run(job: &Job, components: &dyn ComponentSource) -> anyhow::Result<ExitCo
             2 * iso.cycles * iso.targets.len()
         );
     }
-    let chain = model.chain();
-    let names: Vec<String> = chain
-        .error_parameters()
-        .iter()
-        .map(|p| p.name.clone())
-        .collect();
+    // Controller joints, as a measurement file would give them.
     let cal: Vec<Vec<f64>> = plan
         .points
         .iter()
         .filter(|p| p.role == Role::Calibration)
-        .map(|p| p.joints.clone())
+        .map(|p| model.mapping().to_controller(&p.joints))
         .collect();
-    let jacobian = stacked_jacobian(chain, &cal, 3);
-    // The rank at the identification's own threshold, as `identify` and `analyze` report it.
+    // The rank at the identification's own guard, as `identify` and `analyze` report it.
     let ratio = job.identification.min_singular_ratio;
-    let id = analyze_with_tolerance(&jacobian, &names, ratio);
+    let assumed = Assumed {
+        noise_mm: noise_mm(job),
+        length_mm: job.plan.prior_mm,
+        angle_deg: job.plan.prior_deg,
+    };
+    let position = analyze_poses(&model, &cal, true, ratio, assumed);
+    let id = &position.identifiability;
     println!(
         "identifiability (position only, all calibration points): rank {} of {}, condition number {:.3e}",
         id.rank, id.parameters, id.condition_number
     );
     // A 6-DoF device (a tracker's probe) also measures orientation: more directions.
-    let with_orientation = analyze_with_tolerance(&stacked_jacobian(chain, &cal, 6), &names, ratio);
+    let with_orientation = analyze_poses(&model, &cal, false, ratio, assumed);
     println!(
         "identifiability (with orientation, a 6-DoF device): rank {} of {}",
-        with_orientation.rank, with_orientation.parameters
+        with_orientation.identifiability.rank, with_orientation.identifiability.parameters
     );
     if id.rank < id.parameters {
         println!(
@@ -105,19 +103,31 @@ pub fn run(job: &Job, components: &dyn ComponentSource) -> anyhow::Result<ExitCo
             println!("warning: cannot be told apart: {}", group.join(", "));
         }
     }
-    let (kept, not_fitted) = robcal_sdk::kinematics::identifiability::minimal_set_with_tolerance(
-        &jacobian, &names, ratio,
-    );
+    println!("{}", job.identification.options(1.0)?.selection.statement());
     println!(
-        "identification would fit {} of {} without priors ([identification] min_singular_ratio = {ratio:e}){}",
-        kept.len(),
-        names.len(),
-        if not_fitted.is_empty() {
+        "the guard lets identification fit {} of {} ([identification] min_singular_ratio = {ratio:e}){}",
+        position.fitted_rank,
+        id.parameters,
+        if position.not_fitted.is_empty() {
             String::new()
         } else {
-            format!("; not fitted: {}", not_fitted.join(", "))
+            format!("; never fitted: {}", position.not_fitted.join(", "))
         }
     );
+    if !position.weak.is_empty() {
+        let weak: Vec<String> = position
+            .weak
+            .iter()
+            .map(|w| format!("{} ± {:.3} {}", w.name, w.std_error, w.unit))
+            .collect();
+        println!(
+            "warning: weakly determined from all calibration points at {} mm noise (errors of {} mm / {}°): {}",
+            assumed.noise_mm,
+            assumed.length_mm,
+            assumed.angle_deg,
+            weak.join(", ")
+        );
+    }
     predicted_accuracy(job, &model, &plan);
     if !plan.designs.is_empty() {
         println!(
@@ -156,23 +166,15 @@ pub fn run(job: &Job, components: &dyn ComponentSource) -> anyhow::Result<ExitCo
 /// what the unidentified directions can still cause there; a warning names the regions off.
 fn predicted_accuracy(job: &Job, model: &robcal_sdk::model::RobotModelFile, plan: &Plan) {
     let chain = model.chain();
-    let noise = job
-        .plan
-        .noise_mm
-        .or_else(|| {
-            ["noise_mm", "sigma_mm"]
-                .iter()
-                .find_map(|k| job.device.settings.get(*k).and_then(|v| v.as_float()))
-        })
-        .unwrap_or(DEFAULT_NOISE_MM);
+    let noise = noise_mm(job);
     let prior = prior_magnitudes(chain, job.plan.prior_mm, job.plan.prior_deg);
     println!(
-        "\npredicted accuracy (noise {noise} mm; unidentified directions at {} mm / {}°):",
+        "\npredicted accuracy (noise {noise} mm; directions left out at {} mm / {}°; a direction is fitted when the noise determines it better than that):",
         job.plan.prior_mm, job.plan.prior_deg
     );
     println!(
         "{:<16} {:>6} {:>22} {:>26}",
-        "volume", "rank", "from noise mean/max", "unidentified mean/max"
+        "volume", "fitted", "from noise mean/max", "unidentified mean/max"
     );
     let mut off = Vec::new();
     for volume in &job.volumes {
@@ -191,7 +193,14 @@ fn predicted_accuracy(job: &Job, model: &robcal_sdk::model::RobotModelFile, plan
         if evaluation.is_empty() {
             evaluation = calibration.clone();
         }
-        let p = predict(chain, &calibration, &evaluation, noise, &prior);
+        let p = predict(
+            chain,
+            &calibration,
+            &evaluation,
+            noise,
+            &prior,
+            job.identification.min_singular_ratio,
+        );
         println!(
             "{:<16} {:>6} {:>22} {:>26}",
             volume.name,
@@ -223,6 +232,19 @@ fn predicted_accuracy(job: &Job, model: &robcal_sdk::model::RobotModelFile, plan
 /// 3-D RMS measurement noise when neither the plan nor the device states one (mm): the
 /// ROMER arm's accuracy.
 const DEFAULT_NOISE_MM: f64 = 0.087;
+
+/// The measurement noise the plan is judged by (mm, 3-D RMS): `[plan] noise_mm`, else the
+/// device's `noise_mm` / `sigma_mm` setting, else [`DEFAULT_NOISE_MM`].
+fn noise_mm(job: &Job) -> f64 {
+    job.plan
+        .noise_mm
+        .or_else(|| {
+            ["noise_mm", "sigma_mm"]
+                .iter()
+                .find_map(|k| job.device.settings.get(*k).and_then(|v| v.as_float()))
+        })
+        .unwrap_or(DEFAULT_NOISE_MM)
+}
 
 /// Mean error from unidentified directions above which a region is named as off (mm).
 const UNIDENTIFIED_WARNING_MM: f64 = 0.05;

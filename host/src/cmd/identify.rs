@@ -10,9 +10,11 @@ use crate::components::ComponentSource;
 use crate::identification::calibration::{
     DEFAULT_HUBER_K, DEFAULT_MAX_PRIOR_RATIO, DEFAULT_MIN_SINGULAR_RATIO, DEFAULT_OUTLIER_THRESHOLD,
 };
+use crate::identification::selection::DEFAULT_FOLDS;
 use crate::identification::{
-    Calibration, CalibrationOptions, Loss, Selection, by_region, calibrate_gated, observations,
-    outside_limits, refit_parameters, registered_controller_frame, tool_point_parameters,
+    Calibration, CalibrationOptions, Loss, SelectMode, Selection, by_region, calibrate_by_held_out,
+    calibrate_gated, observations, outside_limits, refit_parameters, registered_controller_frame,
+    registration_parameters, tool_point_parameters,
 };
 use crate::io::{MeasurementSet, OutputFiles, load_robot};
 use crate::report::{CalibrationSummary, sha256_hex};
@@ -76,10 +78,19 @@ pub struct IdentifyArgs {
     /// Standardised point residual above which a point is reported as an outlier.
     #[arg(long, default_value_t = DEFAULT_OUTLIER_THRESHOLD)]
     pub outlier_threshold: f64,
-    /// Fit a parameter without a prior only when its direction's relative singular value is
-    /// at least this.
+    /// The numerical guard: a parameter is left out when it adds no direction whose relative
+    /// singular value (unit-scaled columns) is at least this.
     #[arg(long, default_value_t = DEFAULT_MIN_SINGULAR_RATIO)]
     pub min_singular_ratio: f64,
+    /// How the fitted parameters are chosen: `rule` (guard, priors, and k-fold
+    /// cross-validation of the parameters without a prior) or `cv` (the registration, joint
+    /// offsets, full and rule sets compared by exact k-fold held-out error, over the points or
+    /// the file's session / region column).
+    #[arg(long, default_value = "rule")]
+    pub select: String,
+    /// Folds of the cross-validation (0: fit every parameter the guard keeps).
+    #[arg(long, default_value_t = DEFAULT_FOLDS)]
+    pub folds: usize,
     /// Fit a parameter with a prior only when its posterior σ is below this fraction of its
     /// prior σ.
     #[arg(long, default_value_t = DEFAULT_MAX_PRIOR_RATIO)]
@@ -134,6 +145,9 @@ impl IdentifyArgs {
                 self.min_singular_ratio
             );
         }
+        if self.folds == 1 {
+            anyhow::bail!("--folds is 1, expected 0 (no cross-validation) or at least 2");
+        }
         Ok(CalibrationOptions {
             orientation_weight: positive(self.orientation_weight, "--orientation-weight")?,
             orientation_sigma: self
@@ -146,6 +160,7 @@ impl IdentifyArgs {
             selection: Selection {
                 min_singular_ratio: self.min_singular_ratio,
                 max_prior_ratio: self.max_prior_ratio,
+                folds: self.folds,
             },
             loss,
             outlier_threshold: positive(self.outlier_threshold, "--outlier-threshold")?,
@@ -167,19 +182,6 @@ struct IdentifyReport<'a> {
     solver: &'a str,
     points: usize,
     calibration: CalibrationSummary,
-}
-
-/// Every step's name `<link>.<step>` of a model, identified or not.
-fn model_step_names(model: &robcal_sdk::model::RobotModelFile) -> Vec<String> {
-    model
-        .links()
-        .iter()
-        .flat_map(|l| {
-            l.steps
-                .iter()
-                .map(move |s| format!("{}.{}", l.name, s.name))
-        })
-        .collect()
 }
 
 /// Runs `robcal identify`.
@@ -237,36 +239,65 @@ pub fn run(args: &IdentifyArgs, components: &dyn ComponentSource) -> anyhow::Res
         &args.solver_settings,
         "--solver-settings",
     )?;
-    let (fitted, seed_base) = match &args.refit {
+    let select = SelectMode::parse(&args.select, "--select")?;
+    let (mut fitted, seed_base) = match &args.refit {
         Some(what) => {
             let names = refit_parameters(&model, what)?;
             println!("refitting only: {}", names.join(", "));
             (names, what == "base")
         }
         None if args.registration_only => {
-            let mut names = refit_parameters(&model, "base")?;
-            let all = model.with_identified(&model_step_names(&model))?;
-            // The tool point: the last link's translation steps, identified or not.
-            for i in tool_point_parameters(all.chain()) {
-                names.push(all.parameter_names()[i].clone());
-            }
+            let names = registration_parameters(&model)?;
             println!("registration only: {}", names.join(", "));
             (names, true)
         }
         None => (model.parameter_names(), true),
     };
-    let fit_model = model.with_identified(&fitted).context("--refit")?;
+    let named_set = args.refit.is_some() || args.registration_only;
+    if named_set && select == SelectMode::Cv {
+        anyhow::bail!(
+            "--select cv chooses the parameters itself: not with --refit or --registration-only"
+        );
+    }
+    let mut fit_model = model.with_identified(&fitted).context("--refit")?;
     options.seed_base = seed_base;
-    // Without a refit the tool point is as unknown as the base: register both for "before".
+    // Without a refit the tool point is as unknown as the base: register both, to start from
+    // and for "before".
     options.seed_tool = args.refit.is_none();
-    let result = calibrate_gated(&fit_model, &obs, solver.as_mut(), &options, args.gate_folds)
-        .with_context(|| format!("identifying from {data} ({} points)", obs.len()))?;
+    if named_set {
+        // The user named the set: fit all of it that the data can resolve.
+        options.selection.folds = 0;
+    }
+    let context = || format!("identifying from {data} ({} points)", obs.len());
+    let result = if select == SelectMode::Cv {
+        let groups = set.groups();
+        let groups = groups.as_ref().map(|(g, kind)| (g.as_slice(), *kind));
+        let (result, names) = calibrate_by_held_out(
+            &fit_model,
+            &obs,
+            groups,
+            solver.as_mut(),
+            &options,
+            args.gate_folds,
+        )
+        .with_context(context)?;
+        fitted = names;
+        fit_model = model.with_identified(&fitted)?;
+        result
+    } else {
+        calibrate_gated(&fit_model, &obs, solver.as_mut(), &options, args.gate_folds)
+            .with_context(context)?
+    };
     let summary = CalibrationSummary::from(&result);
     print!("{}", summary.parameter_table());
     print!("{}", summary.diagnostics());
     if let Some(gate) = &result.gate {
         print!("{}", gate.lines());
     }
+    if let Some(candidates) = &result.candidates {
+        print!("{}", candidates.lines());
+    }
+    print!("{}", summary.tool_point());
     let before = match (options.seed_base, options.seed_tool) {
         (true, true) if !tool_point_parameters(fit_model.chain()).is_empty() => {
             "nominal, base and tool point registered"

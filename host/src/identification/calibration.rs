@@ -1,4 +1,7 @@
-//! A calibration: which directions to fit, the robust MAP solve, and per-parameter results.
+//! A calibration, stage by stage: the registration that starts it ([`super::registration`]),
+//! the weights and scale of its rows ([`super::weighting`]), the parameters it fits
+//! ([`super::selection`]), the robust MAP solve ([`super::solve`]) and what the fit says about
+//! each parameter ([`super::posterior`]).
 //!
 //! The fit minimises ½‖r‖² over data rows scaled to a common measurement σ (σ_ref: the
 //! device's stated σ, else the scale estimated from the data) and one prior row
@@ -8,54 +11,29 @@
 //! A solver stop that is not a convergence (iteration limit) or a solver error fails the
 //! calibration unless `accept_unconverged` is set.
 
-use nalgebra::DMatrix;
-use robcal_sdk::kinematics::identifiability::minimal_set_with_tolerance;
+use robcal_sdk::kinematics::ParameterRole;
+use robcal_sdk::solver::unit_covariance;
 
-use super::registration::seed_base_and_tool;
-use super::{ErrorStats, IdentificationProblem, Observation, position_errors, seed_base};
+use super::posterior::{Posterior, free_values, outliers, unit_covariance_of};
+use super::registration::start_delta;
+use super::selection::cross_validation::cross_validate;
+use super::selection::guard::{self, guard};
+use super::selection::prior::prior_rule;
+use super::selection::{CandidateComparison, CrossValidation, Guarded};
+use super::setup::Setup;
+use super::solve::{self, Fit, Start};
+use super::weighting::Scale;
+use super::{ErrorStats, Observation, position_errors};
 
-/// Default of [`Selection::min_singular_ratio`].
-pub const DEFAULT_MIN_SINGULAR_RATIO: f64 = 1e-4;
-/// Default of [`Selection::max_prior_ratio`]: only a parameter the data do not inform at all
-/// stays at nominal. A parameter the prior holds costs the fit nothing, while fixing one the
-/// data inform a little moves its share of an observed combination onto parameters whose
-/// priors then pull the wrong way (on a fixed-orientation IRB2000 set, 0.9 made the MAP fit's
-/// held-out error worse than least squares').
-pub const DEFAULT_MAX_PRIOR_RATIO: f64 = 1.0;
+pub use super::selection::{
+    DEFAULT_MAX_PRIOR_RATIO, DEFAULT_MIN_SINGULAR_RATIO, DroppedParameter, Selection,
+};
 /// Default Huber threshold on the standardised point residual t (see [`Loss`]).
 pub const DEFAULT_HUBER_K: f64 = 2.0;
 /// Default standardised point residual t above which a point is reported as an outlier.
 pub const DEFAULT_OUTLIER_THRESHOLD: f64 = 3.0;
-/// Median of the χ distribution with 3 degrees of freedom: the median |z| of a 3-D standard
-/// normal vector, to turn the median point residual into a per-axis σ.
-const CHI3_MEDIAN: f64 = 1.538_172;
 /// The unit of a compliance parameter (`ParameterResult::unit`).
 pub const COMPLIANCE_UNIT: &str = "rad/(N·m)";
-/// Most reweighting rounds of the robust loss.
-const MAX_ROUNDS: usize = 8;
-
-/// Which directions a calibration fits, by a stated criterion.
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
-pub struct Selection {
-    /// A parameter without a prior is fitted only when it adds a direction whose relative
-    /// singular value (Jacobian columns scaled to unit norm, prior rows included) is at least
-    /// this: noise is amplified by about its inverse.
-    pub min_singular_ratio: f64,
-    /// A parameter with a prior is fitted only when its posterior standard error is below
-    /// this fraction of its prior σ (the data must shrink the uncertainty); otherwise it stays
-    /// at nominal. At 1 (the default) only parameters the data leave wholly to their prior
-    /// stay at nominal.
-    pub max_prior_ratio: f64,
-}
-
-impl Default for Selection {
-    fn default() -> Self {
-        Selection {
-            min_singular_ratio: DEFAULT_MIN_SINGULAR_RATIO,
-            max_prior_ratio: DEFAULT_MAX_PRIOR_RATIO,
-        }
-    }
-}
 
 /// The loss on each point's standardised residual t = ‖(M − P)/σ‖/√3 (per-axis σ).
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
@@ -79,8 +57,8 @@ pub struct CalibrationOptions {
     pub orientation_sigma: Option<f64>,
     /// Seed the base link from a rigid registration before iterating.
     pub seed_base: bool,
-    /// Also register the tool point (with the base, alternated); its registration is then
-    /// the "before" reference.
+    /// Also register the tool point (with the base, alternated): a tool far from nominal
+    /// starts where it is; the registration is then the "before" reference.
     pub seed_tool: bool,
     /// Return an unconverged fit (iteration limit) instead of failing.
     pub accept_unconverged: bool,
@@ -100,7 +78,7 @@ impl Default for CalibrationOptions {
             orientation_weight: 500.0,
             orientation_sigma: None,
             seed_base: true,
-            seed_tool: false,
+            seed_tool: true,
             accept_unconverged: false,
             selection: Selection::default(),
             loss: Loss::Huber(DEFAULT_HUBER_K),
@@ -115,6 +93,9 @@ impl Default for CalibrationOptions {
 pub struct ParameterResult {
     /// `<link>.<step>`.
     pub name: String,
+    /// What it corrects: `tool-point`, `tool-orientation`, `joint-offset`, `link`, `base`,
+    /// `compliance`.
+    pub role: ParameterRole,
     /// `mm`, `deg` or [`COMPLIANCE_UNIT`].
     pub unit: String,
     /// Nominal value.
@@ -141,18 +122,12 @@ pub struct ParameterResult {
     pub weak: bool,
 }
 
-/// A parameter the selection left at its start value, and why.
-#[derive(Debug, Clone, PartialEq, serde::Serialize)]
-pub struct DroppedParameter {
-    /// `<link>.<step>`.
-    pub name: String,
-    /// The criterion it failed, with the figures.
-    pub reason: String,
-}
-
 /// A point whose standardised residual exceeds the outlier threshold.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct Outlier {
+    /// Left out of the fit (Huber loss: its weight is 0) rather than only reported (squared
+    /// loss keeps every point).
+    pub left_out: bool,
     /// Index of the point among the fitted observations (0-based).
     pub index: usize,
     /// Its line in the measurement file (0 when not read from a file).
@@ -199,9 +174,14 @@ pub struct Calibration {
     pub dropped: Vec<DroppedParameter>,
     /// The selection thresholds used.
     pub selection: Selection,
-    /// Identifiability of the data alone at the start point (rank by
-    /// `selection.min_singular_ratio`).
+    /// Identifiability of the data alone at the start point (rank by the numerical guard
+    /// `selection.min_singular_ratio`; of each group, the members left out by the order of
+    /// preference).
     pub identifiability: robcal_sdk::kinematics::identifiability::Identifiability,
+    /// The cross-validation that decided the parameters without a prior, when it ran.
+    pub cross_validation: Option<CrossValidation>,
+    /// The comparison of candidate sets, when the calibration came from `--select cv`.
+    pub candidates: Option<CandidateComparison>,
     /// Eq. 8 on the fitted data for the reference model.
     pub before: ErrorStats,
     /// Eq. 8 on the fitted data for the calibrated model.
@@ -212,11 +192,14 @@ pub struct Calibration {
     pub scale: f64,
     /// Whether `scale` was estimated from the data (median absolute residual).
     pub scale_estimated: bool,
+    /// The median σ per axis the points state (mm), when any does: their rows are weighted
+    /// against each other by it.
+    pub stated_sigma: Option<f64>,
     /// The loss used.
     pub loss: Loss,
     /// Reweighting rounds run.
     pub rounds: usize,
-    /// Points whose standardised residual exceeds the threshold.
+    /// Points whose standardised residual exceeds the threshold (left out under Huber).
     pub outliers: Vec<Outlier>,
     /// Pairs of fitted parameters with |ρ| ≥ 0.9, largest first.
     pub correlations: Vec<Correlation>,
@@ -228,158 +211,9 @@ pub struct Calibration {
 }
 
 /// What to try when a fit fails.
-const HINT: &str = "try more iterations (solver setting `max_iterations`), another solver \
+pub(crate) const HINT: &str = "try more iterations (solver setting `max_iterations`), another solver \
     (`clarabel` or `lm`), or fewer parameters (identify flags, `--refit`); \
     `--accept-unconverged` (job: `[identification] accept_unconverged = true`) keeps the result anyway";
-
-/// Per point: the factors of its x, y, z rows (σ_ref/σ times √w) and of its orientation rows
-/// (√w, times σ_ref/σ_rot relative to `orientation_weight` for a point with its own
-/// orientation σ).
-fn row_weights(
-    observations: &[Observation],
-    sigma_ref: f64,
-    orientation_weight: f64,
-    robust: &[f64],
-) -> Vec<([f64; 3], f64)> {
-    observations
-        .iter()
-        .zip(robust)
-        .map(|(o, w)| {
-            let s = o.sigma.map_or([sigma_ref; 3], |v| [v.x, v.y, v.z]);
-            let r = w.sqrt();
-            let rot = o
-                .rotation_sigma
-                .map_or(1.0, |s| sigma_ref / s / orientation_weight);
-            (s.map(|si| r * sigma_ref / si), r * rot)
-        })
-        .collect()
-}
-
-/// Per point, t = ‖(M − P)/σ‖/√3 at δ, with σ the point's own or `sigma_ref`.
-fn standardised(
-    chain: &robcal_sdk::kinematics::Chain,
-    delta: &[f64],
-    obs: &[Observation],
-    sigma_ref: f64,
-) -> Vec<f64> {
-    obs.iter()
-        .map(|o| {
-            let e = o.position.coords - chain.position(&o.joints, delta);
-            let s = o.sigma.unwrap_or(nalgebra::Vector3::repeat(sigma_ref));
-            e.component_div(&s).norm() / 3f64.sqrt()
-        })
-        .collect()
-}
-
-/// Per-axis σ from the median point residual (mm), corrected for `fitted` effective
-/// parameters (see [`effective_parameters`]).
-fn robust_scale(errors: &[f64], fitted: f64) -> f64 {
-    let mut e = errors.to_vec();
-    e.sort_by(f64::total_cmp);
-    let n = e.len();
-    let median = if n % 2 == 1 {
-        e[n / 2]
-    } else {
-        0.5 * (e[n / 2 - 1] + e[n / 2])
-    };
-    let m = 3.0 * n as f64;
-    let dof = (m - fitted).max(1.0);
-    median / CHI3_MEDIAN * (m / dof).sqrt()
-}
-
-/// (JᵀJ)⁺ from the SVD of J (singular values below 1e-10·σ_max count as zero).
-fn unit_covariance(j: &DMatrix<f64>) -> DMatrix<f64> {
-    let n = j.ncols();
-    let svd = j.clone().svd(false, true);
-    let v_t = svd.v_t.expect("V requested");
-    let s_max = svd.singular_values.max();
-    let mut c = DMatrix::zeros(n, n);
-    for (k, &s) in svd.singular_values.iter().enumerate() {
-        if s > 1e-10 * s_max {
-            let v = v_t.row(k).transpose();
-            c += (&v * v.transpose()) / (s * s);
-        }
-    }
-    c
-}
-
-/// The number of parameters the data (not the priors) determine: tr((JᵀJ)⁻¹·J_dᵀJ_d) over
-/// the `free` columns, i.e. Σ 1 − σ_post²/σ_prior² over the parameters with a prior plus one
-/// per parameter without. A parameter held by its prior costs the residuals no degree of
-/// freedom, so counting it whole would inflate the estimated σ (and so the prior rows' weight).
-fn effective_parameters(
-    jacobian: &DMatrix<f64>,
-    free: &[usize],
-    priors: &[Option<f64>],
-    sigma_ref: f64,
-) -> f64 {
-    let cov = unit_covariance(&jacobian.select_columns(free));
-    free.iter()
-        .enumerate()
-        .map(|(k, &i)| match priors[i] {
-            Some(p) => (1.0 - sigma_ref * sigma_ref * cov[(k, k)] / (p * p)).clamp(0.0, 1.0),
-            None => 1.0,
-        })
-        .sum()
-}
-
-/// The selection criterion for parameters with a prior: of `free`, those whose posterior σ
-/// (from `jacobian`, rows scaled to `sigma_ref`) is below `max_prior_ratio` × prior σ are kept;
-/// the others are returned as dropped with their ratio.
-fn prior_selection(
-    jacobian: &DMatrix<f64>,
-    free: &[usize],
-    priors: &[Option<f64>],
-    names: &[String],
-    sigma_ref: f64,
-    sel: Selection,
-) -> (Vec<usize>, Vec<DroppedParameter>) {
-    let cov = unit_covariance(&jacobian.select_columns(free));
-    let mut keep = Vec::new();
-    let mut dropped = Vec::new();
-    for (k, &i) in free.iter().enumerate() {
-        let post = sigma_ref * cov[(k, k)].sqrt();
-        match priors[i] {
-            Some(p) if post >= sel.max_prior_ratio * p => dropped.push(DroppedParameter {
-                name: names[i].clone(),
-                reason: format!(
-                    "posterior σ is {:.3} of its prior σ, not below {} (max_prior_ratio)",
-                    post / p,
-                    sel.max_prior_ratio
-                ),
-            }),
-            _ => keep.push(i),
-        }
-    }
-    (keep, dropped)
-}
-
-/// One solve of `problem`, failing on an unconverged stop unless accepted.
-fn solve(
-    problem: &mut IdentificationProblem<'_>,
-    solver: &mut dyn robcal_sdk::Solver,
-    accept_unconverged: bool,
-    free: usize,
-) -> anyhow::Result<robcal_sdk::Solution> {
-    let solution = solver.solve(problem).map_err(|e| {
-        anyhow::anyhow!("identification failed: the solver stopped with an error: {e}; {HINT}")
-    })?;
-    if solution.x.len() != free || solution.x.iter().any(|v| !v.is_finite()) {
-        anyhow::bail!(
-            "the solver returned {} values (expected {free} finite values): refusing its answer",
-            solution.x.len(),
-        );
-    }
-    if !solution.stop.is_converged() && !accept_unconverged {
-        anyhow::bail!(
-            "identification did not converge: the solver stopped on {} after {} iterations, last cost {:e} mm²; {HINT}",
-            solution.stop.as_str(),
-            solution.iterations,
-            solution.cost
-        );
-    }
-    Ok(solution)
-}
 
 /// Identifies the model's error parameters from `observations` with `solver`.
 pub fn calibrate(
@@ -388,332 +222,160 @@ pub fn calibrate(
     solver: &mut dyn robcal_sdk::Solver,
     options: &CalibrationOptions,
 ) -> anyhow::Result<Calibration> {
-    let chain = model.chain();
-    let parameters = chain.error_parameters();
-    let n = parameters.len();
-    if n == 0 {
-        anyhow::bail!(
-            "model `{}` marks no error parameter to identify",
-            model.name()
-        );
-    }
-    if observations.is_empty() {
-        anyhow::bail!("no observations to identify from");
-    }
-    let zeros = vec![0.0; n];
-    let reference_delta = match (options.seed_base, options.seed_tool) {
-        (true, true) => seed_base_and_tool(chain, observations, &zeros),
-        (true, false) => seed_base(chain, observations, &zeros),
-        _ => None,
-    }
-    .unwrap_or_else(|| zeros.clone());
-    let bounds = model.bounds();
-    let names: Vec<String> = parameters.iter().map(|p| p.name.clone()).collect();
-    let priors = model.prior_sigmas();
-    let sel = options.selection;
-    let problem_at = |start: &[f64], sigma_ref: f64, robust: &[f64], with_priors: bool| {
-        let orientation_weight = options
-            .orientation_sigma
-            .map_or(options.orientation_weight, |s| sigma_ref / s);
-        let p = IdentificationProblem::new(
-            chain,
-            observations,
-            start.to_vec(),
-            bounds.clone(),
-            orientation_weight,
-        )
-        .with_weights(row_weights(
-            observations,
-            sigma_ref,
-            orientation_weight,
-            robust,
-        ));
-        if with_priors {
-            p.with_priors(&priors, sigma_ref)
-        } else {
-            p
-        }
-    };
-    let data_rows =
-        problem_at(&reference_delta, 1.0, &vec![1.0; observations.len()], false).data_count();
-    let start_eval = problem_at(&reference_delta, 1.0, &vec![1.0; observations.len()], false)
-        .evaluate_at(&reference_delta);
+    let setup = Setup::new(model, observations, options)?;
+    let reference = start_delta(
+        setup.chain,
+        observations,
+        options.seed_base,
+        options.seed_tool,
+    );
+    let scale = Scale::initial(observations, options.measurement_sigma);
+    let ones = vec![1.0; observations.len()];
+    let all: Vec<usize> = (0..setup.parameter_count()).collect();
+    let ratio = options.selection.min_singular_ratio;
+    // What the data alone determine at the start, and what data and priors do.
+    let data = setup.full_problem(&ones, &scale, &reference, &all, false);
+    let data_rows = data.data_count();
+    let data_factor = data.triangular_factor(&reference)?;
+    let data_guard = guard(&data_factor, &setup.names, &setup.order, ratio);
     // With no more residuals than identifiable parameters the fit interpolates the noise: its
     // parameters and σ̂ mean nothing, so no model is made from it.
-    let (identifiable_set, _) =
-        minimal_set_with_tolerance(&start_eval.jacobian, &names, sel.min_singular_ratio);
-    if data_rows <= identifiable_set.len() {
+    if data_rows <= data_guard.free.len() {
         anyhow::bail!(
             "{} points give {data_rows} residuals for {} identifiable parameters: no degrees of freedom left (measure more points)",
             observations.len(),
-            identifiable_set.len()
+            data_guard.free.len()
         );
     }
-    let identifiability = robcal_sdk::kinematics::identifiability::analyze_with_tolerance(
-        &start_eval.jacobian,
-        &names,
-        sel.min_singular_ratio,
-    );
-
-    // The measurement σ: stated, the points' own, or estimated from a first plain fit.
-    let mut robust = vec![1.0; observations.len()];
-    let all_have_sigma = observations.iter().all(|o| o.sigma.is_some());
-    let mut delta = reference_delta.clone();
-    let mut converged_first = true;
-    let mut iterations = 0;
-    let (mut sigma_ref, scale_estimated) = match options.measurement_sigma {
-        Some(s) => (s, false),
-        None if all_have_sigma => {
-            let mut s: Vec<f64> = observations
-                .iter()
-                .filter_map(|o| o.sigma.map(|v| v.norm() / 3f64.sqrt()))
-                .collect();
-            s.sort_by(f64::total_cmp);
-            (s[s.len() / 2], false)
-        }
-        None => {
-            let (free, _) =
-                minimal_set_with_tolerance(&start_eval.jacobian, &names, sel.min_singular_ratio);
-            let mut p = problem_at(&reference_delta, 1.0, &robust, false).restrict(free.clone());
-            let solution = solve(&mut p, solver, options.accept_unconverged, free.len())?;
-            converged_first = solution.stop.is_converged();
-            iterations += solution.iterations;
-            delta = p.full_delta(&solution.x);
-            let errors = position_errors(chain, &delta, observations);
-            (robust_scale(&errors, free.len() as f64).max(1e-9), true)
-        }
-    };
-
-    // Free set: directions the data and priors determine; then rounds of reweighting.
-    let mut dropped: Vec<DroppedParameter> = Vec::new();
-    let augmented =
-        problem_at(&reference_delta, sigma_ref, &robust, true).evaluate_at(&reference_delta);
-    let (mut free, weak) =
-        minimal_set_with_tolerance(&augmented.jacobian, &names, sel.min_singular_ratio);
-    for name in weak {
-        dropped.push(DroppedParameter {
-            reason: format!(
-                "adds a direction with relative singular value below {:e} (min_singular_ratio)",
-                sel.min_singular_ratio
-            ),
-            name,
-        });
-    }
-    // Parameters with a prior the data would barely inform stay at nominal from the start.
-    let (keep, more) = prior_selection(&augmented.jacobian, &free, &priors, &names, sigma_ref, sel);
-    dropped.extend(more);
-    free = keep;
-    let mut rounds = 0;
-    let mut converged = converged_first;
-    let mut solution;
-    // The previous round's solution of the same free set (for a reweighting round).
-    let mut last: Option<robcal_sdk::Solution> = None;
-    let mut stalled;
-    let mut reselected = false;
-    loop {
-        let mut problem = problem_at(&delta, sigma_ref, &robust, true).restrict(free.clone());
-        match (
-            solve(&mut problem, solver, options.accept_unconverged, free.len()),
-            last.take(),
-        ) {
-            (Ok(s), _) => {
-                iterations += s.iterations;
-                solution = s;
-                stalled = false;
-            }
-            // A reweighting round starts at the previous round's converged point; a solver
-            // that finds no lower cost from there leaves that point as the answer.
-            (Err(e), Some(previous)) => {
-                tracing::warn!("reweighting round {rounds} kept the previous round's fit: {e}");
-                solution = previous;
-                stalled = true;
-            }
-            (Err(e), None) => return Err(e),
-        }
-        rounds += 1;
-        let mut changed = 0.0f64;
-        if !stalled {
-            delta = problem.full_delta(&solution.x);
-            converged &= solution.stop.is_converged();
-            last = Some(solution.clone());
-            if let Loss::Huber(k) = options.loss {
-                let t = standardised(chain, &delta, observations, sigma_ref);
-                for (w, ti) in robust.iter_mut().zip(&t) {
-                    // Huber, and points beyond the outlier threshold left out altogether.
-                    let new = if *ti > options.outlier_threshold {
-                        0.0
-                    } else if *ti <= k {
-                        1.0
-                    } else {
-                        k / ti
-                    };
-                    changed = changed.max((new - *w).abs());
-                    *w = new;
-                }
-                if scale_estimated {
-                    let errors = position_errors(chain, &delta, observations);
-                    let jacobian = problem_at(&delta, sigma_ref, &robust, true)
-                        .evaluate_at(&delta)
-                        .jacobian;
-                    let fitted = effective_parameters(&jacobian, &free, &priors, sigma_ref);
-                    sigma_ref = robust_scale(&errors, fitted).max(1e-9);
-                }
-            }
-        }
-        if changed > 1e-2 && rounds < MAX_ROUNDS {
-            continue;
-        }
-        if reselected {
-            break;
-        }
-        // The stated criterion again at the solution (the Jacobian has moved).
-        let eval = problem_at(&delta, sigma_ref, &robust, true).evaluate_at(&delta);
-        let (keep, more) = prior_selection(&eval.jacobian, &free, &priors, &names, sigma_ref, sel);
-        dropped.extend(more);
-        reselected = true;
-        if keep.len() == free.len() {
-            break;
-        }
-        for &i in &free {
-            if !keep.contains(&i) {
-                delta[i] = reference_delta[i];
-            }
-        }
-        free = keep;
-        last = None;
-        if free.is_empty() {
-            anyhow::bail!(
-                "no parameter left to fit: {}",
-                dropped
-                    .iter()
-                    .map(|d| format!("{}: {}", d.name, d.reason))
-                    .collect::<Vec<_>>()
-                    .join("; ")
-            );
-        }
-    }
-
-    // Report the work of every solve, not only the last reweighting round's.
-    solution.iterations = iterations;
-    let eval = problem_at(&delta, sigma_ref, &robust, true).evaluate_at(&delta);
-    let j_free = eval.jacobian.select_columns(&free);
-    let cov = unit_covariance(&j_free) * (sigma_ref * sigma_ref);
-    let data_ss: f64 = eval.residuals[..data_rows].iter().map(|r| r * r).sum();
-    let sigma = (data_ss / (data_rows as f64 - free.len() as f64).max(1.0)).sqrt();
-    let k = free.len();
-    let mut rho = vec![vec![0.0; k]; k];
-    for a in 0..k {
-        for b in 0..k {
-            let d = (cov[(a, a)] * cov[(b, b)]).sqrt();
-            rho[a][b] = if a == b {
-                1.0
-            } else if d > 0.0 {
-                cov[(a, b)] / d
-            } else {
-                0.0
-            };
-        }
-    }
-    let mut correlations = Vec::new();
-    let mut max_rho = vec![0.0f64; k];
-    for a in 0..k {
-        for b in a + 1..k {
-            let r = rho[a][b];
-            max_rho[a] = max_rho[a].max(r.abs());
-            max_rho[b] = max_rho[b].max(r.abs());
-            if r.abs() >= 0.9 {
-                correlations.push(Correlation {
-                    parameters: [names[free[a]].clone(), names[free[b]].clone()],
-                    rho: r,
-                });
-            }
-        }
-    }
-    correlations.sort_by(|x, y| y.rho.abs().total_cmp(&x.rho.abs()));
-    let t = standardised(chain, &delta, observations, sigma_ref);
-    let errors = position_errors(chain, &delta, observations);
-    let outliers = t
-        .iter()
-        .enumerate()
-        .filter(|(_, ti)| **ti > options.outlier_threshold)
-        .map(|(i, ti)| Outlier {
-            index: i,
-            line: observations[i].line,
-            residual_mm: errors[i],
-            standardised: *ti,
-        })
-        .collect();
-    let active: Vec<usize> = solution
-        .active_bounds
-        .iter()
-        .filter_map(|&k| free.get(k).copied())
-        .collect();
-    let results = parameters
-        .iter()
-        .enumerate()
-        .map(|(i, p)| {
-            let compliance = p.class == robcal_sdk::kinematics::ParameterClass::Compliance;
-            let scale = if p.kind.is_rotation() && !compliance {
-                180.0 / std::f64::consts::PI
-            } else {
-                1.0
-            };
-            let (lo, hi) = bounds
-                .get(i)
-                .copied()
-                .unwrap_or((f64::NEG_INFINITY, f64::INFINITY));
-            let tol = 1e-9 * (1.0 + delta[i].abs());
-            let k = free.iter().position(|&f| f == i);
-            let std_error = k.map(|k| cov[(k, k)].sqrt());
-            let data_informed = match (k, std_error, priors[i]) {
-                (Some(_), Some(s), Some(prior)) => Some(1.0 - (s / prior).powi(2)),
-                _ => None,
-            };
-            ParameterResult {
-                name: p.name.clone(),
-                unit: if compliance {
-                    COMPLIANCE_UNIT.into()
-                } else if p.kind.is_rotation() {
-                    "deg".into()
-                } else {
-                    "mm".into()
-                },
-                nominal: p.nominal * scale,
-                delta: delta[i] * scale,
-                std_error: std_error.map(|e| e * scale),
-                identifiable: k.is_some(),
-                at_bound: active.contains(&i)
-                    || (delta[i] - lo).abs() <= tol
-                    || (hi - delta[i]).abs() <= tol,
-                prior: priors[i].map(|s| s * scale),
-                data_informed,
-                weak: k.is_some_and(|k| max_rho[k] >= 0.99)
-                    || data_informed.is_some_and(|f| f < 0.5),
-            }
-        })
-        .collect();
+    let identifiability =
+        guard::identifiability(&data_factor, data_rows, &setup.names, &setup.order, ratio);
+    let start = Start::estimated(&setup, solver, &data_guard.free, reference.clone(), scale)?;
+    let augmented = setup
+        .full_problem(&ones, &start.scale, &reference, &all, true)
+        .triangular_factor(&reference)?;
+    let guarded = guard(&augmented, &setup.names, &setup.order, ratio);
+    let chosen = fit_selected(&setup, solver, guarded, &augmented, start, &reference)?;
+    let posterior = Posterior::of(&setup, &chosen.fit, &chosen.free)?;
+    let fit = &chosen.fit;
     Ok(Calibration {
-        before: ErrorStats::of(&position_errors(chain, &reference_delta, observations)),
-        after: ErrorStats::of(&errors),
-        converged,
-        delta,
-        reference_delta,
-        solution,
-        parameters: results,
-        dropped,
-        selection: sel,
+        before: ErrorStats::of(&position_errors(setup.chain, &reference, observations)),
+        after: ErrorStats::of(&position_errors(setup.chain, &fit.delta, observations)),
+        parameters: posterior.parameters(&setup, fit, &chosen.free),
+        outliers: outliers(&setup, fit),
+        converged: fit.converged,
+        delta: fit.delta.clone(),
+        reference_delta: reference,
+        solution: fit.solution.clone(),
+        dropped: chosen.dropped,
+        selection: options.selection,
         identifiability,
-        sigma,
-        scale: sigma_ref,
-        scale_estimated,
+        cross_validation: chosen.cross_validation,
+        candidates: None,
+        sigma: posterior.sigma,
+        scale: fit.scale.sigma_ref,
+        scale_estimated: fit.scale.estimated,
+        stated_sigma: fit.scale.stated_points,
         loss: options.loss,
-        rounds,
-        outliers,
-        correlations,
-        correlation_matrix: CorrelationMatrix {
-            parameters: free.iter().map(|&i| names[i].clone()).collect(),
-            rho,
-        },
+        rounds: fit.rounds,
+        correlations: posterior.correlations,
+        correlation_matrix: posterior.correlation_matrix,
         gate: None,
     })
+}
+
+/// The fit of the parameters the selection keeps, and what it left out.
+struct Selected {
+    fit: Fit,
+    free: Vec<usize>,
+    dropped: Vec<DroppedParameter>,
+    cross_validation: Option<CrossValidation>,
+}
+
+/// From the guard's set: parameters with a prior the data would not inform stay at nominal;
+/// a fit; the cross-validation of the parameters without a prior and a refit without those it
+/// leaves out; the prior rule again at the solution (the Jacobian has moved).
+fn fit_selected(
+    setup: &Setup<'_>,
+    solver: &mut dyn robcal_sdk::Solver,
+    guarded: Guarded,
+    augmented: &robcal_sdk::solver::TriangularFactor,
+    start: Start,
+    reference: &[f64],
+) -> anyhow::Result<Selected> {
+    let sel = &setup.options.selection;
+    let mut dropped = guarded.dropped;
+    let unit = unit_covariance(&augmented.r.select_columns(&guarded.free), 1e-10)?.matrix;
+    let sigma_ref = start.scale.sigma_ref;
+    let (mut free, more) = prior_rule(
+        &unit,
+        &guarded.free,
+        &setup.priors,
+        &setup.names,
+        sigma_ref,
+        sel,
+    );
+    dropped.extend(more);
+    let robust = vec![1.0; setup.observations.len()];
+    let mut fit = solve::fit(setup, solver, &free, start, robust)?;
+    let mut cross_validation = None;
+    if sel.folds >= 2 && setup.observations.len() >= 2 {
+        let (kept, summary, more) = cross_validate(setup, &fit, &free, reference, sel.folds)?;
+        dropped.extend(more);
+        if kept != free {
+            fit = refit(setup, solver, fit, &kept, reference)?;
+            free = kept;
+        }
+        cross_validation = Some(summary);
+    }
+    let factor = setup
+        .full_problem(&fit.robust, &fit.scale, &fit.delta, &free, true)
+        .triangular_factor(&free_values(&fit.delta, &free))?;
+    let unit = unit_covariance_of(&factor)?;
+    let (keep, more) = prior_rule(
+        &unit,
+        &free,
+        &setup.priors,
+        &setup.names,
+        fit.scale.sigma_ref,
+        sel,
+    );
+    dropped.extend(more);
+    if keep.len() != free.len() {
+        fit = refit(setup, solver, fit, &keep, reference)?;
+        free = keep;
+    }
+    Ok(Selected {
+        fit,
+        free,
+        dropped,
+        cross_validation,
+    })
+}
+
+/// `fit` again over `free` only: the parameters left out back at their start values.
+fn refit(
+    setup: &Setup<'_>,
+    solver: &mut dyn robcal_sdk::Solver,
+    fit: Fit,
+    free: &[usize],
+    reference: &[f64],
+) -> anyhow::Result<Fit> {
+    if free.is_empty() {
+        anyhow::bail!("no parameter left to fit: the selection left every parameter out");
+    }
+    let mut delta = fit.delta.clone();
+    for (i, d) in delta.iter_mut().enumerate() {
+        if !free.contains(&i) {
+            *d = reference[i];
+        }
+    }
+    let start = Start {
+        delta,
+        scale: fit.scale,
+        iterations: fit.solution.iterations,
+        converged: fit.converged,
+    };
+    let mut again = solve::fit(setup, solver, free, start, fit.robust)?;
+    again.rounds += fit.rounds;
+    Ok(again)
 }

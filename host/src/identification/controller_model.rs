@@ -80,11 +80,13 @@ pub fn identify_controller_model_with(
     options: &CalibrationOptions,
 ) -> anyhow::Result<ControllerModel> {
     let restricted = model.with_identified(params).context("--params")?;
-    let options = CalibrationOptions {
+    let mut options = CalibrationOptions {
         seed_base: false,
         seed_tool: false,
         ..*options
     };
+    // The parameters are named: fit every one the data resolve.
+    options.selection.folds = 0;
     let calibration = calibrate(&restricted, observations, solver, &options)?;
     let parameters = calibration
         .parameters

@@ -195,6 +195,7 @@ fn widen(result: &mut Calibration, model: &RobotModelFile, gate: &Gate) {
         result.reference_delta.push(0.0);
         result.parameters.push(ParameterResult {
             name: p.name.clone(),
+            role: robcal_sdk::kinematics::ParameterRole::Compliance,
             unit: super::calibration::COMPLIANCE_UNIT.into(),
             nominal: p.nominal,
             delta: 0.0,

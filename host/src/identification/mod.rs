@@ -1,5 +1,7 @@
 //! Parameter identification (the paper's Eqs. 4–6): observations, the least-squares problem
-//! handed to a solver plugin, the base registration that starts every fit, statistics, and the
+//! handed to a solver plugin, and a calibration as stages — the registration that starts every
+//! fit, the rows' weights and scale, the selection of what is fitted, the solve loop, the
+//! posterior statistics — then the held-out gate, the comparison of candidate sets, and the
 //! controller-model identification of Table 2.
 
 pub mod analysis;
@@ -9,10 +11,15 @@ pub mod evaluation;
 pub mod gate;
 pub mod kfold;
 pub mod observation;
+pub mod posterior;
 pub mod problem;
 pub mod refit;
 pub mod registration;
+pub mod selection;
+pub mod setup;
+pub mod solve;
 pub mod statistics;
+pub mod weighting;
 
 pub use calibration::{
     Calibration, CalibrationOptions, Correlation, CorrelationMatrix, DroppedParameter, Loss,
@@ -24,8 +31,11 @@ pub use controller_model::{
 pub use gate::{Gate, calibrate_gated};
 pub use observation::{Observation, by_region, observations, outside_limits};
 pub use problem::IdentificationProblem;
-pub use refit::refit_parameters;
+pub use refit::{refit_parameters, registration_parameters};
 pub use registration::{
-    base_of, registered_controller_frame, seed_base, seed_base_and_tool, tool_point_parameters,
+    base_of, registered_controller_frame, seed_base, seed_base_and_tool, start_delta,
+    tool_point_parameters,
 };
+pub use selection::candidates::calibrate_by_held_out;
+pub use selection::{Candidate, CandidateComparison, CrossValidation, SelectMode};
 pub use statistics::{ErrorStats, position_errors};

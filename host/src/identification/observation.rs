@@ -6,6 +6,7 @@ use robcal_sdk::kinematics::rotation_from_fixed_xyz;
 use robcal_sdk::model::RobotModelFile;
 
 use crate::io::MeasurementSet;
+use crate::io::journal::JournalEntry;
 use crate::io::units::{joint_unit, joints_from_file, joints_to_file, model_joints_from_file};
 
 /// One point of an identification: model joints and what was measured.
@@ -47,6 +48,29 @@ impl Observation {
             line: 0,
         }
     }
+}
+
+impl Observation {
+    /// The observation of a journaled point, with the σ the device stated for it: its position
+    /// uncertainty is a 3-D figure (the RMS length of the error vector), so each axis takes
+    /// u/√3; its orientation σ (rad per axis) weights the orientation rows.
+    pub fn from_journal(model: &RobotModelFile, entry: &JournalEntry) -> Observation {
+        Observation {
+            sigma: entry.uncertainty_mm.map(axis_sigma),
+            rotation_sigma: entry.orientation.and(entry.orientation_sigma_rad),
+            ..Observation::from_file(
+                model,
+                &entry.joints,
+                entry.measured.into(),
+                entry.orientation,
+            )
+        }
+    }
+}
+
+/// The per-axis σ (mm) of a stated 3-D position uncertainty `u` (mm): u/√3 on each axis.
+pub fn axis_sigma(u: f64) -> Vector3<f64> {
+    Vector3::repeat(u / 3f64.sqrt())
 }
 
 /// The rows of a measurement file whose joints, mapped to model joints, lie outside the

@@ -2,7 +2,7 @@
 
 use nalgebra::{DMatrix, Matrix6xX};
 use robcal_sdk::kinematics::{Chain, ErrorParameter, so3_right_jacobian_inverse};
-use robcal_sdk::solver::NormalEquations;
+use robcal_sdk::solver::{NormalEquations, RowBlock, RowSink, TriangularFactor, accumulate_rows};
 use robcal_sdk::{Evaluation, Problem};
 
 use super::Observation;
@@ -193,54 +193,75 @@ impl Problem for IdentificationProblem<'_> {
     /// The rows of [`Problem::evaluate`] folded into JᵀJ and Jᵀr block by block, over chunks of
     /// points in parallel: memory O(n² + m) instead of the m × n Jacobian.
     fn normal_equations(&mut self, x: &[f64]) -> robcal_sdk::Result<NormalEquations> {
+        self.fold(x)
+    }
+}
+
+impl IdentificationProblem<'_> {
+    /// The rows of [`Problem::evaluate`] at the free values `x` folded into their triangular
+    /// factor (R, Qᵀr, ‖r‖²) as [`Problem::normal_equations`] folds them into JᵀJ: ranks and
+    /// covariances at J's own precision, memory O(n² + m).
+    pub fn triangular_factor(&self, x: &[f64]) -> robcal_sdk::Result<TriangularFactor> {
+        self.fold(x)
+    }
+
+    /// The free parameters (indices into δ).
+    pub fn free(&self) -> &[usize] {
+        &self.free
+    }
+
+    /// Every row at the free values `x`, data rows in point order then prior rows, folded into
+    /// `S` chunk by chunk.
+    fn fold<S: RowSink>(&self, x: &[f64]) -> robcal_sdk::Result<S> {
         self.check(x)?;
         let delta = self.full_delta(x);
-        let this = &*self;
-        let free = &this.free;
+        let free = &self.free;
         // δ is fixed for the evaluation: every chunk walks the one prepared chain.
-        let chain = this.chain.prepare(&delta);
-        let mut normal =
-            NormalEquations::accumulate(free.len(), this.observations.len(), |points, block| {
-                let mut jac = Matrix6xX::zeros(this.parameters.len());
-                for (obs, (w, w_rot)) in this.observations[points.clone()]
-                    .iter()
-                    .zip(&this.weights[points])
-                {
-                    let pose = chain.parameter_jacobian_into(&obs.joints, &mut jac);
-                    let p = pose.translation.vector;
+        let chain = self.chain.prepare(&delta);
+        let mut out: S = accumulate_rows(free.len(), self.observations.len(), |points, block| {
+            let mut jac = Matrix6xX::zeros(self.parameters.len());
+            for (obs, (w, w_rot)) in self.observations[points.clone()]
+                .iter()
+                .zip(&self.weights[points])
+            {
+                let pose = chain.parameter_jacobian_into(&obs.joints, &mut jac);
+                let p = pose.translation.vector;
+                for axis in 0..3 {
+                    let w = w[axis];
+                    block.push(w * (obs.position[axis] - p[axis]), |j| {
+                        -w * jac[(axis, free[j])]
+                    });
+                }
+                if let Some(measured) = obs.orientation {
+                    let err = (measured * pose.rotation.inverse()).scaled_axis();
+                    let k = self.orientation_weight * w_rot;
+                    let turn = so3_right_jacobian_inverse(&err);
                     for axis in 0..3 {
-                        let w = w[axis];
-                        block.push(w * (obs.position[axis] - p[axis]), |j| {
-                            -w * jac[(axis, free[j])]
+                        block.push(k * err[axis], |j| {
+                            let c = free[j];
+                            -k * (turn[(axis, 0)] * jac[(3, c)]
+                                + turn[(axis, 1)] * jac[(4, c)]
+                                + turn[(axis, 2)] * jac[(5, c)])
                         });
                     }
-                    if let Some(measured) = obs.orientation {
-                        let err = (measured * pose.rotation.inverse()).scaled_axis();
-                        let k = this.orientation_weight * w_rot;
-                        let turn = so3_right_jacobian_inverse(&err);
-                        for axis in 0..3 {
-                            block.push(k * err[axis], |j| {
-                                let c = free[j];
-                                -k * (turn[(axis, 0)] * jac[(3, c)]
-                                    + turn[(axis, 1)] * jac[(4, c)]
-                                    + turn[(axis, 2)] * jac[(5, c)])
-                            });
-                        }
-                    }
                 }
-                Ok(())
-            })?;
-        let mut row = vec![0.0; free.len()];
-        for (i, p) in self.prior_rows.iter().enumerate() {
-            if let Some(scale) = p {
-                row.fill(0.0);
-                if let Some(j) = free.iter().position(|&f| f == i) {
-                    row[j] = *scale;
-                }
-                normal.push_row(scale * delta[i], &row);
             }
+            Ok(())
+        })?;
+        if self.prior_count() > 0 {
+            let mut block = RowBlock::<S>::new(free.len());
+            for (i, p) in self.prior_rows.iter().enumerate() {
+                if let Some(scale) = p {
+                    let at = free.iter().position(|&f| f == i);
+                    block.push(
+                        scale * delta[i],
+                        |j| if Some(j) == at { *scale } else { 0.0 },
+                    );
+                }
+            }
+            out.append(block.finish());
         }
-        Ok(normal)
+        Ok(out)
     }
 }
 
@@ -324,6 +345,18 @@ mod tests {
             gap <= 1e-11 * dense.gradient.amax(),
             "Jᵀr differs by {gap:e}"
         );
+        // The triangular factor of the same rows: RᵀR = JᵀJ, Rᵀ·Qᵀr = Jᵀr, ‖r‖².
+        let factor = problem.triangular_factor(&x).unwrap();
+        assert_eq!(factor.rows, problem.residual_count());
+        let gap = (factor.normal() - &dense.normal).amax();
+        assert!(gap <= 1e-11 * dense.normal.amax(), "RᵀR differs by {gap:e}");
+        let gap = (factor.gradient() - &dense.gradient).amax();
+        assert!(
+            gap <= 1e-11 * dense.gradient.amax(),
+            "Rᵀqtr differs by {gap:e}"
+        );
+        let ss: f64 = dense.residuals.iter().map(|r| r * r).sum();
+        assert!((factor.residual_ss - ss).abs() <= 1e-12 * ss);
         assert!(problem.normal_equations(&x[1..]).is_err());
     }
 }

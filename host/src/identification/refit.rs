@@ -35,3 +35,24 @@ pub fn refit_parameters(model: &RobotModelFile, what: &str) -> anyhow::Result<Ve
     }
     Ok(names)
 }
+
+/// The parameters of a registration: every step of the base link and the tool point (the last
+/// link's translation steps), identified in `model` or not.
+pub fn registration_parameters(model: &RobotModelFile) -> anyhow::Result<Vec<String>> {
+    let mut names = refit_parameters(model, "base")?;
+    let every_step: Vec<String> = model
+        .links()
+        .iter()
+        .flat_map(|l| {
+            l.steps
+                .iter()
+                .map(move |s| format!("{}.{}", l.name, s.name))
+        })
+        .collect();
+    let all = model.with_identified(&every_step)?;
+    let all_names = all.parameter_names();
+    for i in super::tool_point_parameters(all.chain()) {
+        names.push(all_names[i].clone());
+    }
+    Ok(names)
+}

@@ -56,6 +56,24 @@ pub fn seed_base(chain: &Chain, observations: &[Observation], delta: &[f64]) -> 
     Some(seeded)
 }
 
+/// Where a calibration starts, and its "before" reference: δ = 0 with the base registered
+/// (`base`) and the tool point with it (`tool`); zeros when the base is not seeded or
+/// not a free link.
+pub fn start_delta(
+    chain: &Chain,
+    observations: &[Observation],
+    base: bool,
+    tool: bool,
+) -> Vec<f64> {
+    let zeros = vec![0.0; chain.error_parameter_count()];
+    match (base, tool) {
+        (true, true) => seed_base_and_tool(chain, observations, &zeros),
+        (true, false) => seed_base(chain, observations, &zeros),
+        _ => None,
+    }
+    .unwrap_or(zeros)
+}
+
 /// The base link's transform of a model at δ (the first link, which holds no joint); the
 /// nominal base for an empty δ.
 pub fn base_of(model: &RobotModelFile, delta: &[f64]) -> Isometry3<f64> {

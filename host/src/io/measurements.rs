@@ -1,7 +1,8 @@
 //! Measurement files: CSV with a header, one acquired point per row.
 //!
 //! Columns: `q1..qN` (controller joint values, deg; mm for a prismatic joint), `x,y,z` (TCP
-//! measured in the device frame, mm); optional `region` (text), `tcp_x,tcp_y,tcp_z`
+//! measured in the device frame, mm); optional `region` and `session` (text: the calibration
+//! region, and the measuring session — a day, a setup — the point was taken in), `tcp_x,tcp_y,tcp_z`
 //! (controller-reported TCP, mm), `rx,ry,rz` (measured orientation, deg, fixed-axis XYZ) and
 //! `sx,sy,sz` (the point's measurement σ per axis, mm, positive) and `srot` (the point's
 //! orientation σ, deg per axis, positive; only with `rx,ry,rz`).
@@ -25,6 +26,8 @@ pub struct MeasuredPoint {
     pub position: Point3<f64>,
     /// The calibration region the point belongs to, if any.
     pub region: Option<String>,
+    /// The measuring session (a day, a setup) the point was taken in, if the file says.
+    pub session: Option<String>,
     /// The TCP position the controller reported (mm, controller base frame).
     pub controller_tcp: Option<Point3<f64>>,
     /// Measured orientation (deg, fixed-axis XYZ: R = Rz·Ry·Rx).
@@ -49,6 +52,7 @@ struct Columns {
     joints: Vec<usize>,
     xyz: [usize; 3],
     region: Option<usize>,
+    session: Option<usize>,
     tcp: Option<[usize; 3]>,
     rpy: Option<[usize; 3]>,
     sigma: Option<[usize; 3]>,
@@ -102,6 +106,7 @@ impl MeasurementSet {
     pub fn to_writer(&self, writer: impl Write) -> anyhow::Result<()> {
         let n = self.points.first().map_or(0, |p| p.joints.len());
         let has_region = self.points.iter().any(|p| p.region.is_some());
+        let has_session = self.points.iter().any(|p| p.session.is_some());
         let has_tcp =
             self.points.iter().all(|p| p.controller_tcp.is_some()) && !self.points.is_empty();
         let has_rpy =
@@ -126,6 +131,9 @@ impl MeasurementSet {
         if has_region {
             header.push("region".into());
         }
+        if has_session {
+            header.push("session".into());
+        }
         csv.write_record(&header)?;
         for p in &self.points {
             let mut row: Vec<String> = p.joints.iter().map(|v| format_number(*v)).collect();
@@ -145,10 +153,25 @@ impl MeasurementSet {
             if has_region {
                 row.push(p.region.clone().unwrap_or_default());
             }
+            if has_session {
+                row.push(p.session.clone().unwrap_or_default());
+            }
             csv.write_record(&row)?;
         }
         csv.flush()?;
         Ok(())
+    }
+
+    /// One label per point to leave out together in cross-validation, and what they are: the
+    /// `session` column when the file has one, else `region`; `None` when it has neither, or
+    /// a point lacks the label.
+    pub fn groups(&self) -> Option<(Vec<String>, &'static str)> {
+        let all = |f: fn(&MeasuredPoint) -> Option<&String>| -> Option<Vec<String>> {
+            self.points.iter().map(|p| f(p).cloned()).collect()
+        };
+        all(|p| p.session.as_ref())
+            .map(|g| (g, "session"))
+            .or_else(|| all(|p| p.region.as_ref()).map(|g| (g, "region")))
     }
 
     /// The distinct regions in order of first appearance (points without one are left out).
@@ -208,6 +231,7 @@ impl Columns {
         let rpy = triple(["rx", "ry", "rz"])?;
         let sigma = triple(["sx", "sy", "sz"])?;
         let region = table.column("region");
+        let session = table.column("session");
         let srot = table.column("srot");
         if let (Some(col), None) = (srot, rpy) {
             return Err(table.header_error(
@@ -219,6 +243,7 @@ impl Columns {
             let known = joints.contains(&col)
                 || xyz.contains(&col)
                 || region == Some(col)
+                || session == Some(col)
                 || srot == Some(col)
                 || tcp.is_some_and(|t| t.contains(&col))
                 || rpy.is_some_and(|t| t.contains(&col))
@@ -232,7 +257,7 @@ impl Columns {
                 return Err(table.header_error(
                     col,
                     &format!(
-                        "unknown column `{name}`{hint}; expected q1..q{joint_count}, x, y, z and optionally region, tcp_x, tcp_y, tcp_z, rx, ry, rz, sx, sy, sz, srot"
+                        "unknown column `{name}`{hint}; expected q1..q{joint_count}, x, y, z and optionally region, session, tcp_x, tcp_y, tcp_z, rx, ry, rz, sx, sy, sz, srot"
                     ),
                 ));
             }
@@ -241,6 +266,7 @@ impl Columns {
             joints,
             xyz,
             region,
+            session,
             tcp,
             rpy,
             sigma,
@@ -303,15 +329,17 @@ impl Columns {
             }
             None => None,
         };
-        let region = self
-            .region
-            .map(|c| row.text(c))
-            .filter(|r| !r.is_empty())
-            .map(String::from);
+        let text = |column: Option<usize>| {
+            column
+                .map(|c| row.text(c))
+                .filter(|r| !r.is_empty())
+                .map(String::from)
+        };
         Ok(MeasuredPoint {
             joints,
             position: Point3::from(xyz),
-            region,
+            region: text(self.region),
+            session: text(self.session),
             controller_tcp,
             orientation,
             sigma,
@@ -332,6 +360,22 @@ mod tests {
     #[test]
     fn reads_all_columns_and_round_trips() {
         let set = read("q1,q2,x,y,z,tcp_x,tcp_y,tcp_z,rx,ry,rz,region\n1,2,3,4,5,6,7,8,9,10,11,A\n0.5,-1,0,0,0,1,1,1,0,0,0,B\n").unwrap();
+        assert_eq!(
+            set.groups(),
+            Some((vec!["A".to_string(), "B".to_string()], "region"))
+        );
+        let days = read("q1,q2,x,y,z,region,session\n1,2,3,4,5,A,mon\n1,2,3,4,5,A,tue\n").unwrap();
+        assert_eq!(
+            days.groups(),
+            Some((vec!["mon".to_string(), "tue".to_string()], "session"))
+        );
+        let mut back = Vec::new();
+        days.to_writer(&mut back).unwrap();
+        assert!(
+            String::from_utf8(back)
+                .unwrap()
+                .starts_with("q1,q2,x,y,z,region,session\n")
+        );
         assert_eq!(set.points.len(), 2);
         assert_eq!(set.points[0].joints, vec![1.0, 2.0]);
         assert_eq!(set.points[1].region.as_deref(), Some("B"));

@@ -199,7 +199,7 @@ impl Acquisition {
         region: Option<&str>,
     ) -> Vec<Observation> {
         self.select(plan, role, region)
-            .map(|e| Observation::from_file(model, &e.joints, e.measured.into(), e.orientation))
+            .map(|e| Observation::from_journal(model, e))
             .collect()
     }
 }

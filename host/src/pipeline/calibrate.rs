@@ -10,8 +10,8 @@ use super::acquire::Acquisition;
 use super::observer::Observer;
 use crate::identification::controller_model::{controller_observation, controller_parameters};
 use crate::identification::{
-    Calibration, ControllerModel, ErrorStats, calibrate_gated, identify_controller_model_with,
-    position_errors, registered_controller_frame, seed_base,
+    Calibration, ControllerModel, ErrorStats, SelectMode, calibrate_by_held_out, calibrate_gated,
+    identify_controller_model_with, position_errors, registered_controller_frame, seed_base,
 };
 use crate::job::Job;
 use crate::plan::{HeldOutSet, Plan, Role};
@@ -61,7 +61,6 @@ pub fn calibrate_regions(
     let options = job.identification.options(orientation_weight)?;
     // The job's payload and the compliances it tries (the held-out gate keeps or drops them).
     let model = &job.identification_model(model)?;
-    let folds = job.identification.gate_folds;
     let controller_model = match &job.controller_model {
         Some(section) => Some(controller_model_step(
             model,
@@ -89,7 +88,7 @@ pub fn calibrate_regions(
         let name = Some(volume.name.as_str());
         let cal = acquisition.observations(model, plan, Role::Calibration, name);
         let held = held_out(acquisition, model, plan, &volume.name, HeldOutSet::Spread);
-        let result = calibrate_gated(model, &cal, solver, &options, folds)
+        let (result, fitted) = calibrate_one(job, model, &cal, solver, &options)
             .with_context(|| format!("identification of region `{}`", volume.name))?;
         let eval_on = if held.is_empty() { &cal } else { &held };
         let before_errors_mm = position_errors(chain, &reference, eval_on);
@@ -124,25 +123,44 @@ pub fn calibrate_regions(
         regions.push(region);
         region_models.push(
             model
-                .with_delta(&result.delta)
+                .with_fitted_delta(&fitted, &result.delta)?
                 .with_controller_frame(frame)
                 .with_position_only(position_only),
         );
     }
-    let overall = calibrate_gated(model, &all, solver, &options, folds)
+    let (overall, fitted) = calibrate_one(job, model, &all, solver, &options)
         .context("identification over all regions")?;
     Ok(Calibrated {
         reference,
         regions,
         region_models,
         calibrated: model
-            .with_delta(&overall.delta)
+            .with_fitted_delta(&fitted, &overall.delta)?
             .with_controller_frame(frame)
             .with_position_only(position_only),
         overall,
         controller_model,
         controller_frame,
     })
+}
+
+/// One calibration of the job, by the selection rule or by candidate sets as
+/// `[identification] select` says, with the parameter names its δ is laid out in.
+fn calibrate_one(
+    job: &Job,
+    model: &RobotModelFile,
+    observations: &[crate::identification::Observation],
+    solver: &mut dyn Solver,
+    options: &crate::identification::CalibrationOptions,
+) -> anyhow::Result<(Calibration, Vec<String>)> {
+    let folds = job.identification.gate_folds;
+    match job.identification.select_mode()? {
+        SelectMode::Rule => Ok((
+            calibrate_gated(model, observations, solver, options, folds)?,
+            model.parameter_names(),
+        )),
+        SelectMode::Cv => calibrate_by_held_out(model, observations, None, solver, options, folds),
+    }
 }
 
 /// The observations of one held-out set of a region.
@@ -157,14 +175,7 @@ fn held_out(
         .iter()
         .zip(&acquisition.entries)
         .filter(|(p, _)| p.role == Role::HeldOut && p.region == region && p.held_out == Some(set))
-        .map(|(_, e)| {
-            crate::identification::Observation::from_file(
-                model,
-                &e.joints,
-                e.measured.into(),
-                e.orientation,
-            )
-        })
+        .map(|(_, e)| crate::identification::Observation::from_journal(model, e))
         .collect()
 }
 

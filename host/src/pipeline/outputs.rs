@@ -81,10 +81,16 @@ fn write_measurements<'a>(
                 joints: e.joints.clone(),
                 position: Point3::from(e.measured),
                 region: Some(e.region.clone()),
+                session: None,
                 controller_tcp: e.controller_tcp.map(Point3::from),
                 orientation: e.orientation.map(Vector3::from),
-                sigma: None,
-                rotation_sigma: None,
+                sigma: e
+                    .uncertainty_mm
+                    .map(crate::identification::observation::axis_sigma),
+                rotation_sigma: e
+                    .orientation
+                    .and(e.orientation_sigma_rad)
+                    .map(f64::to_degrees),
                 line: 0,
             })
             .collect(),

@@ -7,12 +7,12 @@ use nalgebra::{DMatrix, DVector};
 use robcal_sdk::kinematics::Chain;
 
 use super::design::position_jacobian;
-use crate::identification::calibration::DEFAULT_MIN_SINGULAR_RATIO as IDENTIFIABLE_RATIO;
+use crate::identification::selection::fits_direction;
 
 /// What a plan predicts for one region (mm).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PredictedAccuracy {
-    /// Identified directions (rank of the scaled calibration Jacobian).
+    /// Directions the identification's rule fits (see [`fits_direction`]).
     pub rank: usize,
     /// Error parameters.
     pub parameters: usize,
@@ -29,13 +29,14 @@ pub struct PredictedAccuracy {
 
 /// Predicts the accuracy of calibrating on model joints `calibration` and evaluating at
 /// `evaluation`, for position noise `noise_mm` (3-D RMS) and prior error magnitudes `prior`
-/// (per error parameter, mm / rad).
+/// (per error parameter, mm / rad); `guard` is the identification's numerical guard.
 pub fn predict(
     chain: &Chain,
     calibration: &[Vec<f64>],
     evaluation: &[Vec<f64>],
     noise_mm: f64,
     prior: &[f64],
+    guard: f64,
 ) -> PredictedAccuracy {
     let n = chain.error_parameter_count();
     let mut j = DMatrix::zeros(3 * calibration.len(), n);
@@ -53,10 +54,23 @@ pub fn predict(
     let svd = js.svd(false, true);
     let v_t = svd.v_t.expect("V requested");
     let max = svd.singular_values.max();
-    let keep: Vec<usize> = (0..svd.singular_values.len())
-        .filter(|&k| svd.singular_values[k] > IDENTIFIABLE_RATIO * max)
-        .collect();
     let sigma = noise_mm / 3f64.sqrt();
+    let prior_scaled = DMatrix::from_diagonal(&DVector::from_iterator(
+        n,
+        prior
+            .iter()
+            .zip(&norms)
+            .map(|(p, norm)| (p * norm) * (p * norm)),
+    ));
+    // The identification's rule: a direction is fitted when it clears the guard and the noise
+    // determines it better than the prior error along it.
+    let keep: Vec<usize> = (0..svd.singular_values.len())
+        .filter(|&k| {
+            let v = v_t.row(k).transpose();
+            let along = (v.transpose() * &prior_scaled * &v)[(0, 0)];
+            fits_direction(svd.singular_values[k], max, sigma * sigma, along, guard)
+        })
+        .collect();
     // Covariance of the scaled parameters and the projector on the unidentified directions.
     let mut covariance = DMatrix::zeros(n, n);
     let mut identified = DMatrix::zeros(n, n);
@@ -67,13 +81,6 @@ pub fn predict(
         identified += &v * v.transpose();
     }
     let null = DMatrix::identity(n, n) - identified;
-    let prior_scaled = DMatrix::from_diagonal(&DVector::from_iterator(
-        n,
-        prior
-            .iter()
-            .zip(&norms)
-            .map(|(p, norm)| (p * norm) * (p * norm)),
-    ));
     let leak = &null * prior_scaled * null.transpose();
     let (mut noise, mut unidentified) = (Vec::new(), Vec::new());
     for q in evaluation {

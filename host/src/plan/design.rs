@@ -6,7 +6,6 @@
 use nalgebra::{DMatrix, SymmetricEigen};
 use robcal_sdk::kinematics::Chain;
 
-use crate::identification::calibration::DEFAULT_MIN_SINGULAR_RATIO as IDENTIFIABLE_RATIO;
 use crate::job::Criterion;
 
 impl Criterion {
@@ -66,8 +65,9 @@ pub fn position_jacobian(chain: &Chain, q: &[f64]) -> DMatrix<f64> {
 impl DesignSpace {
     /// Builds the space from the candidates' joints (`joints[position][candidate]`): columns
     /// scaled to unit norm over the whole pool, then projected on the subspace the pool
-    /// identifies (singular values above the identification's default `min_singular_ratio` of the largest).
-    pub fn new(chain: &Chain, joints: &[Vec<Vec<f64>>]) -> DesignSpace {
+    /// identifies (singular values above `guard`, the identification's numerical guard, of the
+    /// largest).
+    pub fn new(chain: &Chain, joints: &[Vec<Vec<f64>>], guard: f64) -> DesignSpace {
         let raw: Vec<Vec<DMatrix<f64>>> = joints
             .iter()
             .map(|c| c.iter().map(|q| position_jacobian(chain, q)).collect())
@@ -92,7 +92,7 @@ impl DesignSpace {
         let eig = SymmetricEigen::new(info);
         let max = eig.eigenvalues.iter().cloned().fold(0.0, f64::max);
         let keep: Vec<usize> = (0..n)
-            .filter(|&i| eig.eigenvalues[i] > (IDENTIFIABLE_RATIO * IDENTIFIABLE_RATIO) * max)
+            .filter(|&i| eig.eigenvalues[i] > (guard * guard) * max)
             .collect();
         let basis = eig.eigenvectors.select_columns(&keep);
         let blocks = raw

@@ -352,7 +352,7 @@ pub fn make_plan(job: &Job, model: &RobotModelFile) -> anyhow::Result<Plan> {
                 .iter()
                 .map(|c| c.iter().map(|c| c.joints.clone()).collect())
                 .collect();
-            let space = DesignSpace::new(chain, &joints);
+            let space = DesignSpace::new(chain, &joints, job.identification.min_singular_ratio);
             let criterion = plan_section.criterion;
             let choice = space.select(criterion);
             let random_choice: Vec<usize> =
