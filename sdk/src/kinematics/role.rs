@@ -5,7 +5,9 @@
 use super::{Chain, ParameterClass};
 
 /// The part of the robot an error parameter corrects.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, serde::Serialize)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, serde::Serialize, serde::Deserialize,
+)]
 #[serde(rename_all = "kebab-case")]
 pub enum ParameterRole {
     /// A translation step of the last link: where the tool point (TCP, marker, reflector) is

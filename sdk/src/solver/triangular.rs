@@ -116,7 +116,7 @@ impl RowSink for TriangularFactor {
         let TriangularFactor { r, qtr, .. } = other;
         self.fold(r.nrows(), |i, j| r[(i, j)], qtr.as_slice());
         // The folded rows were R and Qᵀr, not the other factor's own rows: count those.
-        self.rows += rows - r.nrows();
+        self.rows = self.rows + rows - r.nrows();
         self.residual_ss += ss - qtr.norm_squared();
     }
 
@@ -166,6 +166,17 @@ mod tests {
         pushed.push_rows(&j.rows(0, 10).into_owned(), &r[..10]);
         pushed.push_rows(&j.rows(10, j.nrows() - 10).into_owned(), &r[10..]);
         assert_factor_of(&pushed, &j, &r);
+    }
+
+    #[test]
+    fn appending_a_factor_of_fewer_rows_than_parameters() {
+        let (j, r) = rows(12, 4);
+        let mut a = TriangularFactor::zeros(4);
+        a.push_rows(&j.rows(0, 10).into_owned(), &r[..10]);
+        let mut b = TriangularFactor::zeros(4);
+        b.push_rows(&j.rows(10, 2).into_owned(), &r[10..]);
+        a.append(b);
+        assert_factor_of(&a, &j, &r);
     }
 
     #[test]
