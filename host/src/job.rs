@@ -228,6 +228,19 @@ pub struct PayloadSection {
 }
 
 impl Job {
+    /// The calibration settings of the job: `[identification]`, orientation rows weighted
+    /// `orientation_weight` (mm per rad), the error magnitudes a parameter without a prior is
+    /// judged by taken from `[plan]` (`prior_mm`, `prior_deg`), as `check` predicts with them.
+    pub fn identification_options(
+        &self,
+        orientation_weight: f64,
+    ) -> anyhow::Result<crate::identification::CalibrationOptions> {
+        let mut options = self.identification.options(orientation_weight)?;
+        options.selection.assumed_mm = self.plan.prior_mm;
+        options.selection.assumed_deg = self.plan.prior_deg;
+        Ok(options)
+    }
+
     /// The model the job identifies: `model` with the job's payload and the compliances of
     /// `[identification] compliance` identified. A bad payload or link is an error naming the
     /// key.
@@ -346,6 +359,7 @@ impl IdentificationSection {
                 min_singular_ratio: self.min_singular_ratio,
                 max_prior_ratio: self.max_prior_ratio,
                 folds: self.folds,
+                ..Selection::default()
             },
             loss,
             outlier_threshold: positive(self.outlier_threshold, "outlier_threshold")?,
@@ -398,10 +412,10 @@ fn default_outside_margin() -> f64 {
     200.0
 }
 fn default_prior_mm() -> f64 {
-    1.0
+    crate::identification::selection::DEFAULT_ASSUMED_MM
 }
 fn default_prior_deg() -> f64 {
-    0.1
+    crate::identification::selection::DEFAULT_ASSUMED_DEG
 }
 
 /// How points are laid out on a cube.

@@ -1,6 +1,8 @@
 //! Support for the end-to-end tests: where the built binary and plugins are, and the test
 //! fixture plugins (each its own crate, built on demand into `target/fixtures`).
 
+pub mod poses;
+
 use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::sync::OnceLock;

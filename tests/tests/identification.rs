@@ -10,6 +10,7 @@ use robcal_sdk::Solver;
 use robcal_sdk::kinematics::rotation_from_fixed_xyz;
 use robcal_sdk::model::RobotModelFile;
 use robcal_tests::observations;
+use robcal_tests::poses::{far_base, joints, mean, random_points_in_cube};
 use robcal_virtual_cell::robot::ErrorSigma;
 use robcal_virtual_cell::synthetic::{CubeLayout, Scenario, cube_points, joints_for_points};
 
@@ -22,56 +23,6 @@ fn solver(name: &str, settings: &str) -> Box<dyn Solver> {
     robcal_tests::registry()
         .create::<dyn robcal_sdk::Solver>(name, settings, "test")
         .unwrap()
-}
-
-/// Base 2 m away, turned 45°, as the acceptance asks.
-fn far_base() -> Isometry3<f64> {
-    Isometry3::from_parts(
-        Translation3::new(2000.0, 300.0, -400.0),
-        UnitQuaternion::from_euler_angles(0.0, 0.0, 45f64.to_radians()),
-    )
-}
-
-fn tool_down() -> UnitQuaternion<f64> {
-    rotation_from_fixed_xyz(0.0, 90f64.to_radians(), 0.0)
-}
-
-/// Joints reaching `points` with `orientation`, optionally tilted per point (rad).
-fn joints(model: &RobotModelFile, points: &[Point3<f64>], tilt: f64, seed: u64) -> Vec<Vec<f64>> {
-    let chain = model.chain();
-    let opts = robcal_sdk::kinematics::ik::IkOptions::default();
-    let mut q = vec![0.0, 0.0, 0.0, 0.0, 0.5, 0.0];
-    let mut out = Vec::new();
-    for (i, p) in points.iter().enumerate() {
-        let k = (i as f64 + seed as f64 * 0.37) * 2.399;
-        let axis = Vector3::new(k.cos(), k.sin(), (k * 0.7).cos());
-        let r = tool_down()
-            * UnitQuaternion::from_scaled_axis(axis.normalize() * tilt * (k * 1.3).sin());
-        let sol = joints_for_points(chain, &[*p], &r, &q, &opts).unwrap();
-        q = sol[0].clone();
-        out.push(q.clone());
-    }
-    out
-}
-
-fn random_points_in_cube(center: Point3<f64>, side: f64, n: usize, seed: u64) -> Vec<Point3<f64>> {
-    // A small LCG keeps the test free of extra dependencies and reproducible.
-    let mut s = seed
-        .wrapping_mul(6364136223846793005)
-        .wrapping_add(1442695040888963407);
-    let mut next = move || {
-        s = s
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        ((s >> 11) as f64 / (1u64 << 53) as f64) - 0.5
-    };
-    (0..n)
-        .map(|_| center + Vector3::new(next(), next(), next()) * side)
-        .collect()
-}
-
-fn mean(v: &[f64]) -> f64 {
-    v.iter().sum::<f64>() / v.len() as f64
 }
 
 fn calibrate_with(
@@ -207,8 +158,10 @@ fn noise_free_data_recover_the_true_parameters() {
     );
 }
 
-/// One fixed TCP orientation, position only: 8 of the 25 directions are left undetermined;
-/// the report says so and the fit stays accurate at poses of that orientation.
+/// One fixed TCP orientation, position only: at the nominal model 8 of the 25 directions are
+/// undetermined (rank 17, as the report says); the robot's own errors turn the tool a little
+/// from pose to pose, which makes most of them visible at the fit, and noise-free data then
+/// fit them too, so the model is exact at poses of that orientation.
 #[test]
 fn one_fixed_orientation_leaves_eight_directions_and_stays_accurate() {
     let model = irb2000();
@@ -232,13 +185,12 @@ fn one_fixed_orientation_leaves_eight_directions_and_stays_accurate() {
         result.identifiability.singular_values
     );
     let not_fitted = result.parameters.iter().filter(|p| !p.identifiable).count();
-    assert_eq!(not_fitted, 8, "{:#?}", result.parameters);
+    assert!((1..8).contains(&not_fitted), "{:#?}", result.parameters);
     let test = observations(&scenario, &q_held);
     let err = mean(&position_errors(&chain, &result.delta, &test));
-    // The unfitted directions act only through the small orientation changes the true errors
-    // cause, so the fit lands far below the 0.05 mm noise of a real device.
+    println!("{not_fitted} not fitted; held-out error {err:.3e} mm");
     assert!(
-        err < 5e-3,
+        err < 1e-6,
         "held-out error {err:.3e} mm at the calibration orientation"
     );
     assert!(result.delta.iter().all(|d| d.is_finite() && d.abs() < 1e4));
@@ -380,6 +332,7 @@ fn irb2000_with_priors(length: f64, angle: f64) -> RobotModelFile {
 /// Held-out mean error of `model` fitted to `fit` over `test`, and of the true model.
 fn held_out_ratio(
     model: &RobotModelFile,
+    options: &CalibrationOptions,
     scenario: &Scenario,
     fit: &[Observation],
     test: &[Observation],
@@ -388,7 +341,7 @@ fn held_out_ratio(
 ) -> (f64, f64) {
     let chain = model.chain();
     let mut lm = solver("lm", "");
-    let result = calibrate_with(model, fit, lm.as_mut());
+    let result = calibrate(model, fit, lm.as_mut(), options).unwrap();
     assert!(result.converged);
     let calibrated = mean(&position_errors(chain, &result.delta, test));
     let mut held = scenario.clone();
@@ -417,17 +370,48 @@ const TRUTH: ErrorSigma = ErrorSigma {
 const PRIOR_LENGTH_MM: f64 = 1.0;
 const PRIOR_ANGLE_DEG: f64 = 0.3;
 
-/// Mean held-out ratio to the true model's error of least squares and of MAP, over 8 seeds of
-/// [`TRUTH`] with 0.05 mm noise, calibrated at `points` and evaluated at 100 random points of
-/// the same cube (`side` mm), all at one fixed orientation (tool down).
-fn priors_case(points: &[Point3<f64>], side: f64) -> (f64, f64) {
+/// The IRB2000 keeping the base-side member of a group the data cannot tell apart (the
+/// `representatives` key in chain order), as identification once did.
+fn irb2000_base_side() -> RobotModelFile {
+    let path = robcal_tests::workspace_root().join("configs/robots/irb2000.toml");
+    let text = std::fs::read_to_string(&path).unwrap();
+    let with = text.replacen(
+        "name = \"ABB IRB2000\"\n",
+        "name = \"ABB IRB2000\"\nrepresentatives = [\"B.*\", \"1.*\", \"2.*\", \"3.*\", \"4.*\", \"5.*\", \"6.*\"]\n",
+        1,
+    );
+    assert_ne!(
+        with, text,
+        "irb2000.toml no longer names itself as expected"
+    );
+    RobotModelFile::from_toml(&with, "irb2000-base-side.toml").unwrap()
+}
+
+/// Least squares as identification fitted it before the cross-validation: every direction
+/// whose relative singular value is at least `ratio`, no cross-validation.
+fn every_direction_above(ratio: f64) -> CalibrationOptions {
+    let mut options = CalibrationOptions::default();
+    options.selection.folds = 0;
+    options.selection.min_singular_ratio = ratio;
+    options
+}
+
+/// Mean held-out ratios to the true model's error, over 8 seeds of [`TRUTH`] with 0.05 mm
+/// noise, calibrated at `points` and evaluated at 100 random points of the same cube (`side`
+/// mm), all at one fixed orientation (tool down): least squares as identification fitted it
+/// when these tests were written (every direction above 1e-4, the base-side member of each
+/// group kept: the reference the MAP fit is compared with), least squares as the selection rule
+/// fits it now, and MAP.
+fn priors_case(points: &[Point3<f64>], side: f64) -> (f64, f64, f64) {
     let plain = irb2000();
+    let base_side = irb2000_base_side();
     let map = irb2000_with_priors(PRIOR_LENGTH_MM, PRIOR_ANGLE_DEG);
     let chain = plain.chain().clone();
     let q_cal = joints(&plain, points, 0.0, 0);
     let held = random_points_in_cube(CENTER, side, 100, 99);
     let q_held = joints(&plain, &held, 0.0, 0);
-    let (mut ls, mut mp) = (Vec::new(), Vec::new());
+    let (mut all, mut guard, mut rule, mut mp) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+    let default = CalibrationOptions::default();
     for seed in 1..=8u64 {
         let mut scenario = Scenario::with_random_errors(chain.clone(), TRUTH, seed, far_base());
         scenario.noise_sigma = 0.05;
@@ -436,33 +420,49 @@ fn priors_case(points: &[Point3<f64>], side: f64) -> (f64, f64) {
         let mut held_scenario = scenario.clone();
         held_scenario.seed = 200 + seed;
         let test = observations(&held_scenario, &q_held);
-        let (a, truth) = held_out_ratio(&plain, &scenario, &fit, &test, &q_held, 200 + seed);
-        let (b, _) = held_out_ratio(&map, &scenario, &fit, &test, &q_held, 200 + seed);
+        let case = |m: &RobotModelFile, o: &CalibrationOptions| {
+            held_out_ratio(m, o, &scenario, &fit, &test, &q_held, 200 + seed)
+        };
+        let (a, truth) = case(&base_side, &every_direction_above(1e-4));
+        let (g, _) = case(
+            &plain,
+            &every_direction_above(default.selection.min_singular_ratio),
+        );
+        let (r, _) = case(&plain, &default);
+        let (b, _) = case(&map, &default);
         println!(
-            "seed {seed}: least squares {a:.4}, MAP {b:.4}, truth {truth:.4} mm (ratios {:.4}, {:.4})",
+            "seed {seed}: least squares {a:.4} (guard only {g:.4}, rule {r:.4}), MAP {b:.4}, truth {truth:.4} mm (ratios {:.4}, {:.4}, {:.4}, {:.4})",
             a / truth,
+            g / truth,
+            r / truth,
             b / truth
         );
-        ls.push(a / truth);
+        all.push(a / truth);
+        guard.push(g / truth);
+        rule.push(r / truth);
         mp.push(b / truth);
     }
-    let (ls, mp) = (mean(&ls), mean(&mp));
+    let (all, guard, rule, mp) = (mean(&all), mean(&guard), mean(&rule), mean(&mp));
     println!(
-        "{} points, {side} mm cube: mean held-out ratio least squares {ls:.4}, MAP {mp:.4}",
+        "{} points, {side} mm cube: mean held-out ratio least squares {all:.4} (now, every direction the guard keeps {guard:.4}, the rule's {rule:.4}), MAP {mp:.4}",
         points.len()
     );
-    (ls, mp)
+    (all, rule, mp)
 }
 
 /// One fixed orientation, 0.05 mm noise, 8 seeds, the 27-point grid of a 600 mm cube: the MAP
 /// fit's held-out error is within 5 % of the true model's on average, and no worse than least
-/// squares without priors.
+/// squares without priors; nor is the selection rule's least squares.
 #[test]
 fn priors_bring_the_fixed_orientation_fit_to_the_floor() {
     let grid = cube_points(&CENTER, 600.0, CubeLayout::Grid27);
-    let (ls, mp) = priors_case(&grid, 600.0);
+    let (ls, rule, mp) = priors_case(&grid, 600.0);
     assert!(mp <= 1.05, "MAP ratio {mp:.4} (least squares {ls:.4})");
     assert!(mp <= ls + 1e-3, "MAP {mp:.4} vs least squares {ls:.4}");
+    assert!(
+        rule <= ls + 1e-3,
+        "the rule's {rule:.4} vs least squares {ls:.4}"
+    );
 }
 
 /// The same with fewer calibration points, the 8 corners and 12 edge midpoints of the cube
@@ -471,6 +471,8 @@ fn priors_bring_the_fixed_orientation_fit_to_the_floor() {
 /// 1.05 here, and no weighting of the priors could: even with the noise σ stated exactly the
 /// MAP ratio stays at 1.074, because at 0.05 mm every direction these points determine is
 /// determined far more tightly than a 1 mm / 0.3° prior, which then cannot shrink its variance.
+/// The selection rule's least squares is no worse either (measured 1.072: of the groups the
+/// data cannot tell apart it keeps the tool point and the joint offsets).
 #[test]
 fn priors_on_a_sparse_fixed_orientation_set() {
     let points: Vec<Point3<f64>> = cube_points(&CENTER, 600.0, CubeLayout::Grid27)
@@ -481,9 +483,13 @@ fn priors_on_a_sparse_fixed_orientation_set() {
         })
         .collect();
     assert_eq!(points.len(), 20);
-    let (ls, mp) = priors_case(&points, 600.0);
+    let (ls, rule, mp) = priors_case(&points, 600.0);
     assert!(ls >= 1.06, "least squares {ls:.4}: not the sparse case");
     assert!(mp <= ls + 1e-3, "MAP {mp:.4} vs least squares {ls:.4}");
+    assert!(
+        rule <= ls + 1e-3,
+        "the rule's {rule:.4} vs least squares {ls:.4}"
+    );
 }
 
 /// With 12 poses the data alone barely determine the model; the MAP fit with the tolerance
@@ -506,8 +512,17 @@ fn with_few_poses_map_beats_least_squares() {
         let mut held_scenario = scenario.clone();
         held_scenario.seed = 400 + seed;
         let test = observations(&held_scenario, &q_held);
-        let (a, _) = held_out_ratio(&plain, &scenario, &fit, &test, &q_held, 400 + seed);
-        let (b, _) = held_out_ratio(&map, &scenario, &fit, &test, &q_held, 400 + seed);
+        let default = CalibrationOptions::default();
+        let (a, _) = held_out_ratio(
+            &plain,
+            &default,
+            &scenario,
+            &fit,
+            &test,
+            &q_held,
+            400 + seed,
+        );
+        let (b, _) = held_out_ratio(&map, &default, &scenario, &fit, &test, &q_held, 400 + seed);
         println!("seed {seed}: least squares {a:.4} mm, MAP {b:.4} mm");
         ls.push(a);
         mp.push(b);

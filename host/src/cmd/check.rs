@@ -103,7 +103,7 @@ pub fn run(job: &Job, components: &dyn ComponentSource) -> anyhow::Result<ExitCo
             println!("warning: cannot be told apart: {}", group.join(", "));
         }
     }
-    println!("{}", job.identification.options(1.0)?.selection.statement());
+    println!("{}", job.identification_options(1.0)?.selection.statement());
     println!(
         "the guard lets identification fit {} of {} ([identification] min_singular_ratio = {ratio:e}){}",
         position.fitted_rank,

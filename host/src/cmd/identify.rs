@@ -10,7 +10,7 @@ use crate::components::ComponentSource;
 use crate::identification::calibration::{
     DEFAULT_HUBER_K, DEFAULT_MAX_PRIOR_RATIO, DEFAULT_MIN_SINGULAR_RATIO, DEFAULT_OUTLIER_THRESHOLD,
 };
-use crate::identification::selection::DEFAULT_FOLDS;
+use crate::identification::selection::{DEFAULT_ASSUMED_DEG, DEFAULT_ASSUMED_MM, DEFAULT_FOLDS};
 use crate::identification::{
     Calibration, CalibrationOptions, Loss, SelectMode, Selection, by_region, calibrate_by_held_out,
     calibrate_gated, observations, outside_limits, refit_parameters, registered_controller_frame,
@@ -88,9 +88,18 @@ pub struct IdentifyArgs {
     /// the file's session / region column).
     #[arg(long, default_value = "rule")]
     pub select: String,
-    /// Folds of the cross-validation (0: fit every parameter the guard keeps).
+    /// Folds of the cross-validation (0: fit every parameter the guard keeps; fewer points
+    /// than folds: one point a fold).
     #[arg(long, default_value_t = DEFAULT_FOLDS)]
     pub folds: usize,
+    /// Error magnitude assumed for a length parameter without a prior (mm): one the data
+    /// determine less well is fitted only when cross-validation shows it lowers the held-out
+    /// error (as `analyze` and `check` judge a pose set).
+    #[arg(long, value_name = "MM", default_value_t = DEFAULT_ASSUMED_MM)]
+    pub prior_mm: f64,
+    /// The same for an angle parameter (deg).
+    #[arg(long, value_name = "DEG", default_value_t = DEFAULT_ASSUMED_DEG)]
+    pub prior_deg: f64,
     /// Fit a parameter with a prior only when its posterior σ is below this fraction of its
     /// prior σ.
     #[arg(long, default_value_t = DEFAULT_MAX_PRIOR_RATIO)]
@@ -161,6 +170,8 @@ impl IdentifyArgs {
                 min_singular_ratio: self.min_singular_ratio,
                 max_prior_ratio: self.max_prior_ratio,
                 folds: self.folds,
+                assumed_mm: positive(self.prior_mm, "--prior-mm")?,
+                assumed_deg: positive(self.prior_deg, "--prior-deg")?,
             },
             loss,
             outlier_threshold: positive(self.outlier_threshold, "--outlier-threshold")?,

@@ -44,12 +44,13 @@ pub struct Assumed {
 }
 
 impl Default for Assumed {
-    /// The ROMER arm's 0.087 mm; 1 mm and 0.1° errors (`[plan]`'s `prior_mm`, `prior_deg`).
+    /// The ROMER arm's 0.087 mm; the identification's assumed errors (`[plan]`'s `prior_mm`,
+    /// `prior_deg` defaults).
     fn default() -> Self {
         Assumed {
             noise_mm: 0.087,
-            length_mm: 1.0,
-            angle_deg: 0.1,
+            length_mm: super::selection::DEFAULT_ASSUMED_MM,
+            angle_deg: super::selection::DEFAULT_ASSUMED_DEG,
         }
     }
 }

@@ -14,9 +14,9 @@
 use robcal_sdk::kinematics::ParameterRole;
 use robcal_sdk::solver::unit_covariance;
 
-use super::posterior::{Posterior, free_values, outliers, unit_covariance_of};
+use super::posterior::{Posterior, outliers, unit_covariance_of};
 use super::registration::start_delta;
-use super::selection::cross_validation::cross_validate;
+use super::selection::cross_validation::{Linearisation, cross_validate, worth_adding};
 use super::selection::guard::{self, guard};
 use super::selection::prior::prior_rule;
 use super::selection::{CandidateComparison, CrossValidation, Guarded};
@@ -236,7 +236,7 @@ pub fn calibrate(
     // What the data alone determine at the start, and what data and priors do.
     let data = setup.full_problem(&ones, &scale, &reference, &all, false);
     let data_rows = data.data_count();
-    let data_factor = data.triangular_factor(&reference)?;
+    let data_factor = data.start_factor()?;
     let data_guard = guard(&data_factor, &setup.names, &setup.order, ratio);
     // With no more residuals than identifiable parameters the fit interpolates the noise: its
     // parameters and σ̂ mean nothing, so no model is made from it.
@@ -249,12 +249,22 @@ pub fn calibrate(
     }
     let identifiability =
         guard::identifiability(&data_factor, data_rows, &setup.names, &setup.order, ratio);
-    let start = Start::estimated(&setup, solver, &data_guard.free, reference.clone(), scale)?;
+    let (scale, robust) = scale.linear_start(
+        setup.chain,
+        observations,
+        options,
+        &data_factor,
+        &data_guard.free,
+        &reference,
+    );
     let augmented = setup
-        .full_problem(&ones, &start.scale, &reference, &all, true)
-        .triangular_factor(&reference)?;
+        .full_problem(&ones, &scale, &reference, &all, true)
+        .start_factor()?;
     let guarded = guard(&augmented, &setup.names, &setup.order, ratio);
-    let chosen = fit_selected(&setup, solver, guarded, &augmented, start, &reference)?;
+    let start = Start::at(reference.clone(), scale);
+    let chosen = fit_selected(
+        &setup, solver, guarded, &augmented, start, robust, &reference,
+    )?;
     let posterior = Posterior::of(&setup, &chosen.fit, &chosen.free)?;
     let fit = &chosen.fit;
     Ok(Calibration {
@@ -300,6 +310,7 @@ fn fit_selected(
     guarded: Guarded,
     augmented: &robcal_sdk::solver::TriangularFactor,
     start: Start,
+    robust: Vec<f64>,
     reference: &[f64],
 ) -> anyhow::Result<Selected> {
     let sel = &setup.options.selection;
@@ -315,21 +326,64 @@ fn fit_selected(
         sel,
     );
     dropped.extend(more);
-    let robust = vec![1.0; setup.observations.len()];
-    let mut fit = solve::fit(setup, solver, &free, start, robust)?;
+    let cv = sel.folds >= 2 && setup.observations.len() >= 2;
+    // First at the start (weights from the linear step), for the weakly determined only:
+    // directions the held-out points cannot see leave before any solve (near a fixed
+    // orientation they make the fit ill-posed); then every candidate at the fit.
     let mut cross_validation = None;
-    if sel.folds >= 2 && setup.observations.len() >= 2 {
-        let (kept, summary, more) = cross_validate(setup, &fit, &free, reference, sel.folds)?;
+    if cv {
+        let at = Linearisation {
+            delta: reference,
+            robust: &robust,
+            scale: start.scale,
+        };
+        let (kept, summary, more) = cross_validate(setup, at, &free, reference, sel.folds, true)?;
         dropped.extend(more);
+        free = kept;
+        cross_validation = Some(summary);
+    }
+    if free.is_empty() {
+        anyhow::bail!("no parameter left to fit: the selection left every parameter out");
+    }
+    let mut fit = solve::fit(setup, solver, &free, start, robust)?;
+    // The guard again at the fit (with the cross-validation, which judges what it regains): a
+    // direction null at the start may be the truth's (the tool turns a little where the
+    // nominal model holds it still); it is fitted when the folds show that it helps.
+    // Linearised away from the truth the folds see a weak direction blurred: again after each
+    // refit, a few times.
+    for _ in 0..REGAIN_ROUNDS {
+        let candidates = if cv {
+            regained(setup, &fit, &guarded.free, &free)?
+        } else {
+            Vec::new()
+        };
+        if candidates.is_empty() {
+            break;
+        }
+        let added = worth_adding(setup, (&fit).into(), &free, &candidates, sel.folds)?;
+        if added.is_empty() {
+            break;
+        }
+        dropped.retain(|d| !added.iter().any(|&i| setup.names[i] == d.name));
+        let mut more: Vec<usize> = free.iter().chain(&added).copied().collect();
+        more.sort_unstable();
+        fit = refit(setup, solver, fit, &more, reference)?;
+        free = more;
+    }
+    if let Some(first) = cross_validation.as_mut() {
+        let (kept, summary, more) =
+            cross_validate(setup, (&fit).into(), &free, reference, sel.folds, false)?;
+        dropped.extend(more);
+        first.left_out.extend(summary.left_out);
+        first.held_out_kept_mm = summary.held_out_kept_mm;
         if kept != free {
             fit = refit(setup, solver, fit, &kept, reference)?;
             free = kept;
         }
-        cross_validation = Some(summary);
     }
     let factor = setup
         .full_problem(&fit.robust, &fit.scale, &fit.delta, &free, true)
-        .triangular_factor(&free_values(&fit.delta, &free))?;
+        .start_factor()?;
     let unit = unit_covariance_of(&factor)?;
     let (keep, more) = prior_rule(
         &unit,
@@ -350,6 +404,30 @@ fn fit_selected(
         dropped,
         cross_validation,
     })
+}
+
+/// Most rounds of taking back what the guard left out at the start.
+const REGAIN_ROUNDS: usize = 4;
+
+/// The parameters the guard left out at the start (not in `kept_at_start`) that it keeps at
+/// `fit` (the rows linearised there, every parameter free) and that are not in `free`.
+fn regained(
+    setup: &Setup<'_>,
+    fit: &Fit,
+    kept_at_start: &[usize],
+    free: &[usize],
+) -> anyhow::Result<Vec<usize>> {
+    let all: Vec<usize> = (0..setup.parameter_count()).collect();
+    let factor = setup
+        .full_problem(&fit.robust, &fit.scale, &fit.delta, &all, true)
+        .start_factor()?;
+    let ratio = setup.options.selection.min_singular_ratio;
+    let at_fit = guard(&factor, &setup.names, &setup.order, ratio);
+    Ok(at_fit
+        .free
+        .into_iter()
+        .filter(|i| !kept_at_start.contains(i) && !free.contains(i))
+        .collect())
 }
 
 /// `fit` again over `free` only: the parameters left out back at their start values.

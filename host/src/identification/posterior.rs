@@ -56,7 +56,7 @@ impl Posterior {
     pub fn of(setup: &Setup<'_>, fit: &Fit, free: &[usize]) -> anyhow::Result<Posterior> {
         let problem = setup.full_problem(&fit.robust, &fit.scale, &fit.delta, free, true);
         let data_rows = problem.data_count();
-        let factor = problem.triangular_factor(&free_values(&fit.delta, free))?;
+        let factor = problem.start_factor()?;
         let prior_ss: f64 = setup
             .priors
             .iter()
@@ -181,9 +181,4 @@ pub fn outliers(setup: &Setup<'_>, fit: &Fit) -> Vec<Outlier> {
             left_out: left_out && fit.robust[i] == 0.0,
         })
         .collect()
-}
-
-/// The free entries of δ, in the order of `free`.
-pub fn free_values(delta: &[f64], free: &[usize]) -> Vec<f64> {
-    free.iter().map(|&i| delta[i]).collect()
 }

@@ -210,6 +210,11 @@ impl IdentificationProblem<'_> {
         &self.free
     }
 
+    /// [`IdentificationProblem::triangular_factor`] at the start values.
+    pub fn start_factor(&self) -> robcal_sdk::Result<TriangularFactor> {
+        self.fold(&self.initial())
+    }
+
     /// Every row at the free values `x`, data rows in point order then prior rows, folded into
     /// `S` chunk by chunk.
     fn fold<S: RowSink>(&self, x: &[f64]) -> robcal_sdk::Result<S> {

@@ -6,14 +6,15 @@ use robcal_sdk::Solution;
 
 use super::IdentificationProblem;
 use super::calibration::{HINT, Loss};
-use super::posterior::{effective_parameters, free_values, unit_covariance_of};
+use super::posterior::{effective_parameters, unit_covariance_of};
 use super::setup::Setup;
 use super::weighting::{Scale, robust_weight};
 
 /// Most reweighting rounds of the robust loss.
-const MAX_ROUNDS: usize = 8;
-/// Reweighting stops when no point's weight changes by more than this.
-const WEIGHT_CHANGE: f64 = 1e-2;
+const MAX_ROUNDS: usize = 20;
+/// Reweighting stops when no point's weight changes by more than this: the fixed point of the
+/// weights and the scale to 1e-4, so that where a fit starts does not show in its result.
+const WEIGHT_CHANGE: f64 = 1e-4;
 
 /// A fit of one free set.
 #[derive(Debug, Clone)]
@@ -82,31 +83,6 @@ impl Start {
             converged: true,
         }
     }
-
-    /// δ and a provisional scale: the scale is first estimated from a fit of `data_free` (the
-    /// parameters the data alone determine) without the prior rows, whose weight depends on it.
-    pub fn estimated(
-        setup: &Setup<'_>,
-        solver: &mut dyn robcal_sdk::Solver,
-        data_free: &[usize],
-        delta: Vec<f64>,
-        scale: Scale,
-    ) -> anyhow::Result<Start> {
-        if !scale.provisional {
-            return Ok(Start::at(delta, scale));
-        }
-        let robust = vec![1.0; setup.observations.len()];
-        let mut p = setup.full_problem(&robust, &scale, &delta, data_free, false);
-        let s = solve(&mut p, solver, setup.options.accept_unconverged)?;
-        let delta = p.full_delta(&s.x);
-        let fitted = data_free.len() as f64;
-        Ok(Start {
-            scale: scale.estimated(setup.chain, &delta, setup.observations, fitted),
-            delta,
-            iterations: s.iterations,
-            converged: s.stop.is_converged(),
-        })
-    }
 }
 
 /// Fits the parameters `free` from `start` with robust weights `robust`.
@@ -157,7 +133,7 @@ pub fn fit(
         }
         if scale.estimated {
             let p = setup.full_problem(&robust, &scale, &delta, free, true);
-            let unit = unit_covariance_of(&p.triangular_factor(&free_values(&delta, free))?)?;
+            let unit = unit_covariance_of(&p.start_factor()?)?;
             let fitted = effective_parameters(&unit, free, &setup.priors, scale.sigma_ref);
             scale = scale.estimated(setup.chain, &delta, setup.observations, fitted);
         }

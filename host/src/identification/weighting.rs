@@ -10,6 +10,7 @@
 
 use nalgebra::Vector3;
 use robcal_sdk::kinematics::Chain;
+use robcal_sdk::solver::TriangularFactor;
 
 use super::Observation;
 use super::calibration::{CalibrationOptions, Loss};
@@ -57,6 +58,56 @@ impl Scale {
             stated_points,
             provisional: measurement_sigma.is_none(),
         }
+    }
+
+    /// The scale and the robust weights a fit starts with, from one linear least-squares
+    /// step of the rows at δ = `delta` over `free` (the parameters the data determine): the
+    /// step D = −R⁺·Qᵀr from the rows' triangular factor `factor`, every point's position
+    /// residual (M − P) − J·D, the scale from their median as [`Scale::estimated`] takes it
+    /// (a stated scale stays), each point's weight by the loss. No solve is needed: at the
+    /// registration the errors are millimetres and the model nearly linear in them.
+    pub fn linear_start(
+        self,
+        chain: &Chain,
+        observations: &[Observation],
+        options: &CalibrationOptions,
+        factor: &TriangularFactor,
+        free: &[usize],
+        delta: &[f64],
+    ) -> (Scale, Vec<f64>) {
+        let r = factor.r.select_columns(free);
+        let d = r
+            .svd(true, true)
+            .solve(&(-&factor.qtr), 1e-12)
+            .unwrap_or_else(|_| nalgebra::DVector::zeros(free.len()));
+        let mut step = vec![0.0; delta.len()];
+        for (k, &i) in free.iter().enumerate() {
+            step[i] = d[k];
+        }
+        let step = nalgebra::DVector::from_vec(step);
+        let residuals: Vec<Vector3<f64>> = observations
+            .iter()
+            .map(|o| {
+                let (pose, jac) = chain.parameter_jacobian(&o.joints, delta);
+                let moved = jac.rows(0, 3) * &step;
+                o.position.coords - pose.translation.vector - moved
+            })
+            .collect();
+        let scale = if self.provisional {
+            self.from_residuals(observations, &residuals, free.len() as f64)
+        } else {
+            self
+        };
+        let factor = scale.sigma_ref / scale.base;
+        let weights = observations
+            .iter()
+            .zip(&residuals)
+            .map(|(o, e)| {
+                let t = e.component_div(&(scale.axis_sigma(o) * factor)).norm() / 3f64.sqrt();
+                robust_weight(t, options.loss, options.outlier_threshold)
+            })
+            .collect();
+        (scale, weights)
     }
 
     /// A point's σ per axis (mm) relative to which its rows are weighted.
@@ -120,12 +171,20 @@ impl Scale {
         if !self.estimated {
             return self;
         }
+        let residuals: Vec<Vector3<f64>> = obs
+            .iter()
+            .map(|o| o.position.coords - chain.position(&o.joints, delta))
+            .collect();
+        self.from_residuals(obs, &residuals, fitted)
+    }
+
+    /// The scale from the points' position residuals (mm): the median of ‖e/σ‖ as a per-axis
+    /// factor on σ, its degrees of freedom reduced by `fitted` effective parameters.
+    fn from_residuals(self, obs: &[Observation], residuals: &[Vector3<f64>], fitted: f64) -> Scale {
         let mut u: Vec<f64> = obs
             .iter()
-            .map(|o| {
-                let e = o.position.coords - chain.position(&o.joints, delta);
-                e.component_div(&self.axis_sigma(o)).norm() * self.base
-            })
+            .zip(residuals)
+            .map(|(o, e)| e.component_div(&self.axis_sigma(o)).norm() * self.base)
             .collect();
         u.sort_by(f64::total_cmp);
         let n = u.len();

@@ -58,7 +58,7 @@ pub fn calibrate_regions(
         .orientation_weight
         .or_else(|| acquisition.orientation_weight(plan))
         .unwrap_or(DEFAULT_ORIENTATION_WEIGHT);
-    let options = job.identification.options(orientation_weight)?;
+    let options = job.identification_options(orientation_weight)?;
     // The job's payload and the compliances it tries (the held-out gate keeps or drops them).
     let model = &job.identification_model(model)?;
     let controller_model = match &job.controller_model {

@@ -7,14 +7,20 @@
 //! ask for, the parameters of F∖S held at their start values (D_j = start_j − δ̂_j), and its
 //! held-out error on fold k is E_k(S) = ‖r_k + J_k D‖² = c_k + 2b_kᵀD + DᵀA_kD.
 //!
-//! The search is backward: each step takes out the candidate whose leaving out gives the
-//! lowest held-out error, if that error is lower than the current set's by more than
-//! [`LEAVE_OUT_FACTOR`] standard errors of the mean per-fold difference; otherwise the search
-//! ends. A parameter is thus fitted unless the folds show that leaving it at its start value
-//! predicts unseen points better: noise-free data keep every direction, noisy data lose the
-//! ones whose noise costs more than the error they remove. Candidates are the parameters
-//! without a prior other than the registration's (the base placement and the tool point, which
-//! every model fits): joint offsets, link parameters, the tool's orientation.
+//! The search is backward: each step takes out, of the candidates the rule lets go, the one
+//! whose leaving out gives the lowest held-out error (of those within a standard error of it,
+//! the least preferred); it ends when the rule lets none go. A
+//! candidate the current set determines to better than its assumed error magnitude (standard
+//! error from every row) may go when leaving it out lowers the held-out error by more than
+//! [`LEAVE_OUT_FACTOR`] standard errors of the mean per-fold difference; one it determines
+//! less well may go unless leaving it out raises the held-out error by that much. Noise-free
+//! data keep every direction; noisy data lose the ones whose noise costs more than the error
+//! they remove; and where the held-out points cannot see a direction (one tool orientation
+//! throughout, its nulls blurred by rounded joints) its parameters go instead of running off.
+//! Candidates are the parameters without a prior. The registration's — base placement and
+//! tool point, which every calibration states — go only when weakly determined (the base tried
+//! first, as the least preferred); the robot's own (joint offsets, link parameters, the tool's
+//! orientation) either way.
 //!
 //! Measured on synthetic IRB2000 sets (Table 1 errors of 1 mm / 0.3°, 8 seeds, model error at
 //! 100 held-out poses tilted up to 30°), against fitting every parameter: 12 edge-midpoint poses
@@ -32,9 +38,9 @@ use serde::Serialize;
 use super::DroppedParameter;
 use crate::identification::Observation;
 use crate::identification::kfold::folds;
-use crate::identification::posterior::free_values;
 use crate::identification::setup::Setup;
 use crate::identification::solve::Fit;
+use crate::identification::weighting::Scale;
 
 /// A parameter is left out when leaving it out lowers the held-out error by more than this
 /// many standard errors of the mean per-fold difference (see the module docs for the figures).
@@ -47,11 +53,13 @@ pub struct CrossValidation {
     pub folds: usize,
     /// Points, each held out once.
     pub points: usize,
-    /// Held-out RMS of the weighted point residuals (mm) with every parameter the guard keeps.
+    /// Held-out RMS of the weighted point residuals (mm) with every parameter the guard keeps,
+    /// the rows linearised at the start.
     pub held_out_all_mm: f64,
-    /// The same with the parameters kept.
+    /// The same with the parameters kept, linearised at the fit.
     pub held_out_kept_mm: f64,
-    /// The parameters without a prior left out, in the order the search left them out.
+    /// The parameters without a prior left out, in the order the search left them out (at the
+    /// start, then at the fit).
     pub left_out: Vec<String>,
 }
 
@@ -81,6 +89,10 @@ impl Quadratic {
 /// The folds' held-out and training systems over F.
 struct Folds {
     held: Vec<Quadratic>,
+    /// Every row's matrix, prior rows included (for the standard errors).
+    total: DMatrix<f64>,
+    /// σ_ref (mm): the standard error of parameter j is σ_ref·√(total⁻¹)_jj.
+    sigma_ref: f64,
     /// Training matrix and gradient of each fold, prior rows included.
     train: Vec<(DMatrix<f64>, DVector<f64>)>,
     /// Per parameter of F, start − δ̂.
@@ -91,23 +103,23 @@ struct Folds {
 impl Folds {
     fn new(
         setup: &Setup<'_>,
-        fit: &Fit,
+        at: &Linearisation<'_>,
         free: &[usize],
         start: &[f64],
         k: usize,
     ) -> anyhow::Result<Folds> {
-        let x = free_values(&fit.delta, free);
+        let x: Vec<f64> = free.iter().map(|&i| at.delta[i]).collect();
         let mut held = Vec::new();
         for test in folds(setup.observations.len(), k) {
             let obs: Vec<Observation> = test
                 .iter()
                 .map(|&i| setup.observations[i].clone())
                 .collect();
-            let robust: Vec<f64> = test.iter().map(|&i| fit.robust[i]).collect();
-            let mut p = setup.problem(&obs, &robust, &fit.scale, &fit.delta, free, false);
+            let robust: Vec<f64> = test.iter().map(|&i| at.robust[i]).collect();
+            let mut p = setup.problem(&obs, &robust, &at.scale, at.delta, free, false);
             held.push(Quadratic::of(&mut p, &x)?);
         }
-        let mut p = setup.problem(&[], &[], &fit.scale, &fit.delta, free, true);
+        let mut p = setup.problem(&[], &[], &at.scale, at.delta, free, true);
         let prior = Quadratic::of(&mut p, &x)?;
         let (mut a, mut b) = (prior.a.clone(), prior.b.clone());
         for h in &held {
@@ -117,10 +129,12 @@ impl Folds {
         let train = held.iter().map(|h| (&a - &h.a, &b - &h.b)).collect();
         Ok(Folds {
             held,
+            total: a.clone(),
+            sigma_ref: at.scale.sigma_ref,
             train,
             offset: DVector::from_iterator(
                 free.len(),
-                free.iter().map(|&i| start[i] - fit.delta[i]),
+                free.iter().map(|&i| start[i] - at.delta[i]),
             ),
             points: setup.observations.len(),
         })
@@ -155,20 +169,58 @@ impl Folds {
             .collect()
     }
 
+    /// Per parameter of F, whether the set `keep` determines it less well than `assumed`
+    /// (standard error from every row, internal units).
+    fn weak(&self, keep: &[bool], assumed: &[f64]) -> Vec<bool> {
+        let s: Vec<usize> = (0..keep.len()).filter(|&j| keep[j]).collect();
+        let a = self.total.select_rows(&s).select_columns(&s);
+        let inverse = a
+            .clone()
+            .cholesky()
+            .map(|c| c.inverse())
+            .unwrap_or_else(|| pseudo_inverse(a));
+        let mut weak = vec![false; keep.len()];
+        for (k, &j) in s.iter().enumerate() {
+            weak[j] = self.sigma_ref * inverse[(k, k)].max(0.0).sqrt() > assumed[j];
+        }
+        weak
+    }
+
     /// The per-fold errors as an RMS of the weighted point residuals (mm).
     fn rms(&self, per_fold: &[f64]) -> f64 {
         (per_fold.iter().sum::<f64>() / self.points.max(1) as f64).sqrt()
     }
 }
 
-/// Whether `trial`'s per-fold errors are lower than `current`'s by more than
-/// [`LEAVE_OUT_FACTOR`] standard errors of the mean difference.
-fn better(trial: &[f64], current: &[f64]) -> bool {
+/// The mean per-fold difference `current − trial` in units of its standard error: above
+/// [`LEAVE_OUT_FACTOR`], `trial` predicts the held-out points better; below its negative, worse.
+fn gain(trial: &[f64], current: &[f64]) -> f64 {
     let d: Vec<f64> = trial.iter().zip(current).map(|(t, c)| c - t).collect();
     let k = d.len() as f64;
     let mean = d.iter().sum::<f64>() / k;
     let var = d.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (k - 1.0).max(1.0);
-    mean > LEAVE_OUT_FACTOR * (var / k).sqrt()
+    let se = (var / k).sqrt();
+    if se > 0.0 {
+        mean / se
+    } else if mean == 0.0 {
+        0.0
+    } else {
+        mean.signum() * f64::INFINITY
+    }
+}
+
+/// The pseudo-inverse of a symmetric matrix, eigenvalues below 1e-14 of the largest taken as 0.
+fn pseudo_inverse(a: DMatrix<f64>) -> DMatrix<f64> {
+    let eigen = a.symmetric_eigen();
+    let largest = eigen.eigenvalues.iter().copied().fold(0.0, f64::max);
+    let inv = DVector::from_iterator(
+        eigen.eigenvalues.len(),
+        eigen
+            .eigenvalues
+            .iter()
+            .map(|&l| if l > 1e-14 * largest { 1.0 / l } else { 0.0 }),
+    );
+    &eigen.eigenvectors * DMatrix::from_diagonal(&inv) * eigen.eigenvectors.transpose()
 }
 
 /// A least-squares solution of a singular training system (a fold without the rows that
@@ -184,18 +236,51 @@ fn pseudo_solve(a: DMatrix<f64>, rhs: &DVector<f64>) -> DVector<f64> {
     &eigen.eigenvectors * scaled
 }
 
-/// Cross-validates the parameters of `free` without a prior at `fit` (δ̂ of every parameter
-/// in `free`) in `k` folds; `start` holds the values a parameter left out keeps. Returns the
-/// parameters kept (indices into δ, ascending), the summary and the ones left out.
+/// The assumed error magnitude of a parameter of `kind`, in words.
+fn assumed_text(kind: robcal_sdk::kinematics::StepKind, selection: &super::Selection) -> String {
+    if kind.is_rotation() {
+        format!("{}°", selection.assumed_deg)
+    } else {
+        format!("{} mm", selection.assumed_mm)
+    }
+}
+
+/// Where the rows are linearised: δ, the points' robust weights, the scale.
+#[derive(Debug, Clone, Copy)]
+pub struct Linearisation<'a> {
+    /// δ (internal units, every error parameter).
+    pub delta: &'a [f64],
+    /// Per point, its robust weight.
+    pub robust: &'a [f64],
+    /// The rows' scale.
+    pub scale: Scale,
+}
+
+impl<'a> From<&'a Fit> for Linearisation<'a> {
+    fn from(fit: &'a Fit) -> Self {
+        Linearisation {
+            delta: &fit.delta,
+            robust: &fit.robust,
+            scale: fit.scale,
+        }
+    }
+}
+
+/// Cross-validates the parameters of `free` without a prior, the rows linearised `at` a point
+/// (the start, or a fit of `free`), in `k` folds; `start` holds the values a parameter left out
+/// keeps. With `weak_only` only the parameters determined less well than assumed may go (at
+/// the start, before any robust weight: the directions that would make the fit ill-posed).
+/// Returns the parameters kept (indices into δ, ascending), the summary and the ones left out.
 pub fn cross_validate(
     setup: &Setup<'_>,
-    fit: &Fit,
+    at: Linearisation<'_>,
     free: &[usize],
     start: &[f64],
     k: usize,
+    weak_only: bool,
 ) -> anyhow::Result<(Vec<usize>, CrossValidation, Vec<DroppedParameter>)> {
     let k = k.min(setup.observations.len());
-    let folds = Folds::new(setup, fit, free, start, k)?;
+    let folds = Folds::new(setup, &at, free, start, k)?;
     let roles = ParameterRole::of(setup.chain);
     // The parameters the search may leave out, least preferred first (ties go against them).
     let candidates: Vec<usize> = setup
@@ -203,14 +288,12 @@ pub fn cross_validate(
         .iter()
         .rev()
         .filter_map(|i| free.iter().position(|f| f == i))
-        .filter(|&j| {
-            let i = free[j];
-            setup.priors[i].is_none()
-                && !matches!(
-                    roles[i],
-                    ParameterRole::Base | ParameterRole::ToolPoint | ParameterRole::Compliance
-                )
-        })
+        .filter(|&j| setup.priors[free[j]].is_none() && roles[free[j]] != ParameterRole::Compliance)
+        .collect();
+    let parameters = setup.chain.error_parameters();
+    let assumed: Vec<f64> = free
+        .iter()
+        .map(|&i| setup.options.selection.assumed(parameters[i].kind))
         .collect();
     let mut keep = vec![true; free.len()];
     let all = folds.held_out(&keep);
@@ -218,31 +301,68 @@ pub fn cross_validate(
     let mut left_out = Vec::new();
     let mut dropped = Vec::new();
     loop {
-        let mut next: Option<(usize, Vec<f64>)> = None;
-        for &j in &candidates {
-            if !keep[j] {
-                continue;
-            }
+        let weak = folds.weak(&keep, &assumed);
+        // The registration (base, tool point) goes only when the data cannot determine it.
+        let robot = |j: usize| {
+            !matches!(
+                roles[free[j]],
+                ParameterRole::Base | ParameterRole::ToolPoint
+            )
+        };
+        // The last parameter stays: a fit of nothing is no calibration.
+        let open: Vec<usize> = if keep.iter().filter(|&&k| k).count() > 1 {
+            candidates.iter().copied().filter(|&j| keep[j]).collect()
+        } else {
+            Vec::new()
+        };
+        // Those the rule lets go: a weak one unless the folds show it helps, a determined one
+        // of the robot's own when leaving it out predicts better, each by a standard error.
+        let mut allowed: Vec<(usize, Vec<f64>)> = Vec::new();
+        for j in open {
             keep[j] = false;
             let e = folds.held_out(&keep);
             keep[j] = true;
-            let total: f64 = e.iter().sum();
-            if next
-                .as_ref()
-                .is_none_or(|(_, b)| total < b.iter().sum::<f64>() * (1.0 - 1e-12))
-            {
-                next = Some((j, e));
+            let g = gain(&e, &current);
+            let go = if weak[j] {
+                g >= -LEAVE_OUT_FACTOR
+            } else {
+                !weak_only && robot(j) && g > LEAVE_OUT_FACTOR
+            };
+            if go {
+                allowed.push((j, e));
             }
         }
-        let Some((j, e)) = next.filter(|(_, e)| better(e, &current)) else {
+        // The one whose leaving out predicts best; of those within a standard error of it, the
+        // least preferred (`allowed` is in that order).
+        let best = allowed
+            .iter()
+            .min_by(|a, b| a.1.iter().sum::<f64>().total_cmp(&b.1.iter().sum::<f64>()));
+        let next = best.and_then(|(_, b)| {
+            allowed
+                .iter()
+                .find(|(_, e)| gain(e, b) >= -LEAVE_OUT_FACTOR)
+                .cloned()
+        });
+        let Some((j, e)) = next else {
             break;
         };
         keep[j] = false;
         let name = setup.names[free[j]].clone();
+        let why = if weak[j] {
+            format!(
+                "no prior, the data determine it less well than the {} assumed, and fitting it does not lower the {}-fold held-out error (linearised) by more than {LEAVE_OUT_FACTOR} standard error",
+                assumed_text(parameters[free[j]].kind, &setup.options.selection),
+                folds.held.len()
+            )
+        } else {
+            format!(
+                "no prior, and leaving it at its start value lowers the {}-fold held-out error (linearised) by more than {LEAVE_OUT_FACTOR} standard error",
+                folds.held.len()
+            )
+        };
         dropped.push(DroppedParameter {
             reason: format!(
-                "no prior, and leaving it at its start value lowers the {}-fold held-out error (linearised at the fit) by more than {LEAVE_OUT_FACTOR} standard error: {:.4} mm RMS without it, {:.4} mm with it",
-                folds.held.len(),
+                "{why}: {:.4} mm RMS without it, {:.4} mm with it",
                 folds.rms(&e),
                 folds.rms(&current)
             ),
@@ -267,4 +387,51 @@ pub fn cross_validate(
         },
         dropped,
     ))
+}
+
+/// Of `extra` (parameters held at their start values, indices into δ), those that fitting
+/// with `free` lowers the held-out error of, each by more than [`LEAVE_OUT_FACTOR`] standard
+/// errors, the rows linearised `at` a fit of `free`: a forward search, the one that lowers it
+/// most taken each step. A direction the start saw as null has the burden of proof.
+pub fn worth_adding(
+    setup: &Setup<'_>,
+    at: Linearisation<'_>,
+    free: &[usize],
+    extra: &[usize],
+    k: usize,
+) -> anyhow::Result<Vec<usize>> {
+    let mut all: Vec<usize> = free.iter().chain(extra).copied().collect();
+    all.sort_unstable();
+    let folds = Folds::new(setup, &at, &all, at.delta, k.min(setup.observations.len()))?;
+    let mut keep: Vec<bool> = all.iter().map(|i| free.contains(i)).collect();
+    let mut current = folds.held_out(&keep);
+    loop {
+        let mut next: Option<(usize, Vec<f64>)> = None;
+        for j in 0..all.len() {
+            if keep[j] {
+                continue;
+            }
+            keep[j] = true;
+            let e = folds.held_out(&keep);
+            keep[j] = false;
+            // `gain(current, e)`: how much lower `e` is than `current`, in standard errors.
+            let total: f64 = e.iter().sum();
+            if gain(&e, &current) > LEAVE_OUT_FACTOR
+                && next
+                    .as_ref()
+                    .is_none_or(|(_, b)| total < b.iter().sum::<f64>())
+            {
+                next = Some((j, e));
+            }
+        }
+        let Some((j, e)) = next else {
+            break;
+        };
+        keep[j] = true;
+        current = e;
+    }
+    Ok((0..all.len())
+        .filter(|&j| keep[j] && !free.contains(&all[j]))
+        .map(|j| all[j])
+        .collect())
 }
