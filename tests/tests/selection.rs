@@ -230,9 +230,16 @@ fn a_tool_point_200_mm_off_ends_up_in_the_tool_point() {
     for seed in [3, 4] {
         let mut s = scenario(&model, seed, 0.03);
         // The flange offset is not separable from where the tool point is: the truth has none
-        // (it would only turn the tool point's Tx, Ty), and the tool point is 200 mm out.
+        // (it would only turn the tool point's Tx, Ty), and the tool point is 200 mm out. The
+        // other joints are 0.3° off (the cell's σ), so that each offset is there to be fitted.
         s.delta[at("6.theta")] = 0.0;
         s.delta[at("6.Tx")] += 200.0;
+        for (k, name) in ["2.Rz", "3.Rz", "4.Rz", "5.Rz"].iter().enumerate() {
+            s.delta[at(name)] = if k % 2 == 0 { 0.3 } else { -0.3 }
+                * (seed as f64 - 2.5).signum()
+                * std::f64::consts::PI
+                / 180.0;
+        }
         let data = write_rows(dir.path(), "m.csv", &model, &s.generate(&q).unwrap(), None);
         let (report, _, text) = identify(dir.path(), robot.to_str().unwrap(), &data, &[]);
         let cal = &report["calibration"];
@@ -508,8 +515,9 @@ fn per_point_sigma_from_the_file_and_the_journal_weights_the_fit() {
 }
 
 /// With `--loss squared` a point beyond the outlier threshold stays in the fit and is reported
-/// as a large residual (moving it moves the fit); with the Huber loss it is left out (moving
-/// it further changes nothing) and reported as an outlier.
+/// as a large residual (moving it moves the calibrated model's predictions); with the Huber
+/// loss it is left out (moving it further leaves them where they were) and reported as an
+/// outlier.
 #[test]
 fn squared_loss_keeps_large_residuals_and_huber_leaves_them_out() {
     let dir = tempfile::tempdir().unwrap();
@@ -520,6 +528,12 @@ fn squared_loss_keeps_large_residuals_and_huber_leaves_them_out() {
         15f64.to_radians(),
         1,
     );
+    let held = joints(
+        &model,
+        &random_points_in_cube(CENTER, 600.0, 100, 96),
+        30f64.to_radians(),
+        4,
+    );
     let s = scenario(&model, 6, 0.05);
     let mut rows = s.generate(&q).unwrap();
     rows[4].measured += Vector3::new(2.0, 0.0, 0.0);
@@ -528,16 +542,14 @@ fn squared_loss_keeps_large_residuals_and_huber_leaves_them_out() {
     further[17].measured += Vector3::new(10.0, 0.0, 0.0);
     let near = write_rows(dir.path(), "near.csv", &model, &rows, None);
     let far = write_rows(dir.path(), "far.csv", &model, &further, None);
-    let deltas = |r: &Value| -> Vec<(f64, Option<f64>)> {
-        r["calibration"]["parameters"]
-            .as_array()
-            .unwrap()
-            .iter()
-            .map(|p| (p["delta"].as_f64().unwrap(), p["std_error"].as_f64()))
+    let predictions = |path: &Path| -> Vec<Point3<f64>> {
+        let m = robcal::io::load_robot(path).unwrap();
+        held.iter()
+            .map(|q| Point3::from(m.chain().position(q, &[])))
             .collect()
     };
     for (loss, left_out) in [("squared", false), ("huber", true)] {
-        let (a, _, text) = identify(dir.path(), &nominal_path(), &near, &["--loss", loss]);
+        let (a, path, text) = identify(dir.path(), &nominal_path(), &near, &["--loss", loss]);
         let outliers = a["calibration"]["outliers"].as_array().unwrap();
         // Point 17 (file line 19), 5 mm off, is flagged either way; it is left out only by Huber.
         let flagged = outliers
@@ -551,24 +563,25 @@ fn squared_loss_keeps_large_residuals_and_huber_leaves_them_out() {
             "large residual, kept in the fit (squared loss): line 19"
         };
         assert!(text.contains(said), "{loss}: {text}");
-        let (b, _, _) = identify(dir.path(), &nominal_path(), &far, &["--loss", loss]);
-        let moved = deltas(&a)
+        let before = predictions(&path);
+        let (_, path, _) = identify(dir.path(), &nominal_path(), &far, &["--loss", loss]);
+        let moved = before
             .iter()
-            .zip(deltas(&b))
-            .filter_map(|((x, se), (y, _))| se.map(|se| (x - y).abs() / se))
+            .zip(predictions(&path))
+            .map(|(a, b)| (a - b).norm())
             .fold(0.0, f64::max);
         println!(
-            "{loss}: moving the outlier 10 mm further moves the fit by {moved:.2e} standard errors"
+            "{loss}: moving the outlier 10 mm further moves the predictions by up to {moved:.2e} mm"
         );
         if left_out {
             assert!(
-                moved <= 1e-3,
-                "{loss}: the left-out point moved the fit by {moved} σ"
+                moved <= 1e-4,
+                "{loss}: the left-out point moved the model by {moved} mm"
             );
         } else {
             assert!(
-                moved >= 0.1,
-                "{loss}: the point in the fit moved it by only {moved} σ"
+                moved >= 0.05,
+                "{loss}: the point in the fit moved the model by only {moved} mm"
             );
         }
     }

@@ -249,14 +249,7 @@ pub fn calibrate(
     }
     let identifiability =
         guard::identifiability(&data_factor, data_rows, &setup.names, &setup.order, ratio);
-    let (scale, robust) = scale.linear_start(
-        setup.chain,
-        observations,
-        options,
-        &data_factor,
-        &data_guard.free,
-        &reference,
-    );
+    let (scale, robust) = scale.linear_start(&setup, &data_guard.free, &reference)?;
     let augmented = setup
         .full_problem(&ones, &scale, &reference, &all, true)
         .start_factor()?;

@@ -14,6 +14,7 @@ use robcal_sdk::solver::TriangularFactor;
 
 use super::Observation;
 use super::calibration::{CalibrationOptions, Loss};
+use super::setup::Setup;
 
 /// Smallest scale σ_ref the data may give (mm per axis): no device resolves a nanometre, and
 /// below it the residuals of an exact fit are the arithmetic's rounding, not noise.
@@ -60,54 +61,47 @@ impl Scale {
         }
     }
 
-    /// The scale and the robust weights a fit starts with, from one linear least-squares
-    /// step of the rows at δ = `delta` over `free` (the parameters the data determine): the
-    /// step D = −R⁺·Qᵀr from the rows' triangular factor `factor`, every point's position
-    /// residual (M − P) − J·D, the scale from their median as [`Scale::estimated`] takes it
-    /// (a stated scale stays), each point's weight by the loss. No solve is needed: at the
-    /// registration the errors are millimetres and the model nearly linear in them.
+    /// The scale and the robust weights a fit starts with, from linear least-squares steps of
+    /// the rows at δ = `delta` over `free` (the parameters the data determine), reweighted by
+    /// the loss a few times: each step D = −R⁺·Qᵀr from the weighted rows' triangular factor,
+    /// every point's position residual (M − P) − J·D, the scale from their median as
+    /// [`Scale::estimated`] takes it (a stated scale stays), each point's weight by the loss.
+    /// No solve is needed: at the registration the errors are millimetres and the model nearly
+    /// linear in them.
     pub fn linear_start(
         self,
-        chain: &Chain,
-        observations: &[Observation],
-        options: &CalibrationOptions,
-        factor: &TriangularFactor,
+        setup: &Setup<'_>,
         free: &[usize],
         delta: &[f64],
-    ) -> (Scale, Vec<f64>) {
-        let r = factor.r.select_columns(free);
-        let d = r
-            .svd(true, true)
-            .solve(&(-&factor.qtr), 1e-12)
-            .unwrap_or_else(|_| nalgebra::DVector::zeros(free.len()));
-        let mut step = vec![0.0; delta.len()];
-        for (k, &i) in free.iter().enumerate() {
-            step[i] = d[k];
+    ) -> anyhow::Result<(Scale, Vec<f64>)> {
+        let observations = setup.observations;
+        let mut scale = self;
+        let mut weights = vec![1.0; observations.len()];
+        for _ in 0..LINEAR_ROUNDS {
+            let factor = setup
+                .full_problem(&weights, &scale, delta, free, false)
+                .start_factor()?;
+            let residuals = linear_residuals(setup.chain, observations, &factor, free, delta);
+            if scale.estimated {
+                scale = Scale {
+                    base: self.base,
+                    ..self
+                }
+                .from_residuals(observations, &residuals, free.len() as f64);
+            }
+            let ratio = scale.sigma_ref / scale.base;
+            let mut changed = 0.0f64;
+            for ((w, o), e) in weights.iter_mut().zip(observations).zip(&residuals) {
+                let t = e.component_div(&(scale.axis_sigma(o) * ratio)).norm() / 3f64.sqrt();
+                let new = robust_weight(t, setup.options.loss, setup.options.outlier_threshold);
+                changed = changed.max((new - *w).abs());
+                *w = new;
+            }
+            if changed <= 1e-2 {
+                break;
+            }
         }
-        let step = nalgebra::DVector::from_vec(step);
-        let residuals: Vec<Vector3<f64>> = observations
-            .iter()
-            .map(|o| {
-                let (pose, jac) = chain.parameter_jacobian(&o.joints, delta);
-                let moved = jac.rows(0, 3) * &step;
-                o.position.coords - pose.translation.vector - moved
-            })
-            .collect();
-        let scale = if self.provisional {
-            self.from_residuals(observations, &residuals, free.len() as f64)
-        } else {
-            self
-        };
-        let factor = scale.sigma_ref / scale.base;
-        let weights = observations
-            .iter()
-            .zip(&residuals)
-            .map(|(o, e)| {
-                let t = e.component_div(&(scale.axis_sigma(o) * factor)).norm() / 3f64.sqrt();
-                robust_weight(t, options.loss, options.outlier_threshold)
-            })
-            .collect();
-        (scale, weights)
+        Ok((scale, weights))
     }
 
     /// A point's σ per axis (mm) relative to which its rows are weighted.
@@ -208,6 +202,37 @@ impl Scale {
             ..self
         }
     }
+}
+
+/// Most reweighted linear steps of [`Scale::linear_start`].
+const LINEAR_ROUNDS: usize = 5;
+
+/// Per point, the position residual (M − P) − J·D (mm) after the linear least-squares step D of
+/// the rows in `factor` over `free`, at δ = `delta`.
+fn linear_residuals(
+    chain: &Chain,
+    observations: &[Observation],
+    factor: &TriangularFactor,
+    free: &[usize],
+    delta: &[f64],
+) -> Vec<Vector3<f64>> {
+    let d = factor
+        .r
+        .clone()
+        .svd(true, true)
+        .solve(&(-&factor.qtr), 1e-12)
+        .unwrap_or_else(|_| nalgebra::DVector::zeros(free.len()));
+    let mut step = nalgebra::DVector::zeros(delta.len());
+    for (k, &i) in free.iter().enumerate() {
+        step[i] = d[k];
+    }
+    observations
+        .iter()
+        .map(|o| {
+            let (pose, jac) = chain.parameter_jacobian(&o.joints, delta);
+            o.position.coords - pose.translation.vector - jac.rows(0, 3) * &step
+        })
+        .collect()
 }
 
 /// The robust weight of a point with standardised residual `t`: 1 for squared loss; for Huber
