@@ -52,8 +52,9 @@ pub fn fixtures_target_dir() -> PathBuf {
 }
 
 /// The fixture and example plugin crates, by directory relative to the workspace root.
-pub const FIXTURE_CRATES: [&str; 5] = [
+pub const FIXTURE_CRATES: [&str; 6] = [
     "examples/vendor-device",
+    "examples/vendor-format",
     "tests/fixtures/second-device",
     "tests/fixtures/panicking-plugin",
     "tests/fixtures/sdk-skew-layout",
@@ -105,6 +106,19 @@ pub fn fixture_library(lib_name: &str) -> PathBuf {
 pub fn registry() -> robcal::plugins::PluginRegistry {
     robcal::plugins::PluginRegistry::discover(&[plugin_dir()])
         .expect("the workspace's plugin folder exists")
+}
+
+/// Runs `job_file` in-process through the plugin registry into a fresh temporary folder,
+/// kept after the test; returns the folder.
+pub fn run_into_temp(job_file: &Path) -> PathBuf {
+    let job = robcal::job::Job::read(job_file).expect("job file reads");
+    let out = tempfile::tempdir().expect("temp dir").keep();
+    let options = robcal::pipeline::RunOptions {
+        output: Some(out.clone()),
+        ..Default::default()
+    };
+    robcal::pipeline::run_job(&job, &registry(), &options).expect("the job runs");
+    out
 }
 
 /// Position-only observations of `scenario`'s synthetic measurements at joints `q`.
@@ -196,4 +210,18 @@ pub fn identify_rows(
     ]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     cal
+}
+
+/// RAPID configuration data `[cf1,cf4,cf6,cfx]` of IRB2000 model joints (rad) in front of axis
+/// 1 and with the elbow as at the zero joints: the quadrants of axes 1, 4 and 6, and `cfx` the
+/// sign bit of axis 5 plus `cfx_extra`.
+pub fn rapid_configuration(q: &[f64], cfx_extra: i64) -> String {
+    let quadrant = |v: f64| (v / std::f64::consts::FRAC_PI_2).floor() as i64;
+    format!(
+        "[{},{},{},{}]",
+        quadrant(q[0]),
+        quadrant(q[3]),
+        quadrant(q[5]),
+        i64::from(q[4] < 0.0) + cfx_extra
+    )
 }

@@ -118,6 +118,31 @@ fn only_spans_differ(format: &dyn ProgramFormat, input: &str, output: &str) {
     assert_eq!(&input[i..], &output[j..]);
 }
 
+/// The calibrated model's controller frame (measuring ← controller), as its calibration
+/// registered it.
+fn controller_frame(cal: &str) -> Isometry3<f64> {
+    let calibrated =
+        RobotModelFile::from_toml(&std::fs::read_to_string(cal).unwrap(), "cal.toml").unwrap();
+    calibrated.controller_frame().unwrap().isometry()
+}
+
+/// Where the true robot lands when the controller runs `sent` (its base frame) by its nominal
+/// IK from `seed`: the distance (mm) from `desired` (measuring frame), and the joints.
+fn landing(
+    truth: &Chain,
+    sent: &Isometry3<f64>,
+    seed: &[f64],
+    desired: &Isometry3<f64>,
+) -> (f64, Vec<f64>) {
+    let nominal = robcal::io::load_robot(Path::new(&nominal_path())).unwrap();
+    let q = inverse_kinematics(nominal.chain(), sent, seed, &[], &IkOptions::default()).unwrap();
+    let landed = far_base() * truth.forward(&q, &[]);
+    (
+        (landed.translation.vector - desired.translation.vector).norm(),
+        q,
+    )
+}
+
 /// Runs the program's targets as the controller would (its nominal IK of `wobj · target`) on
 /// the true robot; the largest distance (mm) from the programmed positions, as the calibration
 /// registered the controller's frame in the measuring frame. `skip`: targets not compared.
@@ -130,10 +155,7 @@ fn worst_landing(
     wobj: &Isometry3<f64>,
     skip: &[&str],
 ) -> (f64, f64) {
-    let calibrated =
-        RobotModelFile::from_toml(&std::fs::read_to_string(cal).unwrap(), "cal.toml").unwrap();
-    let frame = calibrated.controller_frame().unwrap().isometry();
-    let nominal = robcal::io::load_robot(Path::new(&nominal_path())).unwrap();
+    let frame = controller_frame(cal);
     let before = format.parse(programmed).unwrap();
     let after = format.parse(compensated).unwrap();
     let mut seed = vec![0.0; 6];
@@ -143,23 +165,8 @@ fn worst_landing(
             continue;
         }
         let desired = frame * wobj * p.pose;
-        let land = |pose: &Isometry3<f64>, seed: &[f64]| {
-            let q = inverse_kinematics(
-                nominal.chain(),
-                &(wobj * pose),
-                seed,
-                &[],
-                &IkOptions::default(),
-            )
-            .unwrap();
-            let landed = far_base() * truth.forward(&q, &[]);
-            (
-                (landed.translation.vector - desired.translation.vector).norm(),
-                q,
-            )
-        };
-        let (miss_before, _) = land(&p.pose, &seed);
-        let (miss_after, q) = land(&c.pose, &seed);
+        let (miss_before, _) = landing(truth, &(wobj * p.pose), &seed, &desired);
+        let (miss_after, q) = landing(truth, &(wobj * c.pose), &seed, &desired);
         seed = q;
         worst_before = worst_before.max(miss_before);
         worst_after = worst_after.max(miss_after);
@@ -306,7 +313,9 @@ fn a_rapid_module_is_compensated_in_place_and_lands_the_true_robot_on_its_target
     }
     assert!(refused >= 10, "{refused}");
     let csv = std::fs::read_to_string(&csv_report).unwrap();
-    assert!(csv.starts_with("name,line,correction_mm,predicted_residual_mm,status\n"));
+    assert!(
+        csv.starts_with("name,line,correction_mm,predicted_residual_mm,outside_range,status\n")
+    );
     assert_eq!(
         csv.lines().filter(|l| l.ends_with(",ok")).count(),
         23 - refused
@@ -371,7 +380,7 @@ fn a_krl_data_file_is_compensated_and_its_unreachable_point_reported_by_line() {
     let dir = tempfile::tempdir().unwrap();
     let (truth, cal) = identify(dir.path());
     let output = dir.path().join("cell.dat");
-    let o = compensate_cell_dat(&cal, &output, &["--config-dat", &data("config.dat")]);
+    let o = compensate_cell_dat(&cal, &output, &["--frames", &data("config.dat")]);
     let stderr = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(2), "{stderr}");
     let input = std::fs::read_to_string(data("cell.dat")).unwrap();
@@ -398,8 +407,9 @@ fn a_krl_data_file_is_compensated_and_its_unreachable_point_reported_by_line() {
 }
 
 /// `FDAT` records name their points' tools and bases by number: without the controller's
-/// `$config.dat` the program is refused naming the frame and the flag; a `$config.dat` whose
-/// `BASE_DATA[1]` is not where `--wobj` says the base is lands the robot elsewhere.
+/// `$config.dat` (given with `--frames`) the program is refused naming the frame and the flag;
+/// a `$config.dat` whose `BASE_DATA[1]` is not where `--wobj` says the base is lands the robot
+/// elsewhere.
 #[test]
 fn krl_tool_and_base_numbers_come_from_the_config_dat() {
     let dir = tempfile::tempdir().unwrap();
@@ -417,7 +427,7 @@ fn krl_tool_and_base_numbers_come_from_the_config_dat() {
     assert!(
         stderr.contains(&format!("line {first}"))
             && stderr.contains("`BASE_DATA[1]`")
-            && stderr.contains("--config-dat"),
+            && stderr.contains("--frames"),
         "{stderr}"
     );
     assert!(!output.exists());
@@ -433,7 +443,7 @@ fn krl_tool_and_base_numbers_come_from_the_config_dat() {
         compensate_cell_dat(
             &cal,
             &output,
-            &["--config-dat", config, "--report", report.to_str().unwrap()],
+            &["--frames", config, "--report", report.to_str().unwrap()],
         )
     };
     let corrections = |report: &Path| -> Vec<Option<f64>> {
@@ -522,18 +532,62 @@ fn malformed_programs_and_unknown_frames_are_refused_by_file_line_and_column() {
     );
 }
 
-/// RAPID configuration data `[cf1,cf4,cf6,cfx]` of IRB2000 joints in front of axis 1 and with
-/// the elbow as at the zero joints: axis quadrants and the sign of axis 5.
-fn rapid_configuration(q: &[f64], cfx_extra: i64) -> String {
-    let quadrant = |v: f64| (v / std::f64::consts::FRAC_PI_2).floor() as i64;
-    let wrist = i64::from(q[4] < 0.0);
-    format!(
-        "[{},{},{},{}]",
-        quadrant(q[0]),
-        quadrant(q[3]),
-        quadrant(q[5]),
-        wrist + cfx_extra
+/// `--frames` is read with the program's own format: a RAPID module that declares only a
+/// `wobjdata` gives the work object a program uses without declaring it; without it the program
+/// is refused naming the frame and the flag, and a file that declares no frame is refused by
+/// name.
+#[test]
+fn a_frames_file_is_read_with_the_programs_format() {
+    let dir = tempfile::tempdir().unwrap();
+    let (_, cal) = identify(dir.path());
+    let program = dir.path().join("probe.mod");
+    let text = "MODULE Probe\n  PROC main()\n    MoveL [[1000,50,900],[0.707106781,0,0.707106781,0],[0,0,0,0],[9E9,9E9,9E9,9E9,9E9,9E9]], v100, fine, tool0\\WObj:=wProbe;\n  ENDPROC\nENDMODULE\n";
+    std::fs::write(&program, text).unwrap();
+    let frames = dir.path().join("frames.sys");
+    std::fs::write(
+        &frames,
+        "MODULE Frames(SYSMODULE)\n  PERS wobjdata wProbe := [FALSE, TRUE, \"\", [[100, 0, 0], [1, 0, 0, 0]], [[0, 0, 0], [1, 0, 0, 0]]];\nENDMODULE\n",
     )
+    .unwrap();
+    let empty = dir.path().join("empty.sys");
+    std::fs::write(&empty, "MODULE Empty(SYSMODULE)\nENDMODULE\n").unwrap();
+    let output = dir.path().join("out.mod");
+    let run = |frames: Option<&Path>| {
+        let mut args = vec![
+            "--calibrated",
+            &cal,
+            "--program",
+            program.to_str().unwrap(),
+            "--output",
+            output.to_str().unwrap(),
+        ];
+        if let Some(f) = frames {
+            args.extend(["--frames", f.to_str().unwrap()]);
+        }
+        compensate(&args)
+    };
+    for (frames, expected) in [
+        (
+            None,
+            "line 3: target `MoveL`: work object `wProbe` is neither declared in the program nor \
+             given with --wobj wProbe=x,y,z,rx,ry,rz or in a file given with --frames",
+        ),
+        (
+            Some(empty.as_path()),
+            "empty.sys: declares no tool or work object that the program format `rapid` reads",
+        ),
+    ] {
+        let o = run(frames);
+        let stderr = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(1), "{stderr}");
+        assert!(stderr.contains(expected), "{stderr}");
+        assert!(!output.exists());
+    }
+    let o = run(Some(&frames));
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let out = std::fs::read_to_string(&output).unwrap();
+    only_spans_differ(format("rapid").as_ref(), text, &out);
+    assert_ne!(out, text);
 }
 
 #[test]
@@ -560,10 +614,10 @@ fn a_rapid_targets_configuration_picks_its_solution_and_one_no_solution_has_is_r
     };
     let program = format!(
         "MODULE Config\n{}{}{}  PROC main()\n    MoveJ pA, v100, fine, tool0;\n    MoveJ pB, v100, fine, tool0;\n    MoveJ pC, v100, fine, tool0;\n  ENDPROC\nENDMODULE\n",
-        robtarget("pA", &pa, &rapid_configuration(&qa, 0)),
-        robtarget("pB", &pb, &rapid_configuration(&qb_flip, 0)),
+        robtarget("pA", &pa, &robcal_tests::rapid_configuration(&qa, 0)),
+        robtarget("pB", &pb, &robcal_tests::rapid_configuration(&qb_flip, 0)),
         // Behind axis 1: no solution of a target in front of it.
-        robtarget("pC", &pb, &rapid_configuration(&qb, 4)),
+        robtarget("pC", &pb, &robcal_tests::rapid_configuration(&qb, 4)),
     );
     let input = dir.path().join("config.mod");
     std::fs::write(&input, &program).unwrap();
@@ -599,20 +653,10 @@ fn a_rapid_targets_configuration_picks_its_solution_and_one_no_solution_has_is_r
 
     // pB compensated in its own wrist lands the true robot on it, run by the controller's
     // nominal IK from that wrist.
-    let calibrated =
-        RobotModelFile::from_toml(&std::fs::read_to_string(&cal).unwrap(), "cal.toml").unwrap();
-    let frame = calibrated.controller_frame().unwrap().isometry();
+    let desired = controller_frame(&cal) * pb;
     let compensated = rapid.parse(&out).unwrap();
-    let landing = |p: &Isometry3<f64>, seed: &[f64]| {
-        let q = inverse_kinematics(nominal.chain(), p, seed, &[], &opts).unwrap();
-        let landed = far_base() * truth.forward(&q, &[]);
-        (
-            (landed.translation.vector - (frame * pb).translation.vector).norm(),
-            q,
-        )
-    };
-    let (before, _) = landing(&pb, &qb_flip);
-    let (after, q) = landing(&compensated.targets[1].pose, &qb_flip);
+    let (before, _) = landing(&truth, &pb, &qb_flip, &desired);
+    let (after, q) = landing(&truth, &compensated.targets[1].pose, &qb_flip, &desired);
     println!("pB in the other wrist: landing error before {before:.3} mm, after {after:.4} mm");
     assert!(q[4] * qb[4] < 0.0, "the other wrist: {q:?}");
     assert!(before > 0.2, "the robot is off by {before:.3} mm only");
@@ -668,4 +712,126 @@ fn the_compensated_program_never_replaces_its_input_and_is_written_whole() {
         })
         .count();
     assert_eq!(partial, 0, "no temporary file is left");
+}
+
+/// The program format of `examples/vendor-format` (ACME point lists, `.pts`), built out of tree
+/// as a vendor would and loaded from its own folder: robcal picks it by the extension,
+/// compensates the list in place, and each compensated target lands the true robot on the
+/// programmed one in the wrist its configuration names; a target no solution of which has its
+/// configuration is refused by line, and configuration letters the format cannot read are
+/// refused by line and column.
+#[test]
+fn a_program_format_built_out_of_tree_compensates_its_own_programs() {
+    let plugins = robcal_tests::fixture_plugin_dir().display().to_string();
+    let dir = tempfile::tempdir().unwrap();
+    let (truth, cal) = identify_both_wrists(dir.path());
+    let nominal = robcal::io::load_robot(Path::new(&nominal_path())).unwrap();
+    let opts = IkOptions::default();
+    let seed = [0.0, 0.0, 0.0, 0.0, 0.5, 0.0];
+    let positions = [
+        [1100.0, 50.0, 900.0],
+        [1350.0, 250.0, 1150.0],
+        [900.0, -200.0, 700.0],
+        [1250.0, -150.0, 1000.0],
+        [1000.0, 200.0, 1100.0],
+        [1200.0, 100.0, 800.0],
+    ];
+    // Tool down; every other target in the other wrist. The programmed joints are where the
+    // controller's IK starts for the target's configuration.
+    let down = rotation_from_fixed_xyz(0.0, 90f64.to_radians(), 0.0);
+    let mut list = String::from("# ACME point list: name x y z rx ry rz configuration\n");
+    let mut programmed = Vec::new();
+    for (i, [x, y, z]) in positions.into_iter().enumerate() {
+        let pose = Isometry3::from_parts(Translation3::new(x, y, z), down);
+        let q = inverse_kinematics(nominal.chain(), &pose, &seed, &[], &opts).unwrap();
+        let q = if i % 2 == 1 {
+            other_wrist(&q).to_vec()
+        } else {
+            q
+        };
+        let wrist = if q[4] < 0.0 { 'F' } else { 'N' };
+        list.push_str(&format!("P{} {x} {y} {z} 0 90 0 {wrist}UT\n", i + 1));
+        programmed.push((pose, q));
+    }
+    // In front of axis 1: no solution has the wrist centre behind it. The warm start is P6's,
+    // in the other wrist.
+    list.push_str("PB 1100 0 1000 0 90 0 NUB\n");
+    // Compensates the list `text` as `name`, with the format's folder on the plugin path;
+    // the output's path.
+    let compensate_list = |name: &str, text: &str| {
+        let input = dir.path().join(name);
+        std::fs::write(&input, text).unwrap();
+        let output = dir.path().join(format!("compensated-{name}"));
+        let o = compensate(&[
+            "--calibrated",
+            &cal,
+            "--program",
+            input.to_str().unwrap(),
+            "--output",
+            output.to_str().unwrap(),
+            "--plugin-dir",
+            &plugins,
+        ]);
+        (o, output)
+    };
+    let (o, output) = compensate_list("cell.pts", &list);
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{stderr}");
+    assert!(
+        stderr.contains(
+            "cell.pts:8: PB: no inverse kinematics solution has the program's configuration \
+             NUB (the nearest has FUT)"
+        ),
+        "{stderr}"
+    );
+    assert!(
+        stderr.contains("1 of 7 targets could not be compensated"),
+        "{stderr}"
+    );
+    let out = std::fs::read_to_string(&output).unwrap();
+    let registry = robcal::plugins::PluginRegistry::discover(&[plugins.clone().into()]).unwrap();
+    let acme = registry
+        .create::<dyn ProgramFormat>("acme-points", "", "test")
+        .unwrap();
+    only_spans_differ(acme.as_ref(), &list, &out);
+    assert_eq!(
+        out.lines().nth(7),
+        list.lines().nth(7),
+        "PB is left as it was"
+    );
+
+    let frame = controller_frame(&cal);
+    let compensated = acme.parse(&out).unwrap();
+    let (mut worst_before, mut worst_after) = (0.0f64, 0.0f64);
+    for ((pose, q), target) in programmed.iter().zip(&compensated.targets) {
+        let land = |sent: &Isometry3<f64>| {
+            let (miss, joints) = landing(&truth, sent, q, &(frame * pose));
+            assert!(joints[4] * q[4] > 0.0, "{}: the wrist changed", target.name);
+            miss
+        };
+        worst_before = worst_before.max(land(pose));
+        worst_after = worst_after.max(land(&target.pose));
+    }
+    println!(
+        "ACME point list (both wrists): worst landing error before {worst_before:.3} mm, after \
+         {worst_after:.4} mm"
+    );
+    assert!(
+        worst_before > 0.2,
+        "the robot is off by {worst_before:.3} mm only"
+    );
+    assert!(
+        worst_after <= 0.15,
+        "worst landing error {worst_after:.4} mm"
+    );
+
+    // Letters the format does not read: the list is refused, nothing is written.
+    let (o, refused) = compensate_list("bad.pts", "P1 1100 50 900 0 90 0 NXT\n");
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{stderr}");
+    assert!(
+        stderr.contains("bad.pts:1:23: target `P1`: configuration `NXT`: expected N or F"),
+        "{stderr}"
+    );
+    assert!(!refused.exists());
 }

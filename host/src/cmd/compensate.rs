@@ -12,6 +12,7 @@ use robcal_sdk::kinematics::{JointKind, fixed_xyz_from_rotation};
 use robcal_sdk::model::RobotModelFile;
 use robcal_sdk::{CompensationRequest, Compensator};
 
+use crate::identification::{EXIT_OUTSIDE_RANGE, range_summary, range_warning};
 use crate::io::targets::POSE_COLUMNS;
 use crate::io::units::model_joints_from_file;
 use crate::io::{OutputFiles, read_robot, read_targets};
@@ -34,17 +35,17 @@ pub struct CompensateArgs {
     /// R = Rz(rz)·Ry(ry)·Rx(rx)), in the frame `--frame` names; other columns are ignored.
     #[arg(long, value_name = "FILE", required_unless_present = "program")]
     pub targets: Option<PathBuf>,
-    /// A robot program to compensate instead of a CSV (RAPID `.mod`/`.modx`/`.prg`, KRL
-    /// `.dat`): its targets are written back into `--output`, every other byte kept.
+    /// A robot program to compensate instead of a CSV, in a format a `program-format` plugin
+    /// reads: its targets are written back into `--output`, every other byte kept.
     #[arg(long, value_name = "FILE", conflicts_with = "targets")]
     pub program: Option<PathBuf>,
-    /// The program's format component (default: from the extension: `.mod`, `.modx`, `.prg`
-    /// → `rapid`, `.dat` → `krl`).
+    /// The program's format component (default: the one whose extensions include the
+    /// program's).
     #[arg(long, value_name = "NAME", requires = "program")]
     pub format: Option<String>,
     /// A program's tool: `NAME` (declared in the program) or `x,y,z,rx,ry,rz` (mm, deg) for
-    /// the targets whose program names none (KRL's `$TOOL`), or `NAME=x,y,z,rx,ry,rz` for a
-    /// tool the program uses but does not declare. Repeatable.
+    /// the targets whose program names none, or `NAME=x,y,z,rx,ry,rz` for a tool the program
+    /// uses but does not declare. Repeatable.
     #[arg(
         long,
         value_name = "TOOL",
@@ -52,7 +53,7 @@ pub struct CompensateArgs {
         requires = "program"
     )]
     pub tool: Vec<FrameArg>,
-    /// A program's work object, as `--tool` (KRL's `$BASE`; default: the robot's base frame).
+    /// A program's work object, as `--tool` (default: the robot's base frame).
     #[arg(
         long,
         value_name = "WOBJ",
@@ -69,12 +70,13 @@ pub struct CompensateArgs {
         requires = "program"
     )]
     pub model_tool: Option<FrameArg>,
-    /// A KUKA controller's `$config.dat`: its `TOOL_DATA[n]` and `BASE_DATA[n]` are the tools
-    /// and bases a KRL program's `FDAT` records name by `TOOL_NO`/`BASE_NO`.
+    /// A file in the program's format that declares tools and work objects the program uses
+    /// by name (a controller's frame data); `--tool`/`--wobj` values given by name override
+    /// it. Repeatable.
     #[arg(long, value_name = "FILE", requires = "program")]
-    pub config_dat: Option<PathBuf>,
+    pub frames: Vec<PathBuf>,
     /// Per-target report of a program's compensation: JSON for `.json`, CSV otherwise
-    /// (`name,line,correction_mm,predicted_residual_mm,status`).
+    /// (`name,line,correction_mm,predicted_residual_mm,outside_range,status`).
     #[arg(long, value_name = "FILE", requires = "program")]
     pub report: Option<PathBuf>,
     /// Largest joint change (deg) between the nominal IK of a programmed target and its
@@ -87,7 +89,8 @@ pub struct CompensateArgs {
     pub frame: TargetFrame,
     /// Output CSV, one row per target: compensated `x,y,z,rx,ry,rz` in the controller's base
     /// frame, `q1..qN` (the controller's joints, deg or mm, as `robcal predict` reads them),
-    /// `predicted_residual_mm`, `correction_mm`, `iterations`, `status`. With `--program`: the
+    /// `predicted_residual_mm`, `correction_mm`, `iterations`, `outside_range` (1 or 0, when
+    /// the calibrated model records its calibrated range), `status`. With `--program`: the
     /// compensated program.
     #[arg(long, value_name = "FILE")]
     pub output: PathBuf,
@@ -98,6 +101,10 @@ pub struct CompensateArgs {
     /// Largest position correction accepted (mm; the compensator's default is 5 mm).
     #[arg(long, value_name = "MM")]
     pub max_correction: Option<f64>,
+    /// Exit with code 3 when every target was compensated but some lie outside the calibrated
+    /// model's calibrated range (otherwise a warning).
+    #[arg(long)]
+    pub strict: bool,
     /// Joints to start the first inverse kinematics from (the controller's joints, deg or mm,
     /// comma-separated; default: model joints all zero).
     #[arg(
@@ -120,16 +127,11 @@ pub enum TargetFrame {
 
 impl CompensateArgs {
     /// The compensator settings these arguments ask for, as the TOML table handed to the
-    /// compensator plugin when it is created (only the keys given on the command line).
-    ///
-    /// A calibrated model marked `position_only` adds `correct_orientation = false`: its
-    /// orientations are not calibrated, so only positions are corrected.
+    /// compensator plugin when it is created (only the keys given on the command line). A
+    /// calibrated model marked `position_only` needs none: the compensator reads the mark from
+    /// the model in each request, as it does in a job.
     pub fn settings_toml(&self) -> anyhow::Result<String> {
-        let (_, calibrated) = read_robot(&self.calibrated)?;
         let mut settings = String::new();
-        if calibrated.position_only() {
-            settings.push_str("correct_orientation = false\n");
-        }
         if self.iterate {
             settings.push_str("iterate = true\n");
         }
@@ -178,23 +180,35 @@ pub fn run(args: &CompensateArgs, compensator: &mut dyn Compensator) -> anyhow::
         );
     }
 
+    let with_range = calibrated.calibrated_range().is_some();
     let mut writer = csv::Writer::from_writer(Vec::new());
     let mut header: Vec<String> = POSE_COLUMNS.iter().map(|c| c.to_string()).collect();
     header.extend((1..=joint_kinds.len()).map(|i| format!("q{i}")));
     header.extend(
-        [
-            "predicted_residual_mm",
-            "correction_mm",
-            "iterations",
-            "status",
-        ]
-        .map(String::from),
+        ["predicted_residual_mm", "correction_mm", "iterations"]
+            .into_iter()
+            .chain(with_range.then_some("outside_range"))
+            .chain(["status"])
+            .map(String::from),
     );
     writer.write_record(&header)?;
 
-    let mut failed = 0usize;
-    for (row, result) in targets.iter().zip(&results) {
-        let record: Vec<String> = match result {
+    let source = targets_path.display().to_string();
+    let (mut failed, mut outside) = (0usize, 0usize);
+    for ((row, result), desired) in targets.iter().zip(&results).zip(&request.targets) {
+        // Where the calibration holds: the joints the robot will take, the target's position.
+        let excesses = calibrated.outside_calibrated_range(
+            result.as_ref().ok().map(|t| t.joints.as_slice()),
+            Some(&desired.translation.vector.into()),
+        );
+        if !excesses.is_empty() {
+            outside += 1;
+            eprintln!(
+                "warning: {}",
+                range_warning(&format!("{source}:{}", row.line), &excesses)
+            );
+        }
+        let mut record: Vec<String> = match result {
             Ok(target) => {
                 let p = target.pose.translation.vector;
                 let r = fixed_xyz_from_rotation(&target.pose.rotation);
@@ -213,18 +227,28 @@ pub fn run(args: &CompensateArgs, compensator: &mut dyn Compensator) -> anyhow::
                 fields.push(format!("{:.3e}", target.predicted_residual));
                 fields.push(mm(target.correction));
                 fields.push(target.iterations.to_string());
-                fields.push("ok".to_string());
                 fields
             }
             Err(err) => {
                 failed += 1;
                 eprintln!("{}:{}: {err}", targets_path.display(), row.line);
-                let mut fields = vec![String::new(); header.len() - 1];
-                fields.push(format!("error: {err}"));
-                fields
+                vec![String::new(); header.len() - 1 - usize::from(with_range)]
             }
         };
+        if with_range {
+            record.push(if excesses.is_empty() { "0" } else { "1" }.to_string());
+        }
+        record.push(match result {
+            Ok(_) => "ok".to_string(),
+            Err(err) => format!("error: {err}"),
+        });
         writer.write_record(&record)?;
+    }
+    if outside > 0 {
+        eprintln!(
+            "warning: {}",
+            range_summary(outside, targets.len(), "targets")
+        );
     }
     let text = String::from_utf8(writer.into_inner()?)?;
     let mut outputs = OutputFiles::new(&[&args.nominal, &args.calibrated, targets_path]);
@@ -237,6 +261,8 @@ pub fn run(args: &CompensateArgs, compensator: &mut dyn Compensator) -> anyhow::
             targets.len()
         );
         Ok(ExitCode::from(EXIT_SOME_TARGETS_FAILED))
+    } else if args.strict && outside > 0 {
+        Ok(ExitCode::from(EXIT_OUTSIDE_RANGE))
     } else {
         Ok(ExitCode::SUCCESS)
     }
@@ -255,38 +281,97 @@ fn seed(args: &CompensateArgs, nominal: &RobotModelFile) -> anyhow::Result<Vec<f
     }
 }
 
-/// The program format `--format` names, or the one the program's extension implies.
-pub fn program_format(args: &CompensateArgs) -> anyhow::Result<String> {
+/// The program format `--format` names, or the one of `formats` (name and file name
+/// extensions) whose extensions include the program's; none or several is an error that lists
+/// the formats and asks for `--format`.
+pub fn program_format(
+    args: &CompensateArgs,
+    formats: &[(String, Vec<String>)],
+) -> anyhow::Result<String> {
     if let Some(format) = &args.format {
         return Ok(format.clone());
     }
     let Some(path) = &args.program else {
         bail!("--format is only used with --program");
     };
-    let extension = path
-        .extension()
-        .and_then(|e| e.to_str())
-        .unwrap_or("")
-        .to_ascii_lowercase();
-    match extension.as_str() {
-        "mod" | "modx" | "prg" => Ok("rapid".into()),
-        "dat" => Ok("krl".into()),
+    let extension = path.extension().and_then(|e| e.to_str()).unwrap_or("");
+    let reading: Vec<&str> = formats
+        .iter()
+        .filter(|(_, extensions)| {
+            extensions
+                .iter()
+                .any(|e| e.trim_start_matches('.').eq_ignore_ascii_case(extension))
+        })
+        .map(|(name, _)| name.as_str())
+        .collect();
+    match reading[..] {
+        [one] => Ok(one.to_owned()),
+        [] => {
+            let known: Vec<String> = formats
+                .iter()
+                .map(|(name, extensions)| {
+                    let dotted: Vec<String> = extensions
+                        .iter()
+                        .map(|e| format!(".{}", e.trim_start_matches('.')))
+                        .collect();
+                    format!("{name}: {}", dotted.join(", "))
+                })
+                .collect();
+            bail!(
+                "{}: cannot tell the program format from the extension `{extension}`: no \
+                 program format reads it ({}); give --format",
+                path.display(),
+                if known.is_empty() {
+                    "no program-format plugin is loaded".to_owned()
+                } else {
+                    known.join("; ")
+                }
+            )
+        }
         _ => bail!(
-            "{}: cannot tell the program format from the extension `{extension}` (.mod, .modx, \
-             .prg: rapid; .dat: krl); give --format",
-            path.display()
+            "{}: cannot tell the program format from the extension `{extension}`: the program \
+             formats {} all read it; give --format",
+            path.display(),
+            reading.join(", ")
         ),
     }
 }
 
+/// Every program format the registry offers, with the file name extensions it reads.
+pub fn program_formats(
+    registry: &crate::plugins::PluginRegistry,
+) -> anyhow::Result<Vec<(String, Vec<String>)>> {
+    let mut formats = Vec::new();
+    for (info, path) in registry.components() {
+        if info.kind != robcal_sdk::ComponentKind::ProgramFormat {
+            continue;
+        }
+        let format = registry
+            .create::<dyn robcal_sdk::ProgramFormat>(&info.name, "", "command line")
+            .with_context(|| "cannot ask the program formats which extensions they read")?;
+        let extensions = format.extensions().with_context(|| {
+            format!(
+                "program format `{}` ({}) does not say which extensions it reads; give --format",
+                info.name,
+                path.display()
+            )
+        })?;
+        formats.push((info.name.clone(), extensions));
+    }
+    formats.sort();
+    formats.dedup();
+    Ok(formats)
+}
+
 /// Runs `robcal compensate --program`: the program's targets compensated through
-/// `compensator` and written back by `format` into `--output`. Success when every target was
-/// compensated, [`EXIT_SOME_TARGETS_FAILED`] when some were left as they were (each reported
-/// on stderr as `file:line: name: reason`).
+/// `compensator` and written back by `format` (the component `format_name`) into `--output`.
+/// Success when every target was compensated, [`EXIT_SOME_TARGETS_FAILED`] when some were left
+/// as they were (each reported on stderr as `file:line: name: reason`).
 pub fn run_program(
     args: &CompensateArgs,
     compensator: &mut dyn Compensator,
     format: &dyn robcal_sdk::ProgramFormat,
+    format_name: &str,
 ) -> anyhow::Result<ExitCode> {
     let Some(path) = &args.program else {
         bail!("--program FILE is required");
@@ -297,29 +382,24 @@ pub fn run_program(
             args.max_joint_change
         );
     }
-    let format_name = program_format(args)?;
     let (nominal_text, nominal) = read_robot(&args.nominal)?;
     let (calibrated_text, calibrated) = read_robot(&args.calibrated)?;
     let controller_frame = calibrated_controller_frame(&args.calibrated, &calibrated)?;
     let text = std::fs::read_to_string(path)
         .with_context(|| format!("cannot read program {}", path.display()))?;
-    // The `$config.dat`'s frames first, so that `--tool`/`--wobj` given by name override them.
+    // The frames files' frames first, so that `--tool`/`--wobj` given by name override them.
     let (mut tools, mut work_objects) = (Vec::new(), Vec::new());
-    if let Some(dat) = &args.config_dat {
-        if format_name != "krl" {
-            bail!(
-                "--config-dat is read for KRL programs only (this program's format is `{format_name}`)"
-            );
-        }
-        let text = std::fs::read_to_string(dat)
-            .with_context(|| format!("cannot read {}", dat.display()))?;
+    for file in &args.frames {
+        let text = std::fs::read_to_string(file)
+            .with_context(|| format!("cannot read {}", file.display()))?;
         let declared = format
             .parse(&text)
-            .map_err(|e| anyhow::anyhow!("{}:{e:#}", dat.display()))?;
-        if declared.tools.is_empty() && declared.work_objects.is_empty() {
+            .map_err(|e| anyhow::anyhow!("{}:{e:#}", file.display()))?;
+        let declares = |frames: &[robcal_sdk::ProgramFrame]| frames.iter().any(|f| f.line > 0);
+        if !declares(&declared.tools) && !declares(&declared.work_objects) {
             bail!(
-                "{}: no TOOL_DATA[n]={{X …,Y …,Z …,A …,B …,C …}} or BASE_DATA[n]={{…}} line",
-                dat.display()
+                "{}: declares no tool or work object that the program format `{format_name}` reads",
+                file.display()
             );
         }
         let named = |f: robcal_sdk::ProgramFrame| FrameArg::Named(f.name, f.pose);
@@ -336,15 +416,15 @@ pub fn run_program(
     let compensation = ProgramCompensation {
         nominal_text: &nominal_text,
         nominal: nominal.chain(),
-        mapping: nominal.mapping(),
         calibrated_text: &calibrated_text,
         controller_frame,
         seed: seed(args, &nominal)?,
         max_joint_change: args.max_joint_change.to_radians(),
+        calibrated_range: calibrated.calibrated_range(),
     };
     let result = crate::program::compensate_program(
         format,
-        &format_name,
+        format_name,
         &text,
         &frames,
         &compensation,
@@ -352,7 +432,7 @@ pub fn run_program(
     )
     .map_err(|e| anyhow::anyhow!("{}:{e:#}", path.display()))?;
     let mut inputs: Vec<&Path> = vec![&args.nominal, &args.calibrated, path];
-    inputs.extend(args.config_dat.as_deref());
+    inputs.extend(args.frames.iter().map(PathBuf::as_path));
     let mut outputs = OutputFiles::new(&inputs);
     outputs.add(&args.output, &result.text)?;
     if let Some(report) = &args.report {
@@ -366,7 +446,26 @@ pub fn run_program(
     for t in &failed {
         eprintln!("{}:{}: {}: {}", path.display(), t.line, t.name, t.status);
     }
+    let source = path.display().to_string();
+    let outside: Vec<_> = result
+        .targets
+        .iter()
+        .filter(|t| !t.outside_range.is_empty())
+        .collect();
+    for t in &outside {
+        let at = format!("{source}:{}: {}", t.line, t.name);
+        eprintln!("warning: {}", range_warning(&at, &t.outside_range));
+    }
+    if !outside.is_empty() {
+        eprintln!(
+            "warning: {}",
+            range_summary(outside.len(), result.targets.len(), "targets")
+        );
+    }
     if failed.is_empty() {
+        if args.strict && !outside.is_empty() {
+            return Ok(ExitCode::from(EXIT_OUTSIDE_RANGE));
+        }
         Ok(ExitCode::SUCCESS)
     } else {
         eprintln!(
@@ -457,7 +556,7 @@ mod tests {
             tool: Vec::new(),
             wobj: Vec::new(),
             model_tool: None,
-            config_dat: None,
+            frames: Vec::new(),
             report: None,
             max_joint_change: 10.0,
             output: s.0.join("out.csv"),
@@ -465,6 +564,7 @@ mod tests {
             iterate,
             max_correction: None,
             seed: None,
+            strict: false,
         }
     }
 
@@ -600,6 +700,44 @@ mod tests {
             "{err}"
         );
         assert!(!a.output.exists());
+    }
+
+    #[test]
+    fn the_program_format_is_the_one_whose_extensions_include_the_programs() {
+        let s = Scratch::new("compensate-format");
+        let mut a = args(&s, "x,y,z,rx,ry,rz\n", false);
+        let formats = |list: &[(&str, &[&str])]| -> Vec<(String, Vec<String>)> {
+            list.iter()
+                .map(|(n, e)| (n.to_string(), e.iter().map(|e| e.to_string()).collect()))
+                .collect()
+        };
+        let two = formats(&[("alpha", &["al", "alx"]), ("beta", &[".be"])]);
+        a.program = Some(PathBuf::from("cell.ALX"));
+        assert_eq!(program_format(&a, &two).unwrap(), "alpha");
+        a.program = Some(PathBuf::from("cell.be"));
+        assert_eq!(program_format(&a, &two).unwrap(), "beta");
+
+        a.program = Some(PathBuf::from("cell.txt"));
+        assert_eq!(
+            program_format(&a, &two).unwrap_err().to_string(),
+            "cell.txt: cannot tell the program format from the extension `txt`: no program \
+             format reads it (alpha: .al, .alx; beta: .be); give --format"
+        );
+        let err = program_format(&a, &[]).unwrap_err().to_string();
+        assert!(
+            err.contains("(no program-format plugin is loaded)"),
+            "{err}"
+        );
+
+        let clash = formats(&[("alpha", &["al"]), ("gamma", &["AL"])]);
+        a.program = Some(PathBuf::from("cell.al"));
+        assert_eq!(
+            program_format(&a, &clash).unwrap_err().to_string(),
+            "cell.al: cannot tell the program format from the extension `al`: the program \
+             formats alpha, gamma all read it; give --format"
+        );
+        a.format = Some("gamma".into());
+        assert_eq!(program_format(&a, &clash).unwrap(), "gamma");
     }
 
     #[test]

@@ -11,6 +11,7 @@ use super::observer::Observer;
 use crate::identification::controller_model::{controller_observation, controller_parameters};
 use crate::identification::{
     Calibration, ControllerModel, ErrorStats, SelectMode, calibrate_by_held_out, calibrate_gated,
+    fitted_range,
     identify_controller_model_with, position_errors, registered_controller_frame, seed_base,
 };
 use crate::job::Job;
@@ -79,7 +80,7 @@ pub fn calibrate_regions(
     // measured, and an offline program would place the robot once, not once per region.
     let zeros = vec![0.0; chain.error_parameters().len()];
     let reference = seed_base(chain, &all, &zeros).unwrap_or_else(|| zeros.clone());
-    let controller_frame = registered_controller_frame(model, &reference);
+    let controller_frame = registered_controller_frame(model, &all);
     let frame = Some(ControllerFrame::from_isometry(&controller_frame));
     let position_only = all.iter().all(|o| o.orientation.is_none());
     let mut regions = Vec::new();
@@ -125,7 +126,8 @@ pub fn calibrate_regions(
             model
                 .with_fitted_delta(&fitted, &result.delta)?
                 .with_controller_frame(frame)
-                .with_position_only(position_only),
+                .with_position_only(position_only)
+                .with_calibrated_range(fitted_range(model, &cal, &controller_frame)),
         );
     }
     let (overall, fitted) = calibrate_one(job, model, &all, solver, &options)
@@ -137,7 +139,8 @@ pub fn calibrate_regions(
         calibrated: model
             .with_fitted_delta(&fitted, &overall.delta)?
             .with_controller_frame(frame)
-            .with_position_only(position_only),
+            .with_position_only(position_only)
+            .with_calibrated_range(fitted_range(model, &all, &controller_frame)),
         overall,
         controller_model,
         controller_frame,

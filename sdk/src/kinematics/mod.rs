@@ -8,6 +8,7 @@
 //! compliant joints ([`compliance`]): its poses are then those of the arm sagging under gravity,
 //! and each joint compliance (rad/(N·m)) is an error parameter after the geometric ones.
 
+pub mod arm;
 mod chain;
 pub mod compliance;
 mod convention;
@@ -18,6 +19,7 @@ pub mod registration;
 mod role;
 mod rotation;
 mod step;
+mod three_point_frame;
 
 pub use chain::{Chain, ErrorParameter, Joint, JointKind, Link, ParameterClass};
 pub use prepared::PreparedChain;
@@ -27,6 +29,7 @@ pub use rotation::{
     rotation_from_intrinsic_xyz, so3_right_jacobian_inverse,
 };
 pub use step::{ParseStepKindError, Step, StepKind};
+pub use three_point_frame::{MIN_SPREAD_MM, ThreePointFrame};
 
 #[cfg(test)]
 pub(crate) mod tests;
