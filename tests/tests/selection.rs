@@ -1,7 +1,7 @@
 //! What `robcal identify` fits, end to end through the binary: noise-free data fitted exactly,
 //! a tool far from nominal ending up in the tool point, `--select cv` against the candidates
-//! it compares, per-point σ weighting the fit, and what `--loss squared` does with large
-//! residuals.
+//! it compares, per-point σ weighting the fit (from the file, the journal and the job's
+//! measurement file), and what `--loss squared` does with large residuals.
 
 use std::path::Path;
 
@@ -585,4 +585,118 @@ fn squared_loss_keeps_large_residuals_and_huber_leaves_them_out() {
             );
         }
     }
+}
+
+/// `robcal run` of the default job with the output folder `out`.
+fn run_default_job(out: &Path) {
+    let job = robcal_tests::workspace_root().join("configs/jobs/irb2000-virtual.toml");
+    assert_success(&robcal(&[
+        "run",
+        job.to_str().unwrap(),
+        "--quiet",
+        "--output",
+        out.to_str().unwrap(),
+    ]));
+}
+
+/// The fitted δ of a report's calibration, by parameter name.
+fn deltas(report: &Value) -> Vec<(String, f64)> {
+    report["calibration"]["parameters"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|p| {
+            (
+                p["name"].as_str().unwrap().to_string(),
+                p["delta"].as_f64().unwrap(),
+            )
+        })
+        .collect()
+}
+
+/// Largest |a − b| over the parameters of two fits (mm or deg).
+fn largest_gap(a: &[(String, f64)], b: &[(String, f64)]) -> f64 {
+    assert_eq!(a.len(), b.len());
+    a.iter()
+        .zip(b)
+        .map(|((n, x), (m, y))| {
+            assert_eq!(n, m);
+            (x - y).abs()
+        })
+        .fold(0.0, f64::max)
+}
+
+/// The job weights a point by the uncertainty its device states, and writes that σ into
+/// `measurements.csv`: with every other calibration point's stated uncertainty ten times
+/// larger in the journal, the re-analysed run's fit moves, its measurement file carries each
+/// point's σ (uncertainty/√3 per axis), and standalone `identify` on that file gives the job's
+/// fit.
+#[test]
+fn the_jobs_measurement_file_carries_the_stated_sigma_and_identify_weights_like_the_job() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("job");
+    run_default_job(&out);
+    let read_report = |path: &Path| -> Value {
+        serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
+    };
+    let alike = deltas(&read_report(&out.join("report.json")));
+    let journal = out.join("journal.jsonl");
+    let mut stated = Vec::new();
+    let lines: Vec<String> = std::fs::read_to_string(&journal)
+        .unwrap()
+        .lines()
+        .map(|line| {
+            let mut entry: Value = serde_json::from_str(line).unwrap();
+            if entry["role"] != "calibration" {
+                return line.to_string();
+            }
+            let mut u = entry["uncertainty_mm"].as_f64().expect("a stated uncertainty");
+            if stated.len() % 2 == 1 {
+                u *= 10.0;
+                entry["uncertainty_mm"] = u.into();
+            }
+            stated.push(u);
+            entry.to_string()
+        })
+        .collect();
+    assert!(stated.len() > 100, "{} calibration points", stated.len());
+    std::fs::write(&journal, lines.join("\n") + "\n").unwrap();
+    // A finished run of the same plan is re-analysed from its journal.
+    run_default_job(&out);
+    let job = deltas(&read_report(&out.join("report.json")));
+    let moved = largest_gap(&job, &alike);
+    println!("stating half the points 10× worse moves the job's fit by up to {moved:.4}");
+    assert!(moved > 0.01, "the stated σ did not change the job's fit");
+
+    let measurements = out.join("measurements.csv");
+    let text = std::fs::read_to_string(&measurements).unwrap();
+    let mut rows = text.lines();
+    let header: Vec<&str> = rows.next().unwrap().split(',').collect();
+    let column = |name: &str| header.iter().position(|h| *h == name).unwrap();
+    let (sx, sz) = (column("sx"), column("sz"));
+    let mut count = 0;
+    for (row, u) in rows.zip(&stated) {
+        let cells: Vec<&str> = row.split(',').collect();
+        for c in &cells[sx..=sz] {
+            let s: f64 = c.parse().unwrap();
+            assert!((s - u / 3f64.sqrt()).abs() <= 1e-8, "{row}: σ {s} for {u}");
+        }
+        count += 1;
+    }
+    assert_eq!(count, stated.len());
+
+    let report = dir.path().join("identify.json");
+    assert_success(&robcal(&[
+        "identify",
+        "--robot",
+        &nominal_path(),
+        "--data",
+        measurements.to_str().unwrap(),
+        "--report",
+        report.to_str().unwrap(),
+    ]));
+    let standalone = deltas(&read_report(&report));
+    let gap = largest_gap(&standalone, &job);
+    println!("standalone identify vs the job: {gap:.2e}");
+    assert!(gap <= 1e-6, "standalone identify differs from the job by {gap:e}");
 }

@@ -165,6 +165,7 @@ pub fn to_measurements(
                 joints: pose.joints.to_vec(),
                 position,
                 region: None,
+                session: None,
                 controller_tcp: None,
                 orientation,
                 sigma: sigma_mm.map(Vector3::repeat),
