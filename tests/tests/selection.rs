@@ -700,3 +700,84 @@ fn the_jobs_measurement_file_carries_the_stated_sigma_and_identify_weights_like_
     println!("standalone identify vs the job: {gap:.2e}");
     assert!(gap <= 1e-6, "standalone identify differs from the job by {gap:e}");
 }
+
+/// One rule, one threshold: with the job's `[identification]` guard and folds changed, `plan`,
+/// `check` and the job state the selection rule in the words `identify` uses with the same
+/// settings, and `analyze` judges a pose set by the same guard.
+#[test]
+fn identify_analyze_check_plan_and_the_job_state_one_rule() {
+    let dir = tempfile::tempdir().unwrap();
+    let default = robcal_tests::workspace_root().join("configs/jobs/irb2000-virtual.toml");
+    let job = dir.path().join("job.toml");
+    let text = std::fs::read_to_string(&default).unwrap();
+    assert!(!text.contains("[identification]"), "the default job has its own section now");
+    std::fs::write(
+        &job,
+        text + "\n[identification]\nmin_singular_ratio = 1e-9\nfolds = 20\n",
+    )
+    .unwrap();
+    let job = job.to_str().unwrap();
+    let stdout = |args: &[&str]| -> String {
+        let out = robcal(args);
+        assert_success(&out);
+        String::from_utf8_lossy(&out.stdout).into_owned()
+    };
+
+    let model = irb2000();
+    let q = joints(
+        &model,
+        &cube_points(&CENTER, 600.0, CubeLayout::Grid27),
+        20f64.to_radians(),
+        1,
+    );
+    let s = scenario(&model, 1, 0.05);
+    let data = write_rows(dir.path(), "m.csv", &model, &s.generate(&q).unwrap(), None);
+    let (_, _, identified) = identify(
+        dir.path(),
+        &nominal_path(),
+        &data,
+        &["--min-singular-ratio", "1e-9", "--folds", "20"],
+    );
+    let rule = identified
+        .lines()
+        .find(|l| l.starts_with("selection: "))
+        .unwrap_or_else(|| panic!("identify states no rule:\n{identified}"))
+        .to_string();
+    assert!(
+        rule.contains("20-fold") && rule.contains("relative singular value ≥ 1e-9"),
+        "{rule}"
+    );
+    let plan = dir.path().join("plan.csv");
+    let out = dir.path().join("out");
+    for (command, said) in [
+        ("plan", stdout(&["plan", job, "--output", plan.to_str().unwrap()])),
+        ("check", stdout(&["check", job])),
+        (
+            "run",
+            stdout(&["run", job, "--quiet", "--output", out.to_str().unwrap()]),
+        ),
+    ] {
+        assert!(said.contains(&rule), "{command} does not state\n{rule}\n{said}");
+    }
+    let mut joints_csv = String::from("q1,q2,q3,q4,q5,q6\n");
+    for q in &q {
+        let deg: Vec<String> = q.iter().map(|v| v.to_degrees().to_string()).collect();
+        joints_csv.push_str(&(deg.join(",") + "\n"));
+    }
+    let poses = dir.path().join("poses.csv");
+    std::fs::write(&poses, joints_csv).unwrap();
+    let analysed = stdout(&[
+        "analyze",
+        "--robot",
+        &nominal_path(),
+        "--joints",
+        poses.to_str().unwrap(),
+        "--position-only",
+        "--min-singular-ratio",
+        "1e-9",
+    ]);
+    assert!(
+        analysed.contains("relative singular value ≥ 1e-9: the numerical guard of identify"),
+        "{analysed}"
+    );
+}

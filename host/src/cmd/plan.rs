@@ -35,5 +35,10 @@ pub fn run(
         plan.points.len(),
         args.output.display()
     );
+    // The design scores the directions identification can fit: the same guard, the same rule.
+    println!(
+        "orientations chosen on the directions the numerical guard keeps; {}",
+        job.identification_options(1.0)?.selection.statement()
+    );
     Ok(ExitCode::SUCCESS)
 }

@@ -58,6 +58,7 @@ pub fn run(
     }
     println!("{}", job.job.name);
     print!("{}", outcome.report.region_table());
+    println!("{}", outcome.report.calibration.selection.statement());
     println!("outputs in {}", outcome.output.display());
     Ok(ExitCode::SUCCESS)
 }
