@@ -1,4 +1,4 @@
-//! Where a job's components come from: normally the plugin registry, in tests possibly
+//! Where a job's components come from: normally the plugin catalog (or registry), in tests possibly
 //! components built in-process. The pipeline only sees this trait.
 
 use anyhow::Context;
@@ -50,7 +50,17 @@ pub struct Provenance {
     pub sdk_version: String,
 }
 
-impl ComponentSource for crate::plugins::PluginRegistry {
+impl From<&robcal_sdk::abi::Manifest> for Provenance {
+    fn from(m: &robcal_sdk::abi::Manifest) -> Self {
+        Provenance {
+            library: m.library.clone(),
+            version: m.version.clone(),
+            sdk_version: m.sdk_version.clone(),
+        }
+    }
+}
+
+impl<T: crate::plugins::Libraries> ComponentSource for T {
     fn create_component(
         &self,
         kind: ComponentKind,
@@ -58,16 +68,14 @@ impl ComponentSource for crate::plugins::PluginRegistry {
         settings: &str,
         context: &str,
     ) -> anyhow::Result<Component> {
-        Ok(self.create_component(kind, name, settings, context)?)
+        let (path, library) = self.find(kind, name)?;
+        Ok(crate::plugins::create_in(
+            path, library, kind, name, settings, context,
+        )?)
     }
 
     fn provenance(&self, kind: ComponentKind, name: &str) -> Option<Provenance> {
         let (_, library) = self.find(kind, name).ok()?;
-        let m = library.manifest();
-        Some(Provenance {
-            library: m.library.clone(),
-            version: m.version.clone(),
-            sdk_version: m.sdk_version.clone(),
-        })
+        Some(library.manifest().into())
     }
 }

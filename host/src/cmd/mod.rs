@@ -19,8 +19,9 @@ use std::path::PathBuf;
 
 use clap::{Parser, Subcommand};
 
+use crate::components::ComponentSource;
 use crate::job::Job;
-use crate::plugins::PluginRegistry;
+use crate::plugins::PluginCatalog;
 
 /// robcal — kinematic calibration of industrial robots.
 #[derive(Debug, Parser)]
@@ -85,8 +86,16 @@ pub struct CompensateCommand {
     pub args: compensate::CompensateArgs,
 }
 
+static STARTED: std::sync::OnceLock<std::time::Instant> = std::sync::OnceLock::new();
+
+/// When the command started ([`main`] was called; the first call of this otherwise).
+fn started() -> std::time::Instant {
+    *STARTED.get_or_init(std::time::Instant::now)
+}
+
 /// Runs the command line; returns the process exit code.
 pub fn main() -> std::process::ExitCode {
+    started();
     let cli = Cli::parse();
     init_tracing(cli.verbose);
     let result = dispatch(&cli.command);
@@ -99,31 +108,33 @@ pub fn main() -> std::process::ExitCode {
     }
 }
 
+/// Every command but `plugins` opens only the plugin libraries whose components it uses.
 fn dispatch(command: &Command) -> anyhow::Result<std::process::ExitCode> {
     match command {
         Command::Run(args) => {
             let job = Job::read(&args.job)?;
-            let registry = PluginRegistry::discover(&job.plugin_dirs())?;
-            run::run(args, &job, &registry)
+            let plugins = PluginCatalog::discover(&job.plugin_dirs())?;
+            run::run(args, &job, &plugins)
         }
         Command::Check(args) => {
             let job = Job::read(&args.job)?;
-            let registry = PluginRegistry::discover(&job.plugin_dirs())?;
-            check::run(&job, &registry)
+            let plugins = PluginCatalog::discover(&job.plugin_dirs())?;
+            check::run(&job, &plugins)
         }
         Command::Plan(args) => {
             let job = Job::read(&args.job)?;
-            let registry = PluginRegistry::discover(&job.plugin_dirs())?;
-            plan::run(args, &job, &registry)
+            let plugins = PluginCatalog::discover(&job.plugin_dirs())?;
+            plan::run(args, &job, &plugins)
         }
-        Command::Identify(w) => identify::run(&w.args, &PluginRegistry::discover(&w.plugin_dirs)?),
+        Command::Identify(w) => identify::run(&w.args, &PluginCatalog::discover(&w.plugin_dirs)?),
         Command::Evaluate(args) => evaluate::run(args),
         Command::ControllerModel(w) => {
-            controller_model::run(&w.args, &PluginRegistry::discover(&w.plugin_dirs)?)
+            controller_model::run(&w.args, &PluginCatalog::discover(&w.plugin_dirs)?)
         }
         Command::Compensate(w) => {
-            let registry = PluginRegistry::discover(&w.plugin_dirs)?;
-            let mut compensator = registry.create::<dyn robcal_sdk::Compensator>(
+            let catalog = PluginCatalog::discover(&w.plugin_dirs)?;
+            let plugins: &dyn ComponentSource = &catalog;
+            let mut compensator = plugins.create::<dyn robcal_sdk::Compensator>(
                 &w.args.compensator,
                 &w.args.args.settings_toml()?,
                 "command line",
@@ -131,10 +142,11 @@ fn dispatch(command: &Command) -> anyhow::Result<std::process::ExitCode> {
             if w.args.args.program.is_some() {
                 let formats = match &w.args.args.format {
                     Some(_) => Vec::new(),
-                    None => compensate::program_formats(&registry)?,
+                    // Every program format is asked which extensions it reads: all loaded.
+                    None => compensate::program_formats(catalog.load_all())?,
                 };
                 let format_name = compensate::program_format(&w.args.args, &formats)?;
-                let format = registry.create::<dyn robcal_sdk::ProgramFormat>(
+                let format = plugins.create::<dyn robcal_sdk::ProgramFormat>(
                     &format_name,
                     "",
                     "command line",
@@ -165,8 +177,10 @@ fn init_tracing(verbose: u8) {
         _ => "trace",
     };
     let filter = EnvFilter::try_from_default_env().unwrap_or_else(|_| EnvFilter::new(default));
+    // Colours only on a terminal: a log piped to a file or a test stays plain text.
     let _ = tracing_subscriber::fmt()
         .with_env_filter(filter)
+        .with_ansi(std::io::IsTerminal::is_terminal(&std::io::stderr()))
         .with_writer(std::io::stderr)
         .try_init();
 }
