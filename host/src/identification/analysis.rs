@@ -128,7 +128,7 @@ pub fn analyze_poses(
         }
     }
     // Columns in the order of preference: of a group, the first is kept, as identify does.
-    let order = model.representative_order();
+    let order = super::selection::preference::preference(model, &model_poses);
     let ordered: Vec<String> = order.iter().map(|&i| names[i].clone()).collect();
     let jo = j.select_columns(&order);
     let mut identifiability = analyze_with_tolerance(&jo, &ordered, min_singular_ratio);

@@ -26,7 +26,7 @@ pub struct Setup<'a> {
     /// Bounds per error parameter (internal units).
     pub bounds: Vec<(f64, f64)>,
     /// The order of preference over the error parameters (indices into δ): of a group the data
-    /// cannot tell apart, the first is fitted.
+    /// cannot tell apart, the first is fitted (`selection::preference`).
     pub order: Vec<usize>,
 }
 
@@ -56,7 +56,13 @@ impl<'a> Setup<'a> {
             names,
             priors: model.prior_sigmas(),
             bounds: model.bounds(),
-            order: model.representative_order(),
+            order: super::selection::preference::preference(
+                model,
+                &observations
+                    .iter()
+                    .map(|o| o.joints.clone())
+                    .collect::<Vec<_>>(),
+            ),
             model,
         })
     }

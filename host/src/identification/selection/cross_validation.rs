@@ -18,9 +18,13 @@
 //! they remove; and where the held-out points cannot see a direction (one tool orientation
 //! throughout, its nulls blurred by rounded joints) its parameters go instead of running off.
 //! Candidates are the parameters without a prior. The registration's — base placement and
-//! tool point, which every calibration states — go only when weakly determined (the base tried
-//! first, as the least preferred); the robot's own (joint offsets, link parameters, the tool's
-//! orientation) either way.
+//! tool point, which every calibration states — go only when weakly determined, and then
+//! before anything else, the least preferred first, whatever the folds say: a base translation
+//! and a tool point that the tool's turns hardly tell apart are one direction, which folds of
+//! the calibration orientations cannot place (left to them, the tool point of a
+//! fixed-orientation set took the base registration's error, millimetres, and turned it into
+//! 13–51 mm corrections at other orientations). The robot's own (joint offsets, link
+//! parameters, the tool's orientation) go either way.
 //!
 //! Measured on synthetic IRB2000 sets (Table 1 errors of 1 mm / 0.3°, 8 seeds, model error at
 //! 100 held-out poses tilted up to 30°), against fitting every parameter: 12 edge-midpoint poses
@@ -315,15 +319,25 @@ pub fn cross_validate(
         } else {
             Vec::new()
         };
-        // Those the rule lets go: a weak one unless the folds show it helps, a determined one
-        // of the robot's own when leaving it out predicts better, each by a standard error.
+        // A weak one of the registration goes, the least preferred first: a base translation
+        // and a tool point the tool's turns hardly tell apart are one direction, which the
+        // folds (at the calibration orientations) cannot place; the order of preference names
+        // it. Left to the folds, the tool point took the base registration's error.
+        let registration = open.iter().copied().find(|&j| weak[j] && !robot(j));
+        // Else those the rule lets go: a weak one unless the folds show it helps, a determined
+        // one of the robot's own when leaving it out predicts better, each by a standard error.
         let mut allowed: Vec<(usize, Vec<f64>)> = Vec::new();
         for j in open {
+            if registration.is_some_and(|r| r != j) {
+                continue;
+            }
             keep[j] = false;
             let e = folds.held_out(&keep);
             keep[j] = true;
             let g = gain(&e, &current);
-            let go = if weak[j] {
+            let go = if registration.is_some() {
+                true
+            } else if weak[j] {
                 g >= -LEAVE_OUT_FACTOR
             } else {
                 !weak_only && robot(j) && g > LEAVE_OUT_FACTOR

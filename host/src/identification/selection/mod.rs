@@ -26,6 +26,7 @@
 pub mod candidates;
 pub mod cross_validation;
 pub mod guard;
+pub mod preference;
 pub mod prior;
 
 use serde::Serialize;
