@@ -128,7 +128,10 @@ pub fn analyze_poses(
         }
     }
     // Columns in the order of preference: of a group, the first is kept, as identify does.
-    let order = super::selection::preference::preference(model, &model_poses);
+    let order = super::selection::preference::preference(
+        model,
+        super::selection::preference::one_tool_orientation(model.chain(), &model_poses),
+    );
     let ordered: Vec<String> = order.iter().map(|&i| names[i].clone()).collect();
     let jo = j.select_columns(&order);
     let mut identifiability = analyze_with_tolerance(&jo, &ordered, min_singular_ratio);

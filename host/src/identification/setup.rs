@@ -5,6 +5,7 @@ use robcal_sdk::kinematics::Chain;
 use robcal_sdk::model::RobotModelFile;
 
 use super::calibration::CalibrationOptions;
+use super::selection::preference::{one_tool_orientation, preference};
 use super::weighting::Scale;
 use super::{IdentificationProblem, Observation};
 
@@ -28,6 +29,9 @@ pub struct Setup<'a> {
     /// The order of preference over the error parameters (indices into δ): of a group the data
     /// cannot tell apart, the first is fitted (`selection::preference`).
     pub order: Vec<usize>,
+    /// The points hold the tool at one orientation (`selection::preference`): the tool point
+    /// and the base's translation are then one direction.
+    pub one_orientation: bool,
 }
 
 impl<'a> Setup<'a> {
@@ -49,6 +53,8 @@ impl<'a> Setup<'a> {
         if observations.is_empty() {
             anyhow::bail!("no observations to identify from");
         }
+        let joints: Vec<Vec<f64>> = observations.iter().map(|o| o.joints.clone()).collect();
+        let one_orientation = one_tool_orientation(chain, &joints);
         Ok(Setup {
             chain,
             observations,
@@ -56,13 +62,8 @@ impl<'a> Setup<'a> {
             names,
             priors: model.prior_sigmas(),
             bounds: model.bounds(),
-            order: super::selection::preference::preference(
-                model,
-                &observations
-                    .iter()
-                    .map(|o| o.joints.clone())
-                    .collect::<Vec<_>>(),
-            ),
+            order: preference(model, one_orientation),
+            one_orientation,
             model,
         })
     }

@@ -18,21 +18,23 @@
 //! they remove; and where the held-out points cannot see a direction (one tool orientation
 //! throughout, its nulls blurred by rounded joints) its parameters go instead of running off.
 //! Candidates are the parameters without a prior. The registration's — base placement and
-//! tool point, which every calibration states — go only when weakly determined, and then
-//! before anything else, the least preferred first, whatever the folds say: a base translation
-//! and a tool point that the tool's turns hardly tell apart are one direction, which folds of
-//! the calibration orientations cannot place (left to them, the tool point of a
-//! fixed-orientation set took the base registration's error, millimetres, and turned it into
-//! 13–51 mm corrections at other orientations). The robot's own (joint offsets, link
-//! parameters, the tool's orientation) go either way.
+//! tool point, which every calibration states — go only when weakly determined; at one tool
+//! orientation (`super::preference`) a weak one goes before anything else, the least
+//! preferred first, whatever the folds say: a base translation and a tool point the tool's
+//! turns do not tell apart are one direction, which folds of that one orientation cannot
+//! place (left to them, the tool point of the fixed-orientation job took the base
+//! registration's error, millimetres, and turned it into 13–51 mm corrections at other
+//! orientations). The robot's own (joint offsets, link parameters, the tool's orientation) go
+//! either way.
 //!
 //! Measured on synthetic IRB2000 sets (Table 1 errors of 1 mm / 0.3°, 8 seeds, model error at
-//! 100 held-out poses tilted up to 30°), against fitting every parameter: 12 edge-midpoint poses
-//! tilted 20° with 0.1 mm noise 0.202 mm against 0.240 mm; 27 grid poses tilted 20° with
-//! 0.05 mm noise 0.0507 against 0.0494 mm; 27 at one orientation 0.0259 against 0.0262 mm.
-//! Leaving a parameter out on any lowering of the held-out error (factor 0) gave 0.219 and
-//! 0.0527 mm, and with a two-standard-error margin the other way (a parameter kept only when
-//! fitting it is shown to help) 0.25 and 0.067 mm: the folds' noise then decides.
+//! 100 held-out poses tilted up to 30°; `cargo test -p robcal-tests --test selection select_cv
+//! -- --nocapture` prints them), against fitting every parameter: 12 edge-midpoint poses
+//! tilted 20° with 0.1 mm noise 0.2109 mm against 0.2397 mm; 27 grid poses tilted 20° with
+//! 0.05 mm noise 0.0467 against 0.0494 mm. Before the robust start, leaving a parameter out on
+//! any lowering of the held-out error (factor 0) gave 0.219 and 0.0527 mm, and with a
+//! two-standard-error margin the other way (a parameter kept only when fitting it is shown to
+//! help) 0.25 and 0.067 mm: the folds' noise then decides.
 
 use nalgebra::{DMatrix, DVector};
 use robcal_sdk::Problem;
@@ -323,7 +325,10 @@ pub fn cross_validate(
         // and a tool point the tool's turns hardly tell apart are one direction, which the
         // folds (at the calibration orientations) cannot place; the order of preference names
         // it. Left to the folds, the tool point took the base registration's error.
-        let registration = open.iter().copied().find(|&j| weak[j] && !robot(j));
+        let registration = open
+            .iter()
+            .copied()
+            .find(|&j| setup.one_orientation && weak[j] && !robot(j));
         // Else those the rule lets go: a weak one unless the folds show it helps, a determined
         // one of the robot's own when leaving it out predicts better, each by a standard error.
         let mut allowed: Vec<(usize, Vec<f64>)> = Vec::new();

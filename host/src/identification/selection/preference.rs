@@ -51,13 +51,19 @@ pub fn tool_turn(chain: &Chain, poses: &[Vec<f64>]) -> f64 {
     largest / n.sqrt()
 }
 
-/// The order of preference (indices into δ) over `model`'s error parameters for the model
-/// joints `poses`: the model's, the base's translations moved before the tool point when the
-/// tool turns less than [`MIN_TOOL_TURN`] and the model states no `representatives`.
-pub fn preference(model: &RobotModelFile, poses: &[Vec<f64>]) -> Vec<usize> {
+/// Whether the model joints `poses` hold the tool at one orientation: it turns less than
+/// [`MIN_TOOL_TURN`] about every direction.
+pub fn one_tool_orientation(chain: &Chain, poses: &[Vec<f64>]) -> bool {
+    tool_turn(chain, poses) < MIN_TOOL_TURN
+}
+
+/// The order of preference (indices into δ) over `model`'s error parameters: the model's, the
+/// base's translations moved before the tool point at `one_orientation` (see
+/// [`one_tool_orientation`]) when the model states no `representatives`.
+pub fn preference(model: &RobotModelFile, one_orientation: bool) -> Vec<usize> {
     let order = model.representative_order();
     let chain = model.chain();
-    if !model.representatives().is_empty() || tool_turn(chain, poses) >= MIN_TOOL_TURN {
+    if !model.representatives().is_empty() || !one_orientation {
         return order;
     }
     let roles = ParameterRole::of(chain);
@@ -117,12 +123,13 @@ mod tests {
         };
         let fixed = poses(0.0);
         assert!(tool_turn(chain, &fixed) < 1e-9, "{}", tool_turn(chain, &fixed));
-        let order = preference(&model, &fixed);
+        assert!(one_tool_orientation(chain, &fixed));
+        let order = preference(&model, true);
         assert!(position(&order, "B.Tx") < position(&order, "6.Tx"));
         assert!(position(&order, "B.Tz") < position(&order, "6.Tz"));
         assert!(position(&order, "6.Tz") < position(&order, "1.Tz"));
         let turned = poses(10.0);
-        assert!(tool_turn(chain, &turned) > MIN_TOOL_TURN);
-        assert_eq!(preference(&model, &turned), model.representative_order());
+        assert!(!one_tool_orientation(chain, &turned));
+        assert_eq!(preference(&model, false), model.representative_order());
     }
 }
