@@ -132,7 +132,7 @@ pub fn to_text(r: &AnalyzeReport) -> String {
         }
         let _ = writeln!(
             s,
-            "drop for a minimal set (the tool point kept first, the base last): {}",
+            "drop for a minimal set (kept first: the tool point, the base last; at one tool orientation the base's translation before the tool point): {}",
             a.unidentifiable.join(", ")
         );
     }
