@@ -126,9 +126,7 @@ fn bench(c: &mut Criterion) {
     group.bench_function("cube27/pool_540", |b| b.iter(pool));
     group.bench_function("cube27/pool_540_ik_per_target", |b| b.iter(baseline_pool));
     group.bench_function("cube27/design_space", |b| {
-        b.iter(|| {
-DesignSpace::new(chain, black_box(&joints), RATIO)
-        })
+        b.iter(|| DesignSpace::new(chain, black_box(&joints), RATIO))
     });
     group.bench_function("cube27/design_space_dense", |b| {
         b.iter(|| baseline::design_blocks(chain, black_box(&joints)))

@@ -2,17 +2,16 @@
 //! plugins (loaded by dlopen): accuracy against the statistical floor, exact recovery without
 //! noise, rank deficiency, bounds.
 
-use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
+use nalgebra::{Point3, Vector3};
 use robcal::identification::{
     Calibration, CalibrationOptions, Observation, calibrate, position_errors,
 };
 use robcal_sdk::Solver;
-use robcal_sdk::kinematics::rotation_from_fixed_xyz;
 use robcal_sdk::model::RobotModelFile;
 use robcal_tests::observations;
 use robcal_tests::poses::{far_base, joints, mean, random_points_in_cube};
 use robcal_virtual_cell::robot::ErrorSigma;
-use robcal_virtual_cell::synthetic::{CubeLayout, Scenario, cube_points, joints_for_points};
+use robcal_virtual_cell::synthetic::{CubeLayout, Scenario, cube_points};
 
 fn irb2000() -> RobotModelFile {
     let path = robcal_tests::workspace_root().join("configs/robots/irb2000.toml");

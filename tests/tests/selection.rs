@@ -235,7 +235,7 @@ fn a_tool_point_200_mm_off_ends_up_in_the_tool_point() {
         s.delta[at("6.theta")] = 0.0;
         s.delta[at("6.Tx")] += 200.0;
         for (k, name) in ["2.Rz", "3.Rz", "4.Rz", "5.Rz"].iter().enumerate() {
-            s.delta[at(name)] = if k % 2 == 0 { 0.3 } else { -0.3 }
+            s.delta[at(name)] = if k.is_multiple_of(2) { 0.3 } else { -0.3 }
                 * (seed as f64 - 2.5).signum()
                 * std::f64::consts::PI
                 / 180.0;
@@ -434,7 +434,7 @@ fn per_point_sigma_from_the_file_and_the_journal_weights_the_fit() {
         30f64.to_radians(),
         4,
     );
-    let sigma = |i: usize| if i % 2 == 0 { 0.02 } else { 0.2 };
+    let sigma = |i: usize| if i.is_multiple_of(2) { 0.02 } else { 0.2 };
     let (mut weighted, mut alike) = (Vec::new(), Vec::new());
     for seed in 1..=4 {
         let good = scenario(&model, seed, 0.02);
@@ -446,7 +446,7 @@ fn per_point_sigma_from_the_file_and_the_journal_weights_the_fit() {
             .into_iter()
             .zip(bad.generate(&q).unwrap())
             .enumerate()
-            .map(|(i, (g, b))| if i % 2 == 0 { g } else { b })
+            .map(|(i, (g, b))| if i.is_multiple_of(2) { g } else { b })
             .collect();
         let stated = (0..rows.len())
             .map(|i| format!("{0},{0},{0}", sigma(i)))
@@ -650,8 +650,10 @@ fn the_jobs_measurement_file_carries_the_stated_sigma_and_identify_weights_like_
             if entry["role"] != "calibration" {
                 return line.to_string();
             }
-            let mut u = entry["uncertainty_mm"].as_f64().expect("a stated uncertainty");
-            if stated.len() % 2 == 1 {
+            let mut u = entry["uncertainty_mm"]
+                .as_f64()
+                .expect("a stated uncertainty");
+            if !stated.len().is_multiple_of(2) {
                 u *= 10.0;
                 entry["uncertainty_mm"] = u.into();
             }
@@ -698,7 +700,10 @@ fn the_jobs_measurement_file_carries_the_stated_sigma_and_identify_weights_like_
     let standalone = deltas(&read_report(&report));
     let gap = largest_gap(&standalone, &job);
     println!("standalone identify vs the job: {gap:.2e}");
-    assert!(gap <= 1e-6, "standalone identify differs from the job by {gap:e}");
+    assert!(
+        gap <= 1e-6,
+        "standalone identify differs from the job by {gap:e}"
+    );
 }
 
 /// One rule, one threshold: with the job's `[identification]` guard and folds changed, `plan`,
@@ -710,7 +715,10 @@ fn identify_analyze_check_plan_and_the_job_state_one_rule() {
     let default = robcal_tests::workspace_root().join("configs/jobs/irb2000-virtual.toml");
     let job = dir.path().join("job.toml");
     let text = std::fs::read_to_string(&default).unwrap();
-    assert!(!text.contains("[identification]"), "the default job has its own section now");
+    assert!(
+        !text.contains("[identification]"),
+        "the default job has its own section now"
+    );
     std::fs::write(
         &job,
         text + "\n[identification]\nmin_singular_ratio = 1e-9\nfolds = 20\n",
@@ -750,14 +758,20 @@ fn identify_analyze_check_plan_and_the_job_state_one_rule() {
     let plan = dir.path().join("plan.csv");
     let out = dir.path().join("out");
     for (command, said) in [
-        ("plan", stdout(&["plan", job, "--output", plan.to_str().unwrap()])),
+        (
+            "plan",
+            stdout(&["plan", job, "--output", plan.to_str().unwrap()]),
+        ),
         ("check", stdout(&["check", job])),
         (
             "run",
             stdout(&["run", job, "--quiet", "--output", out.to_str().unwrap()]),
         ),
     ] {
-        assert!(said.contains(&rule), "{command} does not state\n{rule}\n{said}");
+        assert!(
+            said.contains(&rule),
+            "{command} does not state\n{rule}\n{said}"
+        );
     }
     let mut joints_csv = String::from("q1,q2,q3,q4,q5,q6\n");
     for q in &q {

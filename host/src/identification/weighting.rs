@@ -87,7 +87,7 @@ impl Scale {
                     base: self.base,
                     ..self
                 }
-                .from_residuals(observations, &residuals, free.len() as f64);
+                .fitted_to(observations, &residuals, free.len() as f64);
             }
             let ratio = scale.sigma_ref / scale.base;
             let mut changed = 0.0f64;
@@ -169,12 +169,12 @@ impl Scale {
             .iter()
             .map(|o| o.position.coords - chain.position(&o.joints, delta))
             .collect();
-        self.from_residuals(obs, &residuals, fitted)
+        self.fitted_to(obs, &residuals, fitted)
     }
 
     /// The scale from the points' position residuals (mm): the median of ‖e/σ‖ as a per-axis
     /// factor on σ, its degrees of freedom reduced by `fitted` effective parameters.
-    fn from_residuals(self, obs: &[Observation], residuals: &[Vector3<f64>], fitted: f64) -> Scale {
+    fn fitted_to(self, obs: &[Observation], residuals: &[Vector3<f64>], fitted: f64) -> Scale {
         let mut u: Vec<f64> = obs
             .iter()
             .zip(residuals)

@@ -11,8 +11,8 @@ use super::observer::Observer;
 use crate::identification::controller_model::{controller_observation, controller_parameters};
 use crate::identification::{
     Calibration, ControllerModel, ErrorStats, SelectMode, calibrate_by_held_out, calibrate_gated,
-    fitted_range,
-    identify_controller_model_with, position_errors, registered_controller_frame, seed_base,
+    fitted_range, identify_controller_model_with, position_errors, registered_controller_frame,
+    seed_base,
 };
 use crate::job::Job;
 use crate::plan::{HeldOutSet, Plan, Role};

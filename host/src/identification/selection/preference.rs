@@ -70,7 +70,10 @@ pub fn preference(model: &RobotModelFile, one_orientation: bool) -> Vec<usize> {
     let parameters = chain.error_parameters();
     let base_translation =
         |i: usize| roles[i] == ParameterRole::Base && !parameters[i].kind.is_rotation();
-    let Some(first_tool) = order.iter().position(|&i| roles[i] == ParameterRole::ToolPoint) else {
+    let Some(first_tool) = order
+        .iter()
+        .position(|&i| roles[i] == ParameterRole::ToolPoint)
+    else {
         return order;
     };
     let mut moved: Vec<usize> = order[..first_tool]
@@ -79,7 +82,12 @@ pub fn preference(model: &RobotModelFile, one_orientation: bool) -> Vec<usize> {
         .filter(|&i| !base_translation(i))
         .collect();
     moved.extend(order.iter().copied().filter(|&i| base_translation(i)));
-    moved.extend(order[first_tool..].iter().copied().filter(|&i| !base_translation(i)));
+    moved.extend(
+        order[first_tool..]
+            .iter()
+            .copied()
+            .filter(|&i| !base_translation(i)),
+    );
     moved
 }
 
@@ -100,11 +108,16 @@ mod tests {
         let poses = |tilt_deg: f64| -> Vec<Vec<f64>> {
             let mut q = vec![0.0, 0.0, 0.0, 0.0, 0.5, 0.0];
             let mut out = Vec::new();
-            for (k, (x, z)) in [(900.0, 700.0), (1200.0, 900.0), (1000.0, 1100.0), (1300.0, 600.0)]
-                .iter()
-                .enumerate()
+            for (k, (x, z)) in [
+                (900.0, 700.0),
+                (1200.0, 900.0),
+                (1000.0, 1100.0),
+                (1300.0, 600.0),
+            ]
+            .iter()
+            .enumerate()
             {
-                let t = tilt_deg.to_radians() * if k % 2 == 0 { 1.0 } else { -1.0 };
+                let t = tilt_deg.to_radians() * if k.is_multiple_of(2) { 1.0 } else { -1.0 };
                 let r = rotation_from_fixed_xyz(t, 90f64.to_radians() + t, 0.0);
                 let target = nalgebra::Isometry3::from_parts(
                     nalgebra::Translation3::new(*x, 100.0 * k as f64, *z),
@@ -122,7 +135,11 @@ mod tests {
                 .unwrap_or_else(|| panic!("{name}"))
         };
         let fixed = poses(0.0);
-        assert!(tool_turn(chain, &fixed) < 1e-9, "{}", tool_turn(chain, &fixed));
+        assert!(
+            tool_turn(chain, &fixed) < 1e-9,
+            "{}",
+            tool_turn(chain, &fixed)
+        );
         assert!(one_tool_orientation(chain, &fixed));
         let order = preference(&model, true);
         assert!(position(&order, "B.Tx") < position(&order, "6.Tx"));
