@@ -132,7 +132,7 @@ pub fn to_text(r: &AnalyzeReport) -> String {
         }
         let _ = writeln!(
             s,
-            "drop for a minimal set (kept first: the tool point, the base last; at one tool orientation the base's translation before the tool point): {}",
+            "drop for a minimal set (kept first: the tool point, the base last; at one tool orientation the tool point last): {}",
             a.unidentifiable.join(", ")
         );
     }

@@ -7,8 +7,9 @@
 //! registration's error (millimetres, from a nominal model's rotation fitted 2 m away) and
 //! carries it, turned, to every other orientation: compensated targets there would move by
 //! tens of millimetres. So where the tool turns less than [`MIN_TOOL_TURN`] about every
-//! direction and the model states no order of its own, the base's translations come before
-//! the tool point: the base takes the offset and the tool point stays nominal.
+//! direction and the model states no order of its own, the tool point comes last: the base
+//! (or a link translation it shares a direction with) takes the offset and the tool point
+//! stays nominal.
 
 use robcal_sdk::kinematics::{Chain, ParameterRole};
 use robcal_sdk::model::RobotModelFile;
@@ -58,8 +59,8 @@ pub fn one_tool_orientation(chain: &Chain, poses: &[Vec<f64>]) -> bool {
 }
 
 /// The order of preference (indices into δ) over `model`'s error parameters: the model's, the
-/// base's translations moved before the tool point at `one_orientation` (see
-/// [`one_tool_orientation`]) when the model states no `representatives`.
+/// tool point moved last at `one_orientation` (see [`one_tool_orientation`]) when the model
+/// states no `representatives`.
 pub fn preference(model: &RobotModelFile, one_orientation: bool) -> Vec<usize> {
     let order = model.representative_order();
     let chain = model.chain();
@@ -67,27 +68,10 @@ pub fn preference(model: &RobotModelFile, one_orientation: bool) -> Vec<usize> {
         return order;
     }
     let roles = ParameterRole::of(chain);
-    let parameters = chain.error_parameters();
-    let base_translation =
-        |i: usize| roles[i] == ParameterRole::Base && !parameters[i].kind.is_rotation();
-    let Some(first_tool) = order
-        .iter()
-        .position(|&i| roles[i] == ParameterRole::ToolPoint)
-    else {
-        return order;
-    };
-    let mut moved: Vec<usize> = order[..first_tool]
-        .iter()
-        .copied()
-        .filter(|&i| !base_translation(i))
-        .collect();
-    moved.extend(order.iter().copied().filter(|&i| base_translation(i)));
-    moved.extend(
-        order[first_tool..]
-            .iter()
-            .copied()
-            .filter(|&i| !base_translation(i)),
-    );
+    let (tool, mut moved): (Vec<usize>, Vec<usize>) = order
+        .into_iter()
+        .partition(|&i| roles[i] == ParameterRole::ToolPoint);
+    moved.extend(tool);
     moved
 }
 
@@ -96,10 +80,10 @@ mod tests {
     use super::*;
     use crate::test_support::irb2000_path;
 
-    /// At one tool orientation the base's translations come first; with the tool turned they
-    /// stay last, after the tool point.
+    /// At one tool orientation the tool point comes last, after the base; with the tool turned
+    /// it stays first.
     #[test]
-    fn the_base_translation_comes_first_only_at_one_tool_orientation() {
+    fn the_tool_point_comes_last_only_at_one_tool_orientation() {
         use robcal_sdk::kinematics::ik::{IkOptions, inverse_kinematics};
         use robcal_sdk::kinematics::rotation_from_fixed_xyz;
         let model = crate::io::load_robot(&irb2000_path()).unwrap();
@@ -144,7 +128,8 @@ mod tests {
         let order = preference(&model, true);
         assert!(position(&order, "B.Tx") < position(&order, "6.Tx"));
         assert!(position(&order, "B.Tz") < position(&order, "6.Tz"));
-        assert!(position(&order, "6.Tz") < position(&order, "1.Tz"));
+        assert!(position(&order, "1.Tz") < position(&order, "6.Tz"));
+        assert_eq!(order.last().map(|&i| names[i].as_str()), Some("6.Tz"));
         let turned = poses(10.0);
         assert!(!one_tool_orientation(chain, &turned));
         assert_eq!(preference(&model, false), model.representative_order());
