@@ -122,10 +122,22 @@ fn the_tracker_job_calibrates_every_region_to_the_trackers_precision() {
     assert_eq!(go_positions, points - 4, "{points} points");
 }
 
+/// The virtual cell's seed for the 6-DoF test's true errors.
+const TRUTH_SEED: i64 = 4;
+
 #[test]
 fn a_six_dof_probe_identifies_the_tool_orientation() {
     let dir = tempfile::tempdir().unwrap();
-    let job_path = workspace_root().join("configs/jobs/irb2000-virtual-tracker-6dof.toml");
+    // The job's cell with true tool tilts of 0.18° and 0.32° (seed 4): far enough above the
+    // probe's standard errors (≈ 0.003°) that "within 3 standard errors" says something.
+    let mut six_dof = read_job("irb2000-virtual-tracker-6dof.toml");
+    set(
+        &mut six_dof,
+        &["controller", "settings"],
+        "seed",
+        TRUTH_SEED,
+    );
+    let job_path = write_job(dir.path(), &six_dof);
     let out_dir = dir.path().join("out");
     let out = run(&job_path, &out_dir);
     assert_success(&out);
@@ -151,7 +163,7 @@ fn a_six_dof_probe_identifies_the_tool_orientation() {
     let r = report(&out_dir);
     let cal = &r["calibration"];
     let identified_rank = cal["identifiability"]["rank"].as_u64().unwrap() as usize;
-    let mut settings = read_job("irb2000-virtual-tracker-6dof.toml")["controller"]["settings"]
+    let mut settings = six_dof["controller"]["settings"]
         .as_table()
         .unwrap()
         .clone();
@@ -193,7 +205,7 @@ fn a_six_dof_probe_identifies_the_tool_orientation() {
     // The same plan measured position-only.
     let plain = tempfile::tempdir().unwrap();
     let out3 = plain.path().join("out");
-    let mut job = read_job("irb2000-virtual-tracker-6dof.toml");
+    let mut job = six_dof.clone();
     set(&mut job, &["simulator", "emscon"], "probe_6dof", false);
     set(&mut job, &["device", "settings"], "six_dof", false);
     job.remove("validation");

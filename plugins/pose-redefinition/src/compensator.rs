@@ -189,12 +189,6 @@ impl PoseRedefinition {
             };
             let correction_mm =
                 (compensated.translation.vector - desired.translation.vector).norm();
-            if correction_mm > settings.max_correction_mm {
-                return Err(Error::Invalid(format!(
-                    "the correction of {correction_mm:.3} mm exceeds max_correction_mm = {} mm",
-                    settings.max_correction_mm
-                )));
-            }
             models.solve(&compensated, None, "compensated pose")?;
             landed = models.calibrated.forward(&models.joints);
             residual = (landed.translation.vector - desired.translation.vector).norm();
@@ -204,6 +198,14 @@ impl PoseRedefinition {
                 0.0
             };
             if !settings.iterate || (residual <= settings.tolerance_mm && angle <= tolerance_rad) {
+                // The limit is on the correction the robot is sent, the one reported: an
+                // intermediate iterate is never commanded.
+                if correction_mm > settings.max_correction_mm {
+                    return Err(Error::Invalid(format!(
+                        "the correction of {correction_mm:.3} mm exceeds max_correction_mm = {} mm",
+                        settings.max_correction_mm
+                    )));
+                }
                 return Ok(CompensatedTarget {
                     pose: models.frame.to_controller(&compensated),
                     joints: models.joints.clone(),

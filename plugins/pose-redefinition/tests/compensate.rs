@@ -247,6 +247,13 @@ fn unreachable_target_fails_alone() {
 
 #[test]
 fn correction_above_the_maximum_fails_alone() {
+    // Linearised and iterated: the limit is on the correction reported, whatever the iterates.
+    for mode in ["", "iterate = true\n"] {
+        correction_above_the_maximum_fails_alone_in(mode);
+    }
+}
+
+fn correction_above_the_maximum_fails_alone_in(mode: &str) {
     // A joint-1 offset: the correction grows with the distance from the joint-1 axis.
     let calibrated_text = perturbed(&["1.Rz"], &[0.1f64.to_radians()]);
     let nominal_chain = nominal().chain().clone();
@@ -256,7 +263,7 @@ fn correction_above_the_maximum_fails_alone() {
         .collect();
 
     let free = compensate(
-        "max_correction_mm = 100.0",
+        &format!("{mode}max_correction_mm = 100.0"),
         IRB2000,
         &calibrated_text,
         &desired,
@@ -274,7 +281,7 @@ fn correction_above_the_maximum_fails_alone() {
     let limit = 0.5 * (lo + hi);
 
     let bounded = compensate(
-        &format!("max_correction_mm = {limit}"),
+        &format!("{mode}max_correction_mm = {limit}"),
         IRB2000,
         &calibrated_text,
         &desired,
