@@ -17,6 +17,7 @@ use std::time::{Duration, Instant};
 use criterion::{Criterion, criterion_group, criterion_main};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
+use robcal::identification::calibration::DEFAULT_MIN_SINGULAR_RATIO as RATIO;
 use robcal::job::{CubePattern, Job};
 use robcal::plan::Criterion as Design;
 use robcal::plan::design::DesignSpace;
@@ -112,7 +113,7 @@ fn bench(c: &mut Criterion) {
     };
     let joints = pool();
     assert_eq!(baseline_pool(), joints, "the baseline pool differs");
-    let space = DesignSpace::new(chain, &joints);
+    let space = DesignSpace::new(chain, &joints, RATIO);
     assert_eq!(
         baseline::design_blocks(chain, &joints),
         space.blocks,
@@ -138,7 +139,7 @@ fn bench(c: &mut Criterion) {
     group.bench_function("cube27/pool_540", |b| b.iter(pool));
     group.bench_function("cube27/pool_540_ik_per_target", |b| b.iter(baseline_pool));
     group.bench_function("cube27/design_space", |b| {
-        b.iter(|| DesignSpace::new(chain, black_box(&joints)))
+        b.iter(|| DesignSpace::new(chain, black_box(&joints), RATIO))
     });
     group.bench_function("cube27/design_space_dense", |b| {
         b.iter(|| baseline::design_blocks(chain, black_box(&joints)))
@@ -189,7 +190,7 @@ fn bench(c: &mut Criterion) {
             "cube27 design space vs dense",
             alternate(
                 21,
-                || drop(black_box(DesignSpace::new(chain, &joints))),
+                || drop(black_box(DesignSpace::new(chain, &joints, RATIO))),
                 || drop(black_box(baseline::design_blocks(chain, &joints))),
             ),
         ),

@@ -61,6 +61,7 @@ pub fn run(
     }
     println!("{}", job.job.name);
     print!("{}", outcome.report.region_table());
+    println!("{}", outcome.report.calibration.selection.statement());
     println!("outputs in {}", outcome.output.display());
     if args.timings {
         eprint!("{}", timings(timer.times(), pipeline_started));

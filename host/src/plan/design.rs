@@ -8,7 +8,6 @@
 use nalgebra::{DMatrix, Matrix3, Matrix6, Matrix6xX, SymmetricEigen};
 use robcal_sdk::kinematics::Chain;
 
-use crate::identification::calibration::DEFAULT_MIN_SINGULAR_RATIO as IDENTIFIABLE_RATIO;
 use crate::job::Criterion;
 
 impl Criterion {
@@ -68,11 +67,12 @@ pub fn position_jacobian(chain: &Chain, q: &[f64]) -> DMatrix<f64> {
 impl DesignSpace {
     /// Builds the space from the candidates' joints (`joints[position][candidate]`): columns
     /// scaled to unit norm over the whole pool, then projected on the subspace the pool
-    /// identifies (singular values above the identification's default `min_singular_ratio` of the largest).
+    /// identifies (singular values above `guard`, the identification's numerical guard, of the
+    /// largest).
     ///
     /// The Jacobians come from one prepared walk; the products are nalgebra's `b * S * basis`
     /// and `Σ (bS)ᵀ(bS)` for S the diagonal scale, operation for operation, without a dense S.
-    pub fn new(chain: &Chain, joints: &[Vec<Vec<f64>>]) -> DesignSpace {
+    pub fn new(chain: &Chain, joints: &[Vec<Vec<f64>>], guard: f64) -> DesignSpace {
         let n = chain.error_parameter_count();
         let prepared = chain.prepare(&[]);
         let flat: Vec<&[f64]> = joints.iter().flatten().map(Vec::as_slice).collect();
@@ -114,7 +114,7 @@ impl DesignSpace {
         let eig = SymmetricEigen::new(info);
         let max = eig.eigenvalues.iter().cloned().fold(0.0, f64::max);
         let keep: Vec<usize> = (0..n)
-            .filter(|&i| eig.eigenvalues[i] > (IDENTIFIABLE_RATIO * IDENTIFIABLE_RATIO) * max)
+            .filter(|&i| eig.eigenvalues[i] > (guard * guard) * max)
             .collect();
         let basis = eig.eigenvectors.select_columns(&keep);
         let mut projected = in_halves(&scaled, |bs| {
@@ -485,6 +485,7 @@ mod tests {
     use rand_chacha::ChaCha8Rng;
 
     use super::*;
+    use crate::identification::calibration::DEFAULT_MIN_SINGULAR_RATIO as IDENTIFIABLE_RATIO;
     use crate::test_support::irb2000_path;
 
     /// A pool of `positions` × `per_position` random joint vectors inside the limits.
@@ -512,7 +513,7 @@ mod tests {
         let model = crate::io::load_robot(&irb2000_path()).unwrap();
         let chain = model.chain();
         let joints = pool(chain, 12, 15, 3);
-        let space = DesignSpace::new(chain, &joints);
+        let space = DesignSpace::new(chain, &joints, IDENTIFIABLE_RATIO);
         let raw: Vec<Vec<DMatrix<f64>>> = joints
             .iter()
             .map(|c| c.iter().map(|q| position_jacobian(chain, q)).collect())
@@ -538,7 +539,11 @@ mod tests {
     #[test]
     fn greedy_lemma_is_best_ofs_bit_for_bit() {
         let model = crate::io::load_robot(&irb2000_path()).unwrap();
-        let space = DesignSpace::new(model.chain(), &pool(model.chain(), 6, 20, 4));
+        let space = DesignSpace::new(
+            model.chain(),
+            &pool(model.chain(), 6, 20, 4),
+            IDENTIFIABLE_RATIO,
+        );
         let r = space.dimension();
         let mut m = DMatrix::identity(r, r) * 1e-3;
         for blocks in &space.blocks {
@@ -566,7 +571,11 @@ mod tests {
         let chain = model.chain();
         let mut swaps = 0;
         for (seed, positions, per_position) in [(1, 27, 20), (2, 12, 45), (3, 27, 8), (4, 10, 30)] {
-            let space = DesignSpace::new(chain, &pool(chain, positions, per_position, seed));
+            let space = DesignSpace::new(
+                chain,
+                &pool(chain, positions, per_position, seed),
+                IDENTIFIABLE_RATIO,
+            );
             for criterion in [Criterion::D, Criterion::O1] {
                 let fast = space.select(criterion);
                 assert_eq!(

@@ -521,7 +521,7 @@ fn plan_by(
                 .iter()
                 .map(|c| c.iter().map(|c| c.joints.clone()).collect())
                 .collect();
-            let space = DesignSpace::new(chain, &joints);
+            let space = DesignSpace::new(chain, &joints, job.identification.min_singular_ratio);
             let criterion = plan_section.criterion;
             let choice = select(&space, criterion);
             let random_choice: Vec<usize> =
