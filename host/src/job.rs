@@ -190,8 +190,13 @@ pub struct IdentificationSection {
     pub huber_k: Option<f64>,
     /// Standardised point residual above which a point is reported.
     pub outlier_threshold: Option<f64>,
-    /// Selection: smallest relative singular value of a fitted direction without a prior.
+    /// Selection, the numerical guard: smallest relative singular value of a fitted direction.
     pub min_singular_ratio: Option<f64>,
+    /// Selection: folds of the cross-validation deciding the parameters without a prior (0: fit
+    /// every direction the guard keeps), and of `select = "cv"`.
+    pub folds: Option<usize>,
+    /// `rule` (the selection rule) or `cv` (candidate sets compared by k-fold held-out error).
+    pub select: Option<String>,
     /// Selection: largest posterior σ / prior σ of a fitted parameter with a prior.
     pub max_prior_ratio: Option<f64>,
     /// Links whose joint compliance (rad/(N·m)) is tried as an error parameter, kept only when
@@ -247,10 +252,10 @@ fn default_outside_margin() -> f64 {
     200.0
 }
 fn default_prior_mm() -> f64 {
-    1.0
+    crate::identification::selection::DEFAULT_ASSUMED_MM
 }
 fn default_prior_deg() -> f64 {
-    0.1
+    crate::identification::selection::DEFAULT_ASSUMED_DEG
 }
 
 /// How points are laid out on a cube.

@@ -24,15 +24,27 @@ use syn::visit::Visit;
 /// cycle found and not listed fails the test, and so does a listed one no longer found, so the
 /// list stays what the tree is.
 const OPEN_CYCLES: &[&[&str]] = &[
-    // Identification is being split into stages (registration, weighting, selection, solve,
-    // posterior); the gate and the calibration stop importing each other there.
+    // Identification's stages (setup, weighting, solve, posterior, selection) still take their
+    // vocabulary (options, results) from `calibration.rs`, which runs them; the candidate
+    // comparison calls the gate, which calls the calibration.
     &[
         "host/src/identification/calibration.rs",
         "host/src/identification/gate.rs",
+        "host/src/identification/posterior.rs",
+        "host/src/identification/selection/candidates.rs",
+        "host/src/identification/selection/cross_validation.rs",
+        "host/src/identification/setup.rs",
+        "host/src/identification/solve.rs",
+        "host/src/identification/weighting.rs",
     ],
     &[
         "host/src/identification/calibration",
         "host/src/identification/gate",
+        "host/src/identification/posterior",
+        "host/src/identification/selection",
+        "host/src/identification/setup",
+        "host/src/identification/solve",
+        "host/src/identification/weighting",
     ],
 ];
 

@@ -517,17 +517,17 @@ fn check_prints_the_library_s_check_report() {
     let o = robcal(&["check", default_job().to_str().unwrap()]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let stdout = String::from_utf8_lossy(&o.stdout);
-    let id = &report.position;
+    let id = &report.position.identifiability;
     for line in [
         format!(
             "identifiability (position only, all calibration points): rank {} of {}, condition number {:.3e}",
             id.rank, id.parameters, id.condition_number
         ),
         format!(
-            "identification would fit {} of {} without priors",
-            report.fitted.len(),
-            report.parameters.len()
+            "the guard lets identification fit {} of {}",
+            report.position.fitted_rank, id.parameters
         ),
+        report.selection.clone(),
         format!(
             "all {} points reachable within the joint limits",
             report.points

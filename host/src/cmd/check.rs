@@ -47,14 +47,15 @@ fn print_plan(r: &CheckReport) {
 }
 
 fn print_identifiability(r: &CheckReport) {
-    let id = &r.position;
+    let position = &r.position;
+    let id = &position.identifiability;
     println!(
         "identifiability (position only, all calibration points): rank {} of {}, condition number {:.3e}",
         id.rank, id.parameters, id.condition_number
     );
     println!(
         "identifiability (with orientation, a 6-DoF device): rank {} of {}",
-        r.with_orientation.rank, r.with_orientation.parameters
+        r.with_orientation.identifiability.rank, r.with_orientation.identifiability.parameters
     );
     if id.rank < id.parameters {
         println!(
@@ -66,28 +67,44 @@ fn print_identifiability(r: &CheckReport) {
             println!("warning: cannot be told apart: {}", group.join(", "));
         }
     }
+    println!("{}", r.selection);
     println!(
-        "identification would fit {} of {} without priors ([identification] min_singular_ratio = {:e}){}",
-        r.fitted.len(),
-        r.parameters.len(),
+        "the guard lets identification fit {} of {} ([identification] min_singular_ratio = {:e}){}",
+        position.fitted_rank,
+        id.parameters,
         r.min_singular_ratio,
-        if r.not_fitted.is_empty() {
+        if position.not_fitted.is_empty() {
             String::new()
         } else {
-            format!("; not fitted: {}", r.not_fitted.join(", "))
+            format!("; never fitted: {}", position.not_fitted.join(", "))
         }
     );
+    if !position.weak.is_empty() {
+        let weak: Vec<String> = position
+            .weak
+            .iter()
+            .map(|w| format!("{} ± {:.3} {}", w.name, w.std_error, w.unit))
+            .collect();
+        let assumed = &position.assumed;
+        println!(
+            "warning: weakly determined from all calibration points at {} mm noise (errors of {} mm / {}°): {}",
+            assumed.noise_mm,
+            assumed.length_mm,
+            assumed.angle_deg,
+            weak.join(", ")
+        );
+    }
 }
 
 fn print_predicted_accuracy(r: &CheckReport) {
     let (prior_mm, prior_deg) = r.prior;
     println!(
-        "\npredicted accuracy (noise {} mm; unidentified directions at {prior_mm} mm / {prior_deg}°):",
+        "\npredicted accuracy (noise {} mm; directions left out at {prior_mm} mm / {prior_deg}°; a direction is fitted when the noise determines it better than that):",
         r.noise_mm
     );
     println!(
         "{:<16} {:>6} {:>22} {:>26}",
-        "volume", "rank", "from noise mean/max", "unidentified mean/max"
+        "volume", "fitted", "from noise mean/max", "unidentified mean/max"
     );
     for region in &r.predicted {
         let p = &region.accuracy;

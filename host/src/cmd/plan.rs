@@ -31,5 +31,12 @@ pub fn run(
         counts.validation,
         args.output.display()
     );
+    // The design scores the directions identification can fit: the same guard, the same rule.
+    println!(
+        "orientations chosen on the directions the numerical guard keeps; {}",
+        crate::pipeline::settings::identification_options(job, 1.0)?
+            .selection
+            .statement()
+    );
     Ok(ExitCode::SUCCESS)
 }

@@ -8,11 +8,12 @@ use robcal_sdk::model::{ControllerFrame, RobotModelFile};
 
 use super::acquire::Acquisition;
 use super::observer::Observer;
-use super::settings::{Region, Settings};
+use super::settings::{IdentificationSettings, Region, Settings};
 use crate::identification::controller_model::{controller_observation, controller_parameters};
 use crate::identification::{
-    Calibration, ControllerModel, ErrorStats, Observation, calibrate_gated, fitted_range,
-    identify_controller_model_with, position_errors, registered_controller_frame, seed_base,
+    Calibration, ControllerModel, ErrorStats, Observation, SelectMode, calibrate_by_held_out,
+    calibrate_gated, fitted_range, identify_controller_model_with, position_errors,
+    registered_controller_frame, seed_base,
 };
 use crate::plan::{HeldOutSet, Plan};
 use crate::report::{HeldOutResult, PointError, RegionResult};
@@ -53,7 +54,6 @@ pub fn calibrate_regions(
     let options = identification.options(acquisition.orientation_weight(plan));
     // The job's payload and the compliances it tries (the held-out gate keeps or drops them).
     let model = &identification.model;
-    let folds = identification.gate_folds;
     let controller_model = match &identification.controller_model {
         Some(params) => Some(controller_model_step(
             model,
@@ -80,7 +80,7 @@ pub fn calibrate_regions(
         let name = Some(volume.name.as_str());
         let cal = acquisition.observations(model, plan, Role::Calibration, name);
         let held = held_out(acquisition, model, plan, &volume.name, HeldOutSet::Spread);
-        let result = calibrate_gated(model, &cal, solver, &options, folds)
+        let (result, fitted) = calibrate_one(identification, model, &cal, solver, &options)
             .with_context(|| format!("identification of region `{}`", volume.name))?;
         let region = region_result(
             volume,
@@ -96,13 +96,14 @@ pub fn calibrate_regions(
         regions.push(region);
         region_models.push(calibrated_model(
             model,
+            &fitted,
             &result.delta,
             &cal,
             &controller_frame,
             position_only,
-        ));
+        )?);
     }
-    let overall = calibrate_gated(model, &all, solver, &options, folds)
+    let (overall, fitted) = calibrate_one(identification, model, &all, solver, &options)
         .context("identification over all regions")?;
     Ok(Calibrated {
         reference,
@@ -110,11 +111,12 @@ pub fn calibrate_regions(
         region_models,
         calibrated: calibrated_model(
             model,
+            &fitted,
             &overall.delta,
             &all,
             &controller_frame,
             position_only,
-        ),
+        )?,
         overall,
         controller_model,
         controller_frame,
@@ -166,20 +168,41 @@ fn region_result(
     }
 }
 
-/// The model calibrated to `delta` on the observations `on`, in the measuring frame with
-/// the registered controller frame and the range the observations cover.
+/// The model calibrated to `delta` (laid out in the parameters `fitted`) on the observations
+/// `on`, in the measuring frame with the registered controller frame and the range the
+/// observations cover.
 fn calibrated_model(
     model: &RobotModelFile,
+    fitted: &[String],
     delta: &[f64],
     on: &[Observation],
     controller_frame: &Isometry3<f64>,
     position_only: bool,
-) -> RobotModelFile {
-    model
-        .with_delta(delta)
+) -> anyhow::Result<RobotModelFile> {
+    Ok(model
+        .with_fitted_delta(fitted, delta)?
         .with_controller_frame(Some(ControllerFrame::from_isometry(controller_frame)))
         .with_position_only(position_only)
-        .with_calibrated_range(fitted_range(model, on, controller_frame))
+        .with_calibrated_range(fitted_range(model, on, controller_frame)))
+}
+
+/// One calibration of the job, by the selection rule or by candidate sets as
+/// `[identification] select` says, with the parameter names its δ is laid out in.
+fn calibrate_one(
+    identification: &IdentificationSettings,
+    model: &RobotModelFile,
+    observations: &[Observation],
+    solver: &mut dyn Solver,
+    options: &crate::identification::CalibrationOptions,
+) -> anyhow::Result<(Calibration, Vec<String>)> {
+    let folds = identification.gate_folds;
+    match identification.select {
+        SelectMode::Rule => Ok((
+            calibrate_gated(model, observations, solver, options, folds)?,
+            model.parameter_names(),
+        )),
+        SelectMode::Cv => calibrate_by_held_out(model, observations, None, solver, options, folds),
+    }
 }
 
 /// The observations of one held-out set of a region.
@@ -194,14 +217,7 @@ fn held_out(
         .iter()
         .zip(&acquisition.entries)
         .filter(|(p, _)| p.role == Role::HeldOut && p.region == region && p.held_out == Some(set))
-        .map(|(_, e)| {
-            crate::identification::Observation::from_file(
-                model,
-                &e.joints,
-                e.measured.into(),
-                e.orientation,
-            )
-        })
+        .map(|(_, e)| crate::identification::Observation::from_journal(model, e))
         .collect()
 }
 

@@ -2,15 +2,12 @@
 //! poses, the identifiability of the calibration points at the nominal model, the predicted
 //! accuracy per region and the orientation design against fixed and random orientations.
 
-use robcal_sdk::kinematics::identifiability::{
-    Identifiability, analyze_with_tolerance, minimal_set_with_tolerance,
-};
 use robcal_sdk::model::RobotModelFile;
 
 use super::resolve::load_model;
 use super::settings::IdentificationSettings;
 use crate::components::ComponentSource;
-use crate::identification::analysis::stacked_jacobian;
+use crate::identification::analysis::{Assumed, PoseSetAnalysis, analyze_poses};
 use crate::job::Job;
 use crate::plan::accuracy::{PredictedAccuracy, predict, prior_magnitudes};
 use crate::plan::{Plan, VolumeDesign, make_plan};
@@ -77,18 +74,15 @@ pub struct CheckReport {
     pub points: usize,
     /// The ISO 9283 poses, when the job has `[iso9283]`.
     pub iso9283: Option<Iso9283Check>,
-    /// The model's error parameters.
-    pub parameters: Vec<String>,
-    /// Identifiability of every calibration point, position only.
-    pub position: Identifiability,
+    /// Every calibration point analysed, position only, at the identification's own guard and
+    /// the job's noise and error magnitudes, as `identify` and `analyze` report it.
+    pub position: PoseSetAnalysis,
     /// The same with orientation rows (a 6-DoF device).
-    pub with_orientation: Identifiability,
+    pub with_orientation: PoseSetAnalysis,
+    /// The selection rule, in identify's words.
+    pub selection: String,
     /// The rank threshold (`[identification] min_singular_ratio`).
     pub min_singular_ratio: f64,
-    /// Indices (in `parameters`) of the parameters identification would fit without priors.
-    pub fitted: Vec<usize>,
-    /// Those it would not.
-    pub not_fitted: Vec<String>,
     /// Measurement noise of the prediction (mm, 3-D RMS).
     pub noise_mm: f64,
     /// Prior magnitudes of the unidentified directions (mm, deg).
@@ -112,21 +106,20 @@ pub fn check(job: &Job, components: &dyn ComponentSource) -> anyhow::Result<Chec
         measurements: 2 * iso.cycles * iso.targets.len(),
     });
     let chain = model.chain();
-    let parameters: Vec<String> = chain
-        .error_parameters()
-        .iter()
-        .map(|p| p.name.clone())
-        .collect();
+    // Controller joints, as a measurement file would give them.
     let cal: Vec<Vec<f64>> = plan
         .points
         .iter()
         .filter(|p| p.role == Role::Calibration)
-        .map(|p| p.joints.clone())
+        .map(|p| model.mapping().to_controller(&p.joints))
         .collect();
-    let jacobian = stacked_jacobian(chain, &cal, 3);
-    // The rank at the identification's own threshold, as `identify` and `analyze` report it.
+    // The rank at the identification's own guard, as `identify` and `analyze` report it.
     let ratio = identification.min_singular_ratio();
-    let (fitted, not_fitted) = minimal_set_with_tolerance(&jacobian, &parameters, ratio);
+    let assumed = Assumed {
+        noise_mm: noise_mm(job),
+        length_mm: job.plan.prior_mm,
+        angle_deg: job.plan.prior_deg,
+    };
     Ok(CheckReport {
         job: job.job.name.clone(),
         robot: model.name().to_string(),
@@ -134,21 +127,15 @@ pub fn check(job: &Job, components: &dyn ComponentSource) -> anyhow::Result<Chec
         volumes: volume_counts(job, &plan),
         points: plan.points.len(),
         iso9283,
-        position: analyze_with_tolerance(&jacobian, &parameters, ratio),
+        position: analyze_poses(&model, &cal, true, ratio, assumed),
         // A 6-DoF device (a tracker's probe) also measures orientation: more directions.
-        with_orientation: analyze_with_tolerance(
-            &stacked_jacobian(chain, &cal, 6),
-            &parameters,
-            ratio,
-        ),
+        with_orientation: analyze_poses(&model, &cal, false, ratio, assumed),
+        selection: identification.options(None).selection.statement(),
         min_singular_ratio: ratio,
-        fitted,
-        not_fitted,
-        noise_mm: noise_mm(job),
+        noise_mm: assumed.noise_mm,
         prior: (job.plan.prior_mm, job.plan.prior_deg),
-        predicted: predicted_accuracy(job, &model, &plan),
+        predicted: predicted_accuracy(job, &model, &plan, ratio),
         designs: plan.designs.clone(),
-        parameters,
     })
 }
 
@@ -192,8 +179,13 @@ fn noise_mm(job: &Job) -> f64 {
 
 /// Per volume: the predicted error of the calibrated model at the plan's evaluation poses
 /// (held-out and validation, else its calibration points) and what the unidentified
-/// directions can still cause there.
-fn predicted_accuracy(job: &Job, model: &RobotModelFile, plan: &Plan) -> Vec<RegionPrediction> {
+/// directions can still cause there; `guard` is the identification's numerical guard.
+fn predicted_accuracy(
+    job: &Job,
+    model: &RobotModelFile,
+    plan: &Plan,
+    guard: f64,
+) -> Vec<RegionPrediction> {
     let chain = model.chain();
     let prior = prior_magnitudes(chain, job.plan.prior_mm, job.plan.prior_deg);
     let noise = noise_mm(job);
@@ -215,7 +207,7 @@ fn predicted_accuracy(job: &Job, model: &RobotModelFile, plan: &Plan) -> Vec<Reg
             if evaluation.is_empty() {
                 evaluation = calibration.clone();
             }
-            let accuracy = predict(chain, &calibration, &evaluation, noise, &prior);
+            let accuracy = predict(chain, &calibration, &evaluation, noise, &prior, guard);
             RegionPrediction {
                 name: volume.name.clone(),
                 off: accuracy.unidentified_mean_mm > UNIDENTIFIED_WARNING_MM,

@@ -10,7 +10,8 @@ use crate::identification::calibration::{
     DEFAULT_HUBER_K, DEFAULT_MAX_PRIOR_RATIO, DEFAULT_MIN_SINGULAR_RATIO, DEFAULT_OUTLIER_THRESHOLD,
 };
 use crate::identification::gate::DEFAULT_FOLDS;
-use crate::identification::{CalibrationOptions, Loss, Selection};
+use crate::identification::selection::DEFAULT_FOLDS as DEFAULT_SELECTION_FOLDS;
+use crate::identification::{CalibrationOptions, Loss, SelectMode, Selection};
 use crate::job::{IdentificationSection, Job, payload};
 
 /// Weight of orientation residuals (mm per rad) when neither the job nor the device gives
@@ -29,6 +30,8 @@ pub struct IdentificationSettings {
     orientation_weight: Option<f64>,
     /// Folds of the held-out gate on the compliance class.
     pub gate_folds: usize,
+    /// How the parameters are chosen (`[identification] select`).
+    pub select: SelectMode,
     /// The model identified: the nominal one with the job's payload and the compliances it
     /// tries (the gate keeps or drops them).
     pub model: RobotModelFile,
@@ -43,12 +46,13 @@ impl IdentificationSettings {
     pub fn resolve(job: &Job, model: &RobotModelFile) -> anyhow::Result<IdentificationSettings> {
         let weight = job.plan.orientation_weight;
         Ok(IdentificationSettings {
-            options: identification_options(
-                &job.identification,
-                weight.unwrap_or(DEFAULT_ORIENTATION_WEIGHT),
-            )?,
+            options: identification_options(job, weight.unwrap_or(DEFAULT_ORIENTATION_WEIGHT))?,
             orientation_weight: weight,
             gate_folds: job.identification.gate_folds.unwrap_or(DEFAULT_FOLDS),
+            select: SelectMode::parse(
+                job.identification.select.as_deref().unwrap_or("rule"),
+                "[identification] select",
+            )?,
             model: identification_model(job, model)?,
             controller_model: job.controller_model.as_ref().map(|c| c.params.clone()),
         })
@@ -74,11 +78,14 @@ impl IdentificationSettings {
 }
 
 /// The calibration settings of `[identification]`, orientation rows weighted
-/// `orientation_weight` (mm per rad); an out-of-range value is an error naming its key.
-fn identification_options(
-    section: &IdentificationSection,
+/// `orientation_weight` (mm per rad), the error magnitudes a parameter without a prior is
+/// judged by taken from `[plan]` (`prior_mm`, `prior_deg`), as `check` predicts with them; an
+/// out-of-range value is an error naming its key.
+pub fn identification_options(
+    job: &Job,
     orientation_weight: f64,
 ) -> anyhow::Result<CalibrationOptions> {
+    let section: &IdentificationSection = &job.identification;
     let positive = |v: f64, key: &str| -> anyhow::Result<f64> {
         if v.is_finite() && v > 0.0 {
             Ok(v)
@@ -109,12 +116,19 @@ fn identification_options(
     let outlier_threshold = section
         .outlier_threshold
         .unwrap_or(DEFAULT_OUTLIER_THRESHOLD);
+    let folds = section.folds.unwrap_or(DEFAULT_SELECTION_FOLDS);
+    if folds == 1 {
+        bail!("[identification] folds is 1, expected 0 (no cross-validation) or at least 2");
+    }
     Ok(CalibrationOptions {
         orientation_weight,
         accept_unconverged: section.accept_unconverged,
         selection: Selection {
             min_singular_ratio,
             max_prior_ratio,
+            folds,
+            assumed_mm: job.plan.prior_mm,
+            assumed_deg: job.plan.prior_deg,
         },
         loss,
         outlier_threshold: positive(outlier_threshold, "outlier_threshold")?,

@@ -18,6 +18,7 @@ mod link;
 mod prepared;
 pub mod reach;
 pub mod registration;
+mod role;
 mod rotation;
 mod step;
 mod three_point_frame;
@@ -25,6 +26,7 @@ mod three_point_frame;
 pub use chain::{Chain, ErrorParameter, ParameterClass};
 pub use link::{Joint, JointKind, Link};
 pub use prepared::PreparedChain;
+pub use role::ParameterRole;
 pub use rotation::{
     fixed_xyz_from_rotation, intrinsic_xyz_from_rotation, rotation_from_fixed_xyz,
     rotation_from_intrinsic_xyz, so3_right_jacobian_inverse,
