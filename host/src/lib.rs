@@ -6,6 +6,7 @@
 //! `plugins`, `simulator`.
 
 pub mod cmd;
+pub mod compensation;
 pub mod components;
 pub mod html;
 pub mod identification;
@@ -17,6 +18,7 @@ pub mod plan;
 pub mod plugins;
 pub mod program;
 pub mod report;
+pub mod role;
 pub mod serial_trace;
 pub mod simulator;
 #[cfg(test)]

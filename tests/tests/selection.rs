@@ -472,7 +472,7 @@ fn per_point_sigma_from_the_file_and_the_journal_weights_the_fit() {
                 let entry = JournalEntry {
                     index: i,
                     region: "cube".into(),
-                    role: robcal::plan::Role::Calibration,
+                    role: robcal::role::Role::Calibration,
                     joints: r.q.iter().map(|v| v.to_degrees()).collect(),
                     controller_tcp: None,
                     measured: r.measured.coords.into(),

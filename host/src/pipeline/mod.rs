@@ -1,6 +1,7 @@
 //! `robcal run`: a job as a pipeline of stages, one module each, in the order the data flows:
 //!
-//! 1. [`resolve`]: job → robot model, plan, journal, simulators and components;
+//! 1. [`resolve`]: job → robot model, plan, journal, simulators, components, and the
+//!    [`settings`] every later stage takes instead of the job;
 //! 2. [`acquire`]: plan → journaled points (each on disk before the robot moves again);
 //! 3. [`calibrate`]: points → per-region and overall calibrations (and the controller model);
 //! 4. [`validate`]: validation targets sent uncompensated and compensated, and measured;
@@ -11,23 +12,25 @@
 
 pub mod acquire;
 pub mod calibrate;
+pub mod check;
 pub mod expected;
 pub mod iso9283;
 pub mod observer;
 pub mod outputs;
 pub mod resolve;
+pub mod settings;
 pub mod validate;
 
 use std::path::PathBuf;
 
 pub use acquire::check_limits;
 pub use observer::{Observer, Silent, Stage, StageTimer};
-pub use resolve::load_model;
+pub use resolve::{PlanFileCounts, load_model, write_plan_file};
+pub use settings::{IdentificationSettings, Region, Settings};
 
 use crate::components::ComponentSource;
 use crate::job::Job;
-use crate::report::plan::PlanReport;
-use crate::report::{CalibrationSummary, JobInfo, Report};
+use crate::report::{CalibrationSummary, Report};
 
 /// How to run a job.
 #[derive(Debug, Clone, Default)]
@@ -82,35 +85,18 @@ pub fn run_job_observed(
 
     observer.stage_started(Stage::Calibrate, 0);
     let calibrated =
-        calibrate::calibrate_regions(job, model, plan, &acquisition, r.solver.as_mut(), observer)?;
+        calibrate::calibrate_regions(&r.settings, plan, &acquisition, r.solver.as_mut(), observer)?;
     observer.stage_finished(Stage::Calibrate);
 
-    let validation = match &mut r.compensators {
-        Some(compensators) if job.validation.is_some() => {
-            let targets = plan
-                .validation
-                .iter()
-                .map(|v| v.targets.len())
-                .sum::<usize>();
-            let sends = if compensators.iterated.is_some() {
-                3
-            } else {
-                2
-            };
-            observer.stage_started(Stage::Validate, sends * targets);
-            let results = validate::validate(
-                &mut r.cell,
-                model,
-                plan,
-                &calibrated,
-                compensators,
-                observer,
-            )?;
-            observer.stage_finished(Stage::Validate);
-            results
-        }
-        _ => Vec::new(),
-    };
+    let compensators = r.compensators.as_mut().filter(|_| r.settings.validate);
+    let validation = validation_stage(
+        &mut r.cell,
+        model,
+        plan,
+        &calibrated,
+        compensators,
+        observer,
+    )?;
     let iso9283 = match (&r.iso9283, &mut r.compensators) {
         (Some(iso), Some(compensators)) => {
             observer.stage_started(Stage::Iso9283, 2 * iso.cycles * iso.targets.len());
@@ -129,19 +115,48 @@ pub fn run_job_observed(
     };
     observer.stage_started(Stage::Write, 0);
     let report = Report {
-        job: JobInfo::new(job, model, components)?,
+        job: r.job_info,
         regions: calibrated.regions.clone(),
         calibration: CalibrationSummary::from(&calibrated.overall),
         validation,
         controller_model: outputs::controller_model_result(&calibrated),
         iso9283,
-        plan: PlanReport::new(job, plan),
+        plan: r.plan_report,
     };
-    outputs::write_outputs(&r.output, job, &calibrated, &report)?;
+    outputs::write_outputs(&r.output, &calibrated, &report)?;
     observer.stage_finished(Stage::Write);
     Ok(RunOutcome {
         report,
         output: r.output,
         reanalysed: r.finished,
     })
+}
+
+/// Stage 4, when the job validates: the validation targets sent uncompensated and
+/// compensated, and measured.
+fn validation_stage(
+    cell: &mut acquire::Cell,
+    model: &robcal_sdk::model::RobotModelFile,
+    plan: &crate::plan::Plan,
+    calibrated: &calibrate::Calibrated,
+    compensators: Option<&mut validate::Compensators>,
+    observer: &mut dyn Observer,
+) -> anyhow::Result<Vec<crate::report::ValidationResult>> {
+    let Some(compensators) = compensators else {
+        return Ok(Vec::new());
+    };
+    let targets = plan
+        .validation
+        .iter()
+        .map(|v| v.targets.len())
+        .sum::<usize>();
+    let sends = if compensators.iterated.is_some() {
+        3
+    } else {
+        2
+    };
+    observer.stage_started(Stage::Validate, sends * targets);
+    let results = validate::validate(cell, model, plan, calibrated, compensators, observer)?;
+    observer.stage_finished(Stage::Validate);
+    Ok(results)
 }

@@ -9,9 +9,9 @@ use super::acquire::Acquisition;
 use super::calibrate::Calibrated;
 use crate::io::journal::JournalEntry;
 use crate::io::{MeasuredPoint, MeasurementSet, write_text};
-use crate::job::Job;
-use crate::plan::{Plan, Role};
+use crate::plan::Plan;
 use crate::report::{ControllerModelResult, Report};
+use crate::role::Role;
 
 /// The file the controller-model step's updated nominal model is written to, beside the report.
 pub const CONTROLLER_MODEL_FILE: &str = "controller-model.toml";
@@ -43,7 +43,6 @@ pub fn write_measurement_files(
 /// Writes the models and the report of a run into `output`.
 pub fn write_outputs(
     output: &Path,
-    job: &Job,
     calibrated: &Calibrated,
     report: &Report,
 ) -> anyhow::Result<()> {
@@ -54,9 +53,9 @@ pub fn write_outputs(
         &output.join("calibrated.toml"),
         &calibrated.calibrated.to_toml(),
     )?;
-    for (volume, m) in job.volumes.iter().zip(&calibrated.region_models) {
+    for (region, m) in calibrated.regions.iter().zip(&calibrated.region_models) {
         write_text(
-            &output.join(format!("calibrated-{}.toml", volume.name)),
+            &output.join(format!("calibrated-{}.toml", region.name)),
             &m.to_toml(),
         )?;
     }

@@ -10,16 +10,27 @@ use sha2::{Digest, Sha256};
 
 use super::RunOptions;
 use super::acquire::Cell;
+use super::settings::Settings;
 use super::validate::Compensators;
 use crate::components::ComponentSource;
 use crate::io::journal::{Journal, JournalHeader};
+use crate::io::plan_file::{PlanFileRow, write_plan};
 use crate::job::Job;
 use crate::plan::{Plan, make_plan};
+use crate::report::JobInfo;
+use crate::report::plan::PlanReport;
+use crate::role::Role;
 use crate::serial_trace::{trace_files, with_trace};
 use crate::simulator::Simulators;
 
 /// Everything a run needs, resolved from the job.
 pub struct Resolved {
+    /// The job's settings for the stages that follow.
+    pub settings: Settings,
+    /// The job and its inputs, for the report.
+    pub job_info: JobInfo,
+    /// The plan's orientation design and points, for the report.
+    pub plan_report: PlanReport,
     /// The nominal robot model.
     pub model: RobotModelFile,
     /// The acquisition plan.
@@ -50,6 +61,51 @@ pub fn load_model(job: &Job, components: &dyn ComponentSource) -> anyhow::Result
     Ok(RobotModelFile::from_toml(&text, &what)?)
 }
 
+/// How many rows a plan file got: planned points (calibration and held-out) and validation
+/// targets.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct PlanFileCounts {
+    /// Calibration and held-out points.
+    pub points: usize,
+    /// Validation targets.
+    pub validation: usize,
+}
+
+/// The rows of `plan`'s file: the planned points in plan order, then each region's
+/// validation targets.
+pub fn plan_file_rows(plan: &Plan) -> impl Iterator<Item = PlanFileRow<'_>> {
+    let points = plan.points.iter().map(|p| PlanFileRow {
+        region: &p.region,
+        role: p.role,
+        joints: &p.joints,
+        target: &p.target,
+    });
+    let validation = plan.validation.iter().flat_map(|v| {
+        v.joints.iter().zip(&v.targets).map(|(q, t)| PlanFileRow {
+            region: &v.region,
+            role: Role::ValidationNominal,
+            joints: q,
+            target: t,
+        })
+    });
+    points.chain(validation)
+}
+
+/// Writes the plan `robcal run` executes as a plan file (`robcal plan`), without moving.
+pub fn write_plan_file(
+    job: &Job,
+    components: &dyn ComponentSource,
+    path: &std::path::Path,
+) -> anyhow::Result<PlanFileCounts> {
+    let model = load_model(job, components)?;
+    let plan = make_plan(job, &model)?;
+    write_plan(path, &model, plan_file_rows(&plan))?;
+    Ok(PlanFileCounts {
+        points: plan.points.len(),
+        validation: plan.validation.iter().map(|v| v.targets.len()).sum(),
+    })
+}
+
 /// Model, plan and journal first (nothing moves if the plan fails), then simulators, then the
 /// components, whose settings may name a simulator's port.
 pub fn resolve(
@@ -59,6 +115,7 @@ pub fn resolve(
 ) -> anyhow::Result<Resolved> {
     let ctx = job.path.display().to_string();
     let model = load_model(job, components)?;
+    let settings = Settings::resolve(job, &model)?;
     let plan = make_plan(job, &model)?;
     let iso9283 = super::iso9283::plan(job, &model)?;
     let output = options
@@ -96,28 +153,11 @@ pub fn resolve(
     )?;
     let solver =
         components.create::<dyn Solver>(&job.solver.plugin, &job.solver.settings_text(), &ctx)?;
-    let compensators = match (&job.validation, &job.compensator) {
-        (section, Some(comp)) if section.is_some() || job.iso9283.is_some() => {
-            let create = |iterate: bool| {
-                components.create::<dyn Compensator>(
-                    &comp.plugin,
-                    &with_key(&comp.settings, "iterate", iterate),
-                    &ctx,
-                )
-            };
-            let iterated = if section.as_ref().is_some_and(|s| s.iterate) {
-                Some(create(true)?)
-            } else {
-                None
-            };
-            Some(Compensators {
-                linear: create(false)?,
-                iterated,
-            })
-        }
-        _ => None,
-    };
+    let compensators = compensators(job, components)?;
     Ok(Resolved {
+        job_info: JobInfo::new(job, &model, components)?,
+        plan_report: PlanReport::new(job, &plan),
+        settings,
         cell: Cell {
             controller,
             device,
@@ -133,6 +173,35 @@ pub fn resolve(
         compensators,
         iso9283,
         finished,
+    })
+}
+
+/// The compensators, when the job validates (linearised, and iterated when it compares) or
+/// runs `[iso9283]`.
+fn compensators(
+    job: &Job,
+    components: &dyn ComponentSource,
+) -> anyhow::Result<Option<Compensators>> {
+    Ok(match (&job.validation, &job.compensator) {
+        (section, Some(comp)) if section.is_some() || job.iso9283.is_some() => {
+            let create = |iterate: bool| {
+                components.create::<dyn Compensator>(
+                    &comp.plugin,
+                    &with_key(&comp.settings, "iterate", iterate),
+                    &job.path.display().to_string(),
+                )
+            };
+            let iterated = if section.as_ref().is_some_and(|s| s.iterate) {
+                Some(create(true)?)
+            } else {
+                None
+            };
+            Some(Compensators {
+                linear: create(false)?,
+                iterated,
+            })
+        }
+        _ => None,
     })
 }
 

@@ -14,6 +14,7 @@ pub mod compliance;
 mod convention;
 pub mod identifiability;
 pub mod ik;
+mod link;
 mod prepared;
 pub mod reach;
 pub mod registration;
@@ -22,7 +23,8 @@ mod rotation;
 mod step;
 mod three_point_frame;
 
-pub use chain::{Chain, ErrorParameter, Joint, JointKind, Link, ParameterClass};
+pub use chain::{Chain, ErrorParameter, ParameterClass};
+pub use link::{Joint, JointKind, Link};
 pub use prepared::PreparedChain;
 pub use role::ParameterRole;
 pub use rotation::{

@@ -13,7 +13,8 @@ use std::f64::consts::{PI, TAU};
 
 use nalgebra::{Isometry3, Vector3};
 
-use super::chain::{Chain, JointKind};
+use super::chain::Chain;
+use super::link::JointKind;
 
 /// Axes closer than this are taken to meet (mm).
 const MEET_MM: f64 = 1e-9;
