@@ -17,7 +17,7 @@ use std::time::{Duration, Instant};
 use criterion::{Criterion, criterion_group, criterion_main};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
-use robcal::identification::calibration::DEFAULT_MIN_SINGULAR_RATIO as RATIO;
+use robcal::identification::options::DEFAULT_MIN_SINGULAR_RATIO as RATIO;
 use robcal::job::{CubePattern, Job};
 use robcal::plan::Criterion as Design;
 use robcal::plan::design::DesignSpace;

@@ -252,10 +252,10 @@ fn default_outside_margin() -> f64 {
     200.0
 }
 fn default_prior_mm() -> f64 {
-    crate::identification::selection::DEFAULT_ASSUMED_MM
+    crate::identification::options::DEFAULT_ASSUMED_MM
 }
 fn default_prior_deg() -> f64 {
-    crate::identification::selection::DEFAULT_ASSUMED_DEG
+    crate::identification::options::DEFAULT_ASSUMED_DEG
 }
 
 /// How points are laid out on a cube.

@@ -309,7 +309,7 @@ pub struct ValidationResult {
 /// A parameter value for a table: `decimals` places in mm or deg, three significant digits in
 /// scientific notation for a compliance (rad/(N·m), values around 1e-7).
 pub fn parameter_value(v: f64, unit: &str, decimals: usize) -> String {
-    if unit == crate::identification::calibration::COMPLIANCE_UNIT {
+    if unit == crate::identification::result::COMPLIANCE_UNIT {
         format!("{v:.2e}")
     } else {
         format!("{v:.decimals$}")

@@ -686,7 +686,7 @@ fn analyze_and_identify_agree_on_the_rank() {
         length: 0.5,
         angle: 0.25f64.to_radians(),
     };
-    let guard = robcal::identification::calibration::DEFAULT_MIN_SINGULAR_RATIO;
+    let guard = robcal::identification::options::DEFAULT_MIN_SINGULAR_RATIO;
     let mut scenario = Scenario::with_random_errors(chain.clone(), sigma, 7, far_base());
     scenario.noise_sigma = 0.01;
     for (tilt, ratio) in [(0.0, guard), (15.0, guard), (15.0, 1e-2)] {

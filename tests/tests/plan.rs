@@ -126,7 +126,7 @@ fn d_optimal_orientations_beat_random_feasible_ones() {
         let space = DesignSpace::new(
             chain,
             &pool,
-            robcal::identification::calibration::DEFAULT_MIN_SINGULAR_RATIO,
+            robcal::identification::options::DEFAULT_MIN_SINGULAR_RATIO,
         );
         let chosen = space.select(Criterion::D);
         let random: Vec<usize> = pool.iter().map(|c| rng.random_range(0..c.len())).collect();
@@ -149,7 +149,7 @@ fn d_optimal_orientations_beat_random_feasible_ones() {
                 &held,
                 NOISE_MM * 3f64.sqrt(),
                 &prior,
-                robcal::identification::calibration::DEFAULT_MIN_SINGULAR_RATIO,
+                robcal::identification::options::DEFAULT_MIN_SINGULAR_RATIO,
             )
             .noise_mean_mm
                 / seeds as f64;

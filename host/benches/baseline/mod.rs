@@ -5,7 +5,7 @@
 
 use nalgebra::{DMatrix, DVector, Isometry3, Point3, SymmetricEigen, Translation3};
 use rand_chacha::ChaCha8Rng;
-use robcal::identification::calibration::DEFAULT_MIN_SINGULAR_RATIO as RATIO;
+use robcal::identification::options::DEFAULT_MIN_SINGULAR_RATIO as RATIO;
 use robcal::plan::design::position_jacobian;
 use robcal::plan::feasibility::Feasibility;
 use robcal::plan::planning_ik;

@@ -25,7 +25,7 @@ pub struct AnalyzeArgs {
     pub json: bool,
     /// The numerical guard `robcal identify` uses (same option there): the smallest relative
     /// singular value of a fitted direction.
-    #[arg(long, default_value_t = crate::identification::calibration::DEFAULT_MIN_SINGULAR_RATIO)]
+    #[arg(long, default_value_t = crate::identification::options::DEFAULT_MIN_SINGULAR_RATIO)]
     pub min_singular_ratio: f64,
     /// Measurement noise to judge the poses by: 3-D RMS (mm), σ/√3 per axis.
     #[arg(long, value_name = "MM", default_value_t = Assumed::default().noise_mm)]
@@ -220,7 +220,7 @@ mod tests {
             joints,
             position_only: true,
             json: false,
-            min_singular_ratio: crate::identification::calibration::DEFAULT_MIN_SINGULAR_RATIO,
+            min_singular_ratio: crate::identification::options::DEFAULT_MIN_SINGULAR_RATIO,
             noise_mm: 0.087,
             prior_mm: 1.0,
             prior_deg: 0.1,
@@ -299,7 +299,7 @@ mod tests {
             joints: dir.write("poses.csv", &csv),
             position_only: true,
             json: false,
-            min_singular_ratio: crate::identification::calibration::DEFAULT_MIN_SINGULAR_RATIO,
+            min_singular_ratio: crate::identification::options::DEFAULT_MIN_SINGULAR_RATIO,
             noise_mm: 0.087,
             prior_mm: 1.0,
             prior_deg: 0.1,

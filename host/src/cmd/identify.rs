@@ -7,10 +7,10 @@ use anyhow::Context;
 use robcal_sdk::model::ControllerFrame as ModelControllerFrame;
 
 use crate::components::ComponentSource;
-use crate::identification::calibration::{
+use crate::identification::options::{DEFAULT_ASSUMED_DEG, DEFAULT_ASSUMED_MM, DEFAULT_FOLDS};
+use crate::identification::options::{
     DEFAULT_HUBER_K, DEFAULT_MAX_PRIOR_RATIO, DEFAULT_MIN_SINGULAR_RATIO, DEFAULT_OUTLIER_THRESHOLD,
 };
-use crate::identification::selection::{DEFAULT_ASSUMED_DEG, DEFAULT_ASSUMED_MM, DEFAULT_FOLDS};
 use crate::identification::{
     Calibration, CalibrationOptions, Loss, SelectMode, Selection, by_region, calibrate_by_held_out,
     calibrate_gated, fitted_range, observations, outside_limits, refit_parameters,

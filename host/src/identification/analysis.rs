@@ -13,7 +13,7 @@ use robcal_sdk::model::RobotModelFile;
 use robcal_sdk::solver::{DEFAULT_RANK_TOLERANCE, unit_covariance};
 use serde::Serialize;
 
-use super::calibration::COMPLIANCE_UNIT;
+use super::result::COMPLIANCE_UNIT;
 
 /// Weight of orientation rows (mm per rad) when a pose set is analysed with orientation: the
 /// default of `robcal identify --orientation-weight`.
@@ -49,8 +49,8 @@ impl Default for Assumed {
     fn default() -> Self {
         Assumed {
             noise_mm: 0.087,
-            length_mm: super::selection::DEFAULT_ASSUMED_MM,
-            angle_deg: super::selection::DEFAULT_ASSUMED_DEG,
+            length_mm: super::options::DEFAULT_ASSUMED_MM,
+            angle_deg: super::options::DEFAULT_ASSUMED_DEG,
         }
     }
 }

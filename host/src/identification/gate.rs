@@ -12,77 +12,15 @@
 use robcal_sdk::kinematics::ParameterClass;
 use robcal_sdk::model::RobotModelFile;
 
-use super::calibration::{Calibration, CalibrationOptions, DroppedParameter, ParameterResult};
 use super::kfold::folds;
+use super::options::CalibrationOptions;
+use super::result::{
+    COMPLIANCE_UNIT, Calibration, ClassTrial, DroppedParameter, Gate, NOISE_FACTOR, ParameterResult,
+};
 use super::{ErrorStats, Observation, calibrate, position_errors};
 
 /// Default number of folds.
 pub const DEFAULT_FOLDS: usize = 10;
-/// The improvement must exceed this many standard errors of the mean per-point difference.
-pub const NOISE_FACTOR: f64 = 2.0;
-
-/// One class of error parameters as the gate tried it.
-#[derive(Debug, Clone, PartialEq, serde::Serialize)]
-pub struct ClassTrial {
-    /// `geometric` or `compliance`.
-    pub class: String,
-    /// The class's parameters (`<link>.<step>`, `<link>.c`).
-    pub parameters: Vec<String>,
-    /// Whether the final model identifies them.
-    pub kept: bool,
-    /// Eq. 8 of the held-out errors of the model with this class (and the ones before it), mm;
-    /// `None` when a fold's fit failed.
-    pub held_out: Option<ErrorStats>,
-}
-
-/// What the gate tried and decided.
-#[derive(Debug, Clone, PartialEq, serde::Serialize)]
-pub struct Gate {
-    /// How held-out errors were made: `k-fold` on the calibration points.
-    pub method: String,
-    /// Number of folds.
-    pub folds: usize,
-    /// Number of held-out predictions per model (every calibration point once).
-    pub points: usize,
-    /// The classes tried, in order: geometric first.
-    pub classes: Vec<ClassTrial>,
-    /// Mean per-point held-out improvement d̄ = mean(e_geo − e_comp) (mm).
-    pub improvement_mm: f64,
-    /// The noise it must exceed: 2 × standard error of d̄ (mm).
-    pub noise_mm: f64,
-    /// The decision in words, with the figures.
-    pub decision: String,
-}
-
-impl Gate {
-    /// The gate as text lines for the terminal.
-    pub fn lines(&self) -> String {
-        let mut out = format!(
-            "held-out gate ({}-fold on {} calibration points; kept when the mean improvement exceeds {NOISE_FACTOR} standard errors):\n",
-            self.folds, self.points
-        );
-        for c in &self.classes {
-            let held = c.held_out.map_or("fit failed".to_string(), |s| {
-                format!("{:.4} ± {:.4} mm", s.mean, s.std_dev)
-            });
-            out.push_str(&format!(
-                "  {:<11} {:>2} parameters  held-out {held}  {}\n",
-                c.class,
-                c.parameters.len(),
-                if c.kept { "kept" } else { "dropped" }
-            ));
-        }
-        out.push_str(&format!("  {}\n", self.decision));
-        out
-    }
-
-    /// Whether the compliance class was kept.
-    pub fn compliance_kept(&self) -> bool {
-        self.classes
-            .iter()
-            .any(|c| c.class == "compliance" && c.kept)
-    }
-}
 
 /// Calibrates `model` on `observations`; when the model identifies compliances, the held-out
 /// gate first decides whether they are kept ([`Calibration::gate`]). A dropped class stays at
@@ -196,7 +134,7 @@ fn widen(result: &mut Calibration, model: &RobotModelFile, gate: &Gate) {
         result.parameters.push(ParameterResult {
             name: p.name.clone(),
             role: robcal_sdk::kinematics::ParameterRole::Compliance,
-            unit: super::calibration::COMPLIANCE_UNIT.into(),
+            unit: COMPLIANCE_UNIT.into(),
             nominal: p.nominal,
             delta: 0.0,
             std_error: None,

@@ -11,26 +11,26 @@ pub mod evaluation;
 pub mod gate;
 pub mod kfold;
 pub mod observation;
+pub mod options;
 pub mod posterior;
 pub mod problem;
 pub mod range;
 pub mod refit;
 pub mod registration;
+pub mod result;
 pub mod selection;
 pub mod setup;
 pub mod solve;
 pub mod statistics;
 pub mod weighting;
 
-pub use calibration::{
-    Calibration, CalibrationOptions, Correlation, CorrelationMatrix, DroppedParameter, Loss,
-    Outlier, ParameterResult, Selection, calibrate,
-};
+pub use calibration::calibrate;
 pub use controller_model::{
     ControllerModel, ControllerParameter, identify_controller_model, identify_controller_model_with,
 };
-pub use gate::{Gate, calibrate_gated};
+pub use gate::calibrate_gated;
 pub use observation::{Observation, by_region, observations, outside_limits};
+pub use options::{CalibrationOptions, Loss, SelectMode, Selection};
 pub use problem::IdentificationProblem;
 pub use range::{EXIT_OUTSIDE_RANGE, fitted_range, outside_range, range_summary, range_warning};
 pub use refit::{refit_parameters, registration_parameters};
@@ -38,6 +38,9 @@ pub use registration::{
     base_of, registered_controller_frame, seed_base, seed_base_and_tool, start_delta,
     tool_point_parameters,
 };
+pub use result::{
+    Calibration, Candidate, CandidateComparison, ClassTrial, Correlation, CorrelationMatrix,
+    CrossValidation, DroppedParameter, Gate, Outlier, ParameterResult,
+};
 pub use selection::candidates::calibrate_by_held_out;
-pub use selection::{Candidate, CandidateComparison, CrossValidation, SelectMode};
 pub use statistics::{ErrorStats, position_errors};

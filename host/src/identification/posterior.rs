@@ -6,10 +6,9 @@ use nalgebra::DMatrix;
 use robcal_sdk::kinematics::{ParameterClass, ParameterRole};
 use robcal_sdk::solver::{DEFAULT_RANK_TOLERANCE, TriangularFactor, unit_covariance};
 
-use super::calibration::{
-    COMPLIANCE_UNIT, Correlation, CorrelationMatrix, Loss, Outlier, ParameterResult,
-};
+use super::options::Loss;
 use super::position_errors;
+use super::result::{COMPLIANCE_UNIT, Correlation, CorrelationMatrix, Outlier, ParameterResult};
 use super::setup::Setup;
 use super::solve::Fit;
 

@@ -4,7 +4,7 @@
 use robcal_sdk::kinematics::Chain;
 use robcal_sdk::model::RobotModelFile;
 
-use super::calibration::CalibrationOptions;
+use super::options::CalibrationOptions;
 use super::selection::preference::{one_tool_orientation, preference};
 use super::weighting::Scale;
 use super::{IdentificationProblem, Observation};

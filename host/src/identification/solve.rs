@@ -5,10 +5,15 @@
 use robcal_sdk::Solution;
 
 use super::IdentificationProblem;
-use super::calibration::{HINT, Loss};
+use super::options::Loss;
 use super::posterior::{effective_parameters, unit_covariance_of};
 use super::setup::Setup;
 use super::weighting::{Scale, robust_weight};
+
+/// What to try when a fit fails.
+const HINT: &str = "try more iterations (solver setting `max_iterations`), another solver \
+    (`clarabel` or `lm`), or fewer parameters (identify flags, `--refit`); \
+    `--accept-unconverged` (job: `[identification] accept_unconverged = true`) keeps the result anyway";
 
 /// Most reweighting rounds of the robust loss.
 const MAX_ROUNDS: usize = 20;

@@ -13,7 +13,7 @@ use robcal_sdk::kinematics::Chain;
 use robcal_sdk::solver::TriangularFactor;
 
 use super::Observation;
-use super::calibration::{CalibrationOptions, Loss};
+use super::options::{CalibrationOptions, Loss};
 use super::setup::Setup;
 
 /// Smallest scale σ_ref the data may give (mm per axis): no device resolves a nanometre, and

@@ -6,11 +6,11 @@
 use anyhow::bail;
 use robcal_sdk::model::RobotModelFile;
 
-use crate::identification::calibration::{
+use crate::identification::gate::DEFAULT_FOLDS;
+use crate::identification::options::DEFAULT_FOLDS as DEFAULT_SELECTION_FOLDS;
+use crate::identification::options::{
     DEFAULT_HUBER_K, DEFAULT_MAX_PRIOR_RATIO, DEFAULT_MIN_SINGULAR_RATIO, DEFAULT_OUTLIER_THRESHOLD,
 };
-use crate::identification::gate::DEFAULT_FOLDS;
-use crate::identification::selection::DEFAULT_FOLDS as DEFAULT_SELECTION_FOLDS;
 use crate::identification::{CalibrationOptions, Loss, SelectMode, Selection};
 use crate::job::{IdentificationSection, Job, payload};
 

@@ -485,7 +485,7 @@ mod tests {
     use rand_chacha::ChaCha8Rng;
 
     use super::*;
-    use crate::identification::calibration::DEFAULT_MIN_SINGULAR_RATIO as IDENTIFIABLE_RATIO;
+    use crate::identification::options::DEFAULT_MIN_SINGULAR_RATIO as IDENTIFIABLE_RATIO;
     use crate::test_support::irb2000_path;
 
     /// A pool of `positions` × `per_position` random joint vectors inside the limits.

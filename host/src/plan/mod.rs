@@ -491,7 +491,7 @@ fn plan_by(
                 &joints,
                 job.identification
                     .min_singular_ratio
-                    .unwrap_or(crate::identification::calibration::DEFAULT_MIN_SINGULAR_RATIO),
+                    .unwrap_or(crate::identification::options::DEFAULT_MIN_SINGULAR_RATIO),
             );
             let criterion = plan_section.criterion;
             let choice = select(&space, criterion);

@@ -8,94 +8,14 @@
 
 use robcal_sdk::kinematics::ParameterRole;
 use robcal_sdk::model::RobotModelFile;
-use serde::Serialize;
 
-use super::{DEFAULT_FOLDS, DroppedParameter};
-use crate::identification::calibration::{Calibration, CalibrationOptions, ParameterResult};
 use crate::identification::kfold::folds;
+use crate::identification::options::{CalibrationOptions, DEFAULT_FOLDS};
 use crate::identification::refit::registration_parameters;
+use crate::identification::result::{
+    Calibration, Candidate, CandidateComparison, DroppedParameter, ParameterResult,
+};
 use crate::identification::{ErrorStats, Observation, calibrate_gated, position_errors};
-
-/// How `identify` (and a job) chooses the parameters it fits.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum SelectMode {
-    /// The selection rule of [`super`]: guard, priors, linearised k-fold on the parameters
-    /// without a prior.
-    Rule,
-    /// The candidate sets compared by exact k-fold held-out error (this module).
-    Cv,
-}
-
-impl SelectMode {
-    /// `rule` or `cv`; `what` names the setting in the error.
-    pub fn parse(text: &str, what: &str) -> anyhow::Result<SelectMode> {
-        match text {
-            "rule" => Ok(SelectMode::Rule),
-            "cv" => Ok(SelectMode::Cv),
-            other => anyhow::bail!("{what} `{other}`: expected `rule` or `cv`"),
-        }
-    }
-}
-
-/// One candidate set as the comparison tried it.
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct Candidate {
-    /// `registration`, `joint-offsets`, `full` or `selected`.
-    pub name: String,
-    /// The parameters it may fit (`selected`: those the rule may choose from).
-    pub parameters: Vec<String>,
-    /// Eq. 8 of its held-out errors (every point once, mm); `None` when a fold's fit failed.
-    pub held_out: Option<ErrorStats>,
-    /// Why a fold's fit failed.
-    pub failure: Option<String>,
-    /// Whether it was chosen.
-    pub chosen: bool,
-}
-
-/// What the comparison tried and chose.
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct CandidateComparison {
-    /// `k-fold over points`, or `leave one session out` / `leave one region out`.
-    pub method: String,
-    /// Folds.
-    pub folds: usize,
-    /// Points, each held out once.
-    pub points: usize,
-    /// The candidates, simplest first.
-    pub candidates: Vec<Candidate>,
-    /// The decision in words, with the figures.
-    pub decision: String,
-}
-
-impl CandidateComparison {
-    /// The comparison as text lines for the terminal.
-    pub fn lines(&self) -> String {
-        let mut out = format!(
-            "model selection by held-out error ({}, {} folds, {} points):\n",
-            self.method, self.folds, self.points
-        );
-        out.push_str(&format!(
-            "  {:<14} {:>10} {:>24}\n",
-            "candidate", "parameters", "held-out Ē ± σ (mm)"
-        ));
-        for c in &self.candidates {
-            let held = c.held_out.map_or_else(
-                || format!("fit failed: {}", c.failure.as_deref().unwrap_or("?")),
-                |s| format!("{:.4} ± {:.4}", s.mean, s.std_dev),
-            );
-            out.push_str(&format!(
-                "  {:<14} {:>10} {:>24}{}\n",
-                c.name,
-                c.parameters.len(),
-                held,
-                if c.chosen { "  chosen" } else { "" }
-            ));
-        }
-        out.push_str(&format!("  {}\n", self.decision));
-        out
-    }
-}
 
 /// The candidate sets of `model`: name, parameters, whether the rule chooses within them.
 fn candidate_sets(
@@ -315,7 +235,7 @@ fn widen(
                     && p.class == robcal_sdk::kinematics::ParameterClass::Geometric;
                 let unit = match (p.class, deg) {
                     (robcal_sdk::kinematics::ParameterClass::Compliance, _) => {
-                        crate::identification::calibration::COMPLIANCE_UNIT
+                        crate::identification::result::COMPLIANCE_UNIT
                     }
                     (_, true) => "deg",
                     _ => "mm",

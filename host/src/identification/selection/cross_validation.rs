@@ -39,11 +39,11 @@
 use nalgebra::{DMatrix, DVector};
 use robcal_sdk::Problem;
 use robcal_sdk::kinematics::ParameterRole;
-use serde::Serialize;
 
-use super::DroppedParameter;
 use crate::identification::Observation;
 use crate::identification::kfold::folds;
+use crate::identification::options::Selection;
+use crate::identification::result::{CrossValidation, DroppedParameter};
 use crate::identification::setup::Setup;
 use crate::identification::solve::Fit;
 use crate::identification::weighting::Scale;
@@ -51,23 +51,6 @@ use crate::identification::weighting::Scale;
 /// A parameter is left out when leaving it out lowers the held-out error by more than this
 /// many standard errors of the mean per-fold difference (see the module docs for the figures).
 pub const LEAVE_OUT_FACTOR: f64 = 1.0;
-
-/// What the cross-validation of the parameters without a prior decided.
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct CrossValidation {
-    /// Folds (point i in fold i mod k).
-    pub folds: usize,
-    /// Points, each held out once.
-    pub points: usize,
-    /// Held-out RMS of the weighted point residuals (mm) with every parameter the guard keeps,
-    /// the rows linearised at the start.
-    pub held_out_all_mm: f64,
-    /// The same with the parameters kept, linearised at the fit.
-    pub held_out_kept_mm: f64,
-    /// The parameters without a prior left out, in the order the search left them out (at the
-    /// start, then at the fit).
-    pub left_out: Vec<String>,
-}
 
 /// The squared norm ‖r + JD‖² of some rows as a quadratic form in D: c + 2bᵀD + DᵀAD.
 #[derive(Debug, Clone)]
@@ -243,7 +226,7 @@ fn pseudo_solve(a: DMatrix<f64>, rhs: &DVector<f64>) -> DVector<f64> {
 }
 
 /// The assumed error magnitude of a parameter of `kind`, in words.
-fn assumed_text(kind: robcal_sdk::kinematics::StepKind, selection: &super::Selection) -> String {
+fn assumed_text(kind: robcal_sdk::kinematics::StepKind, selection: &Selection) -> String {
     if kind.is_rotation() {
         format!("{}°", selection.assumed_deg)
     } else {

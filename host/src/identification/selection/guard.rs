@@ -6,15 +6,7 @@ use robcal_sdk::kinematics::identifiability::{
 };
 use robcal_sdk::solver::TriangularFactor;
 
-use super::DroppedParameter;
-
-/// Default of [`super::Selection::min_singular_ratio`]. Directions real pose sets determine
-/// have relative singular values (unit-scaled columns) of 1e-5 and more: 2.1e-6 is the weakest
-/// seen, on a 600 mm IRB2000 cube whose tool tilts by only 0.1°; with one fixed orientation the
-/// weakest is 7e-5 (200 mm cube). Directions no data determine come out of the triangular
-/// factor at 1e-13 and below (of the normal matrix, at 1e-8: the planner's eigenvalues, which
-/// this threshold squared must clear). 1e-7 sits between, far from both.
-pub const DEFAULT_MIN_SINGULAR_RATIO: f64 = 1e-7;
+use crate::identification::result::DroppedParameter;
 
 /// What the guard kept.
 #[derive(Debug, Clone, PartialEq)]

@@ -3,7 +3,8 @@
 
 use nalgebra::DMatrix;
 
-use super::{DroppedParameter, Selection};
+use crate::identification::options::Selection;
+use crate::identification::result::DroppedParameter;
 
 /// A posterior σ within this fraction of the prior σ is the prior's own: the data say nothing
 /// about the parameter (its direction is one the data cannot see), whatever the rounding.
