@@ -24,16 +24,6 @@ use syn::visit::Visit;
 /// cycle found and not listed fails the test, and so does a listed one no longer found, so the
 /// list stays what the tree is.
 const OPEN_CYCLES: &[&[&str]] = &[
-    // The scale of the rows and the setup that weights them use each other.
-    &[
-        "host/src/identification/setup.rs",
-        "host/src/identification/weighting.rs",
-    ],
-    // The solve loop takes the covariance helpers from the posterior, which reads the fit.
-    &[
-        "host/src/identification/posterior.rs",
-        "host/src/identification/solve.rs",
-    ],
     // The setup takes the order of preference from `selection/`, whose cross-validation reads
     // the setup; the candidate comparison (in `selection/`) runs the gate, which runs the
     // calibration, which runs the selection.

@@ -13,16 +13,18 @@
 
 use robcal_sdk::solver::unit_covariance;
 
+use super::covariance::unit_covariance_of;
 use super::options::CalibrationOptions;
-use super::posterior::{Posterior, outliers, unit_covariance_of};
+use super::posterior::{Posterior, outliers};
 use super::registration::start_delta;
 use super::result::{Calibration, CrossValidation, DroppedParameter};
+use super::scale::Scale;
 use super::selection::cross_validation::{Linearisation, cross_validate, worth_adding};
 use super::selection::guard::{self, Guarded, guard};
 use super::selection::prior::prior_rule;
 use super::setup::Setup;
 use super::solve::{self, Fit, Start};
-use super::weighting::Scale;
+use super::weighting::linear_start;
 use super::{ErrorStats, Observation, position_errors};
 
 /// Identifies the model's error parameters from `observations` with `solver`.
@@ -59,7 +61,7 @@ pub fn calibrate(
     }
     let identifiability =
         guard::identifiability(&data_factor, data_rows, &setup.names, &setup.order, ratio);
-    let (scale, robust) = scale.linear_start(&setup, &data_guard.free, &reference)?;
+    let (scale, robust) = linear_start(scale, &setup, &data_guard.free, &reference)?;
     let augmented = setup
         .full_problem(&ones, &scale, &reference, &all, true)
         .start_factor()?;

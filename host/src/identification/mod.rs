@@ -7,6 +7,7 @@
 pub mod analysis;
 pub mod calibration;
 pub mod controller_model;
+pub mod covariance;
 pub mod evaluation;
 pub mod gate;
 pub mod kfold;
@@ -18,6 +19,7 @@ pub mod range;
 pub mod refit;
 pub mod registration;
 pub mod result;
+pub mod scale;
 pub mod selection;
 pub mod setup;
 pub mod solve;

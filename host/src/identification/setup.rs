@@ -5,8 +5,8 @@ use robcal_sdk::kinematics::Chain;
 use robcal_sdk::model::RobotModelFile;
 
 use super::options::CalibrationOptions;
+use super::scale::Scale;
 use super::selection::preference::{one_tool_orientation, preference};
-use super::weighting::Scale;
 use super::{IdentificationProblem, Observation};
 
 /// What every stage of one calibration shares.

@@ -5,10 +5,11 @@
 use robcal_sdk::Solution;
 
 use super::IdentificationProblem;
+use super::covariance::{effective_parameters, unit_covariance_of};
 use super::options::Loss;
-use super::posterior::{effective_parameters, unit_covariance_of};
+use super::scale::Scale;
 use super::setup::Setup;
-use super::weighting::{Scale, robust_weight};
+use super::weighting::robust_weight;
 
 /// What to try when a fit fails.
 const HINT: &str = "try more iterations (solver setting `max_iterations`), another solver \

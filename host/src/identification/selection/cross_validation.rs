@@ -44,9 +44,9 @@ use crate::identification::Observation;
 use crate::identification::kfold::folds;
 use crate::identification::options::Selection;
 use crate::identification::result::{CrossValidation, DroppedParameter};
+use crate::identification::scale::Scale;
 use crate::identification::setup::Setup;
 use crate::identification::solve::Fit;
-use crate::identification::weighting::Scale;
 
 /// A parameter is left out when leaving it out lowers the held-out error by more than this
 /// many standard errors of the mean per-fold difference (see the module docs for the figures).
