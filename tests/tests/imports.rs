@@ -23,20 +23,7 @@ use syn::visit::Visit;
 /// Cycles known and left open, each as its sorted members (see `cycles` for the naming). A
 /// cycle found and not listed fails the test, and so does a listed one no longer found, so the
 /// list stays what the tree is.
-const OPEN_CYCLES: &[&[&str]] = &[
-    // The setup takes the order of preference from `selection/`, whose cross-validation reads
-    // the setup; the candidate comparison (in `selection/`) runs the gate, which runs the
-    // calibration, which runs the selection.
-    &[
-        "host/src/identification/calibration",
-        "host/src/identification/gate",
-        "host/src/identification/posterior",
-        "host/src/identification/selection",
-        "host/src/identification/setup",
-        "host/src/identification/solve",
-        "host/src/identification/weighting",
-    ],
-];
+const OPEN_CYCLES: &[&[&str]] = &[];
 
 /// A module path from the crate root (`["io", "journal"]`); the root is `[]`.
 type ModulePath = Vec<String>;

@@ -128,9 +128,9 @@ pub fn analyze_poses(
         }
     }
     // Columns in the order of preference: of a group, the first is kept, as identify does.
-    let order = super::selection::preference::preference(
+    let order = super::preference::preference(
         model,
-        super::selection::preference::one_tool_orientation(model.chain(), &model_poses),
+        super::preference::one_tool_orientation(model.chain(), &model_poses),
     );
     let ordered: Vec<String> = order.iter().map(|&i| names[i].clone()).collect();
     let jo = j.select_columns(&order);

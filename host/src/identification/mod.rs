@@ -6,6 +6,7 @@
 
 pub mod analysis;
 pub mod calibration;
+pub mod candidates;
 pub mod controller_model;
 pub mod covariance;
 pub mod evaluation;
@@ -14,6 +15,7 @@ pub mod kfold;
 pub mod observation;
 pub mod options;
 pub mod posterior;
+pub mod preference;
 pub mod problem;
 pub mod range;
 pub mod refit;
@@ -27,6 +29,7 @@ pub mod statistics;
 pub mod weighting;
 
 pub use calibration::calibrate;
+pub use candidates::calibrate_by_held_out;
 pub use controller_model::{
     ControllerModel, ControllerParameter, identify_controller_model, identify_controller_model_with,
 };
@@ -44,5 +47,4 @@ pub use result::{
     Calibration, Candidate, CandidateComparison, ClassTrial, Correlation, CorrelationMatrix,
     CrossValidation, DroppedParameter, Gate, Outlier, ParameterResult,
 };
-pub use selection::candidates::calibrate_by_held_out;
 pub use statistics::{ErrorStats, position_errors};

@@ -5,8 +5,8 @@ use robcal_sdk::kinematics::Chain;
 use robcal_sdk::model::RobotModelFile;
 
 use super::options::CalibrationOptions;
+use super::preference::{one_tool_orientation, preference};
 use super::scale::Scale;
-use super::selection::preference::{one_tool_orientation, preference};
 use super::{IdentificationProblem, Observation};
 
 /// What every stage of one calibration shares.
@@ -27,9 +27,9 @@ pub struct Setup<'a> {
     /// Bounds per error parameter (internal units).
     pub bounds: Vec<(f64, f64)>,
     /// The order of preference over the error parameters (indices into δ): of a group the data
-    /// cannot tell apart, the first is fitted (`selection::preference`).
+    /// cannot tell apart, the first is fitted (`super::preference`).
     pub order: Vec<usize>,
-    /// The points hold the tool at one orientation (`selection::preference`): the tool point
+    /// The points hold the tool at one orientation (`super::preference`): the tool point
     /// and the base's translation are then one direction.
     pub one_orientation: bool,
 }

@@ -21,12 +21,11 @@
 //!    orientation, joints rounded) the ones whose fitted values would run off by metres where
 //!    the held-out points cannot see them.
 //!
-//! [`candidates`] compares whole parameter sets by exact (nonlinear) k-fold held-out error.
+//! [`super::candidates`] compares whole parameter sets by exact (nonlinear) k-fold held-out
+//! error.
 
-pub mod candidates;
 pub mod cross_validation;
 pub mod guard;
-pub mod preference;
 pub mod prior;
 
 /// The rule for one direction of a pose set before anything is measured (unit-scaled columns):

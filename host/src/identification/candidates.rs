@@ -9,13 +9,13 @@
 use robcal_sdk::kinematics::ParameterRole;
 use robcal_sdk::model::RobotModelFile;
 
-use crate::identification::kfold::folds;
-use crate::identification::options::{CalibrationOptions, DEFAULT_FOLDS};
-use crate::identification::refit::registration_parameters;
-use crate::identification::result::{
+use super::kfold::folds;
+use super::options::{CalibrationOptions, DEFAULT_FOLDS};
+use super::refit::registration_parameters;
+use super::result::{
     Calibration, Candidate, CandidateComparison, DroppedParameter, ParameterResult,
 };
-use crate::identification::{ErrorStats, Observation, calibrate_gated, position_errors};
+use super::{ErrorStats, Observation, calibrate_gated, position_errors};
 
 /// The candidate sets of `model`: name, parameters, whether the rule chooses within them.
 fn candidate_sets(

@@ -14,7 +14,7 @@
 use robcal_sdk::kinematics::{Chain, ParameterRole};
 use robcal_sdk::model::RobotModelFile;
 
-use crate::identification::registration::tool_point_parameters;
+use super::registration::tool_point_parameters;
 
 /// The RMS turn of the tool (rad) below which a pose set counts as one tool orientation:
 /// 0.01 rad (0.57°). With 0.05 mm noise on 12 points such a spread places the tool point
