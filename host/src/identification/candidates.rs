@@ -235,7 +235,7 @@ fn widen(
                     && p.class == robcal_sdk::kinematics::ParameterClass::Geometric;
                 let unit = match (p.class, deg) {
                     (robcal_sdk::kinematics::ParameterClass::Compliance, _) => {
-                        crate::identification::result::COMPLIANCE_UNIT
+                        super::result::COMPLIANCE_UNIT
                     }
                     (_, true) => "deg",
                     _ => "mm",

@@ -154,8 +154,8 @@ pub const DEFAULT_MIN_SINGULAR_RATIO: f64 = 1e-7;
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum SelectMode {
-    /// The selection rule of [`super::selection`]: guard, priors, linearised k-fold on the parameters
-    /// without a prior.
+    /// The selection rule of [`super::selection`]: guard, priors, linearised k-fold on the
+    /// parameters without a prior.
     Rule,
     /// The candidate sets compared by exact k-fold held-out error ([`super::candidates`]).
     Cv,

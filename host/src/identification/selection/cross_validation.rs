@@ -19,7 +19,7 @@
 //! throughout, its nulls blurred by rounded joints) its parameters go instead of running off.
 //! Candidates are the parameters without a prior. The registration's — base placement and
 //! tool point, which every calibration states — go only when weakly determined; at one tool
-//! orientation (`crate::identification::preference`) a weak one goes before anything else, the least
+//! orientation (`preference.rs`) a weak one goes before anything else, the least
 //! preferred first, whatever the folds say: a base translation and a tool point the tool's
 //! turns do not tell apart are one direction, which folds of that one orientation cannot
 //! place (left to them, the tool point of the fixed-orientation job took the base
