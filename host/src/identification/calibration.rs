@@ -11,209 +11,21 @@
 //! A solver stop that is not a convergence (iteration limit) or a solver error fails the
 //! calibration unless `accept_unconverged` is set.
 
-use robcal_sdk::kinematics::ParameterRole;
 use robcal_sdk::solver::unit_covariance;
 
-use super::posterior::{Posterior, outliers, unit_covariance_of};
+use super::covariance::unit_covariance_of;
+use super::options::CalibrationOptions;
+use super::posterior::{Posterior, outliers};
 use super::registration::start_delta;
+use super::result::{Calibration, CrossValidation, DroppedParameter};
+use super::scale::Scale;
 use super::selection::cross_validation::{Linearisation, cross_validate, worth_adding};
-use super::selection::guard::{self, guard};
+use super::selection::guard::{self, Guarded, guard};
 use super::selection::prior::prior_rule;
-use super::selection::{CandidateComparison, CrossValidation, Guarded};
 use super::setup::Setup;
 use super::solve::{self, Fit, Start};
-use super::weighting::Scale;
+use super::weighting::linear_start;
 use super::{ErrorStats, Observation, position_errors};
-
-pub use super::selection::{
-    DEFAULT_MAX_PRIOR_RATIO, DEFAULT_MIN_SINGULAR_RATIO, DroppedParameter, Selection,
-};
-/// Default Huber threshold on the standardised point residual t (see [`Loss`]).
-pub const DEFAULT_HUBER_K: f64 = 2.0;
-/// Default standardised point residual t above which a point is reported as an outlier.
-pub const DEFAULT_OUTLIER_THRESHOLD: f64 = 3.0;
-/// The unit of a compliance parameter (`ParameterResult::unit`).
-pub const COMPLIANCE_UNIT: &str = "rad/(N·m)";
-
-/// The loss on each point's standardised residual t = ‖(M − P)/σ‖/√3 (per-axis σ).
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
-#[serde(rename_all = "kebab-case", tag = "kind", content = "k")]
-pub enum Loss {
-    /// Plain least squares.
-    Squared,
-    /// Huber: quadratic up to t = k, linear beyond (weight k/t).
-    Huber(f64),
-}
-
-/// Settings of a calibration.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct CalibrationOptions {
-    /// Weight of orientation residuals (mm per rad), when orientation is measured and no
-    /// `orientation_sigma` is given.
-    pub orientation_weight: f64,
-    /// Measurement σ of orientation (rad per axis); when set, orientation rows are weighted
-    /// σ_ref/σ_orientation instead of `orientation_weight`. A point's own
-    /// [`Observation::rotation_sigma`] overrides both for its rows.
-    pub orientation_sigma: Option<f64>,
-    /// Seed the base link from a rigid registration before iterating.
-    pub seed_base: bool,
-    /// Also register the tool point (with the base, alternated): a tool far from nominal
-    /// starts where it is; the registration is then the "before" reference.
-    pub seed_tool: bool,
-    /// Return an unconverged fit (iteration limit) instead of failing.
-    pub accept_unconverged: bool,
-    /// Which directions are fitted.
-    pub selection: Selection,
-    /// Robust loss.
-    pub loss: Loss,
-    /// Standardised point residual t above which a point is reported.
-    pub outlier_threshold: f64,
-    /// The device's stated position σ per axis (mm); `None` = estimated from the data (MAD).
-    pub measurement_sigma: Option<f64>,
-}
-
-impl Default for CalibrationOptions {
-    fn default() -> Self {
-        CalibrationOptions {
-            orientation_weight: 500.0,
-            orientation_sigma: None,
-            seed_base: true,
-            seed_tool: true,
-            accept_unconverged: false,
-            selection: Selection::default(),
-            loss: Loss::Huber(DEFAULT_HUBER_K),
-            outlier_threshold: DEFAULT_OUTLIER_THRESHOLD,
-            measurement_sigma: None,
-        }
-    }
-}
-
-/// One identified parameter, in file units (mm, deg, or rad/(N·m) for a compliance).
-#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
-pub struct ParameterResult {
-    /// `<link>.<step>`.
-    pub name: String,
-    /// What it corrects: `tool-point`, `tool-orientation`, `joint-offset`, `link`, `base`,
-    /// `compliance`.
-    pub role: ParameterRole,
-    /// `mm`, `deg` or [`COMPLIANCE_UNIT`].
-    pub unit: String,
-    /// Nominal value.
-    pub nominal: f64,
-    /// Identified error δ.
-    pub delta: f64,
-    /// Posterior standard error of δ: σ_ref·√diag((JᵀJ)⁻¹) over the fitted parameters, prior
-    /// rows included; `None` for a parameter that was not fitted.
-    pub std_error: Option<f64>,
-    /// Whether δ was fitted (not dropped by the selection, see `dropped`).
-    pub identifiable: bool,
-    /// Whether δ ended on one of its bounds.
-    pub at_bound: bool,
-    /// Prior σ (mm or deg), when the model gives one.
-    #[serde(default)]
-    pub prior: Option<f64>,
-    /// How much the data informed δ: 1 − σ_post²/σ_prior² (0 = not at all, 1 = the prior
-    /// played no part); `None` without a prior or when not fitted.
-    #[serde(default)]
-    pub data_informed: Option<f64>,
-    /// Fitted but weakly determined: informed less than half by the data, or correlated
-    /// |ρ| ≥ 0.99 with another fitted parameter.
-    #[serde(default)]
-    pub weak: bool,
-}
-
-/// A point whose standardised residual exceeds the outlier threshold.
-#[derive(Debug, Clone, PartialEq, serde::Serialize)]
-pub struct Outlier {
-    /// Left out of the fit (Huber loss: its weight is 0) rather than only reported (squared
-    /// loss keeps every point).
-    pub left_out: bool,
-    /// Index of the point among the fitted observations (0-based).
-    pub index: usize,
-    /// Its line in the measurement file (0 when not read from a file).
-    pub line: u64,
-    /// |M − P| at the solution (mm).
-    pub residual_mm: f64,
-    /// Standardised residual t = ‖(M − P)/σ‖/√3.
-    pub standardised: f64,
-}
-
-/// A strongly correlated pair of fitted parameters.
-#[derive(Debug, Clone, PartialEq, serde::Serialize)]
-pub struct Correlation {
-    /// The two parameters.
-    pub parameters: [String; 2],
-    /// Their posterior correlation coefficient ρ.
-    pub rho: f64,
-}
-
-/// The posterior correlation matrix of the fitted parameters.
-#[derive(Debug, Clone, PartialEq, serde::Serialize)]
-pub struct CorrelationMatrix {
-    /// The fitted parameters, in the model's order: the rows and columns of `rho`.
-    pub parameters: Vec<String>,
-    /// ρ_ab = C_ab/√(C_aa·C_bb) of the posterior covariance C (1 on the diagonal).
-    pub rho: Vec<Vec<f64>>,
-}
-
-/// What a calibration produced.
-#[derive(Debug, Clone)]
-pub struct Calibration {
-    /// δ at the solution (internal units, the chain's error-parameter order).
-    pub delta: Vec<f64>,
-    /// δ of the reference model: nominal with the base (and tool point, when seeded)
-    /// registered (zeros if not seeded).
-    pub reference_delta: Vec<f64>,
-    /// The solver's answer (the last solve; `iterations` summed over every solve).
-    pub solution: robcal_sdk::Solution,
-    /// Whether the solver's stop was a convergence (false only with `accept_unconverged`).
-    pub converged: bool,
-    /// Per-parameter results.
-    pub parameters: Vec<ParameterResult>,
-    /// Parameters not fitted, with the criterion each failed.
-    pub dropped: Vec<DroppedParameter>,
-    /// The selection thresholds used.
-    pub selection: Selection,
-    /// Identifiability of the data alone at the start point (rank by the numerical guard
-    /// `selection.min_singular_ratio`; of each group, the members left out by the order of
-    /// preference).
-    pub identifiability: robcal_sdk::kinematics::identifiability::Identifiability,
-    /// The cross-validation that decided the parameters without a prior, when it ran.
-    pub cross_validation: Option<CrossValidation>,
-    /// The comparison of candidate sets, when the calibration came from `--select cv`.
-    pub candidates: Option<CandidateComparison>,
-    /// Eq. 8 on the fitted data for the reference model.
-    pub before: ErrorStats,
-    /// Eq. 8 on the fitted data for the calibrated model.
-    pub after: ErrorStats,
-    /// σ̂ = √(‖r_data‖²/(m − n_fitted)): the weighted residual standard deviation (mm).
-    pub sigma: f64,
-    /// σ_ref: the measurement σ per axis the rows are scaled to (mm), stated or estimated.
-    pub scale: f64,
-    /// Whether `scale` was estimated from the data (median absolute residual).
-    pub scale_estimated: bool,
-    /// The median σ per axis the points state (mm), when any does: their rows are weighted
-    /// against each other by it.
-    pub stated_sigma: Option<f64>,
-    /// The loss used.
-    pub loss: Loss,
-    /// Reweighting rounds run.
-    pub rounds: usize,
-    /// Points whose standardised residual exceeds the threshold (left out under Huber).
-    pub outliers: Vec<Outlier>,
-    /// Pairs of fitted parameters with |ρ| ≥ 0.9, largest first.
-    pub correlations: Vec<Correlation>,
-    /// Every fitted parameter's correlation with every other.
-    pub correlation_matrix: CorrelationMatrix,
-    /// The held-out gate on the compliance class, when the model identifies compliances and
-    /// the fit went through [`super::gate::calibrate_gated`].
-    pub gate: Option<super::gate::Gate>,
-}
-
-/// What to try when a fit fails.
-pub(crate) const HINT: &str = "try more iterations (solver setting `max_iterations`), another solver \
-    (`clarabel` or `lm`), or fewer parameters (identify flags, `--refit`); \
-    `--accept-unconverged` (job: `[identification] accept_unconverged = true`) keeps the result anyway";
 
 /// Identifies the model's error parameters from `observations` with `solver`.
 pub fn calibrate(
@@ -249,7 +61,7 @@ pub fn calibrate(
     }
     let identifiability =
         guard::identifiability(&data_factor, data_rows, &setup.names, &setup.order, ratio);
-    let (scale, robust) = scale.linear_start(&setup, &data_guard.free, &reference)?;
+    let (scale, robust) = linear_start(scale, &setup, &data_guard.free, &reference)?;
     let augmented = setup
         .full_problem(&ones, &scale, &reference, &all, true)
         .start_factor()?;
