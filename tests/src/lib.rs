@@ -236,3 +236,15 @@ pub fn rapid_configuration(q: &[f64], cfx_extra: i64) -> String {
         i64::from(q[4] < 0.0) + cfx_extra
     )
 }
+
+/// The robot stands 2 m from the measuring device, turned 45° and slightly tilted.
+pub fn far_base() -> nalgebra::Isometry3<f64> {
+    nalgebra::Isometry3::from_parts(
+        nalgebra::Translation3::new(2000.0, 300.0, -400.0),
+        robcal_sdk::kinematics::rotation_from_fixed_xyz(
+            0.2f64.to_radians(),
+            -0.1f64.to_radians(),
+            45f64.to_radians(),
+        ),
+    )
+}

@@ -8,21 +8,9 @@ use std::path::{Path, PathBuf};
 use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
 use robcal_sdk::kinematics::{Chain, fixed_xyz_from_rotation, rotation_from_fixed_xyz};
 use robcal_sdk::model::RobotModelFile;
-use robcal_tests::{nominal_path, robcal};
+use robcal_tests::{far_base, nominal_path, robcal};
 use robcal_virtual_cell::robot::ErrorSigma;
 use robcal_virtual_cell::synthetic::{CubeLayout, Scenario, cube_points, joints_for_points};
-
-/// The robot stands 2 m from the measuring device, turned 45° and slightly tilted.
-fn far_base() -> Isometry3<f64> {
-    Isometry3::from_parts(
-        Translation3::new(2000.0, 300.0, -400.0),
-        rotation_from_fixed_xyz(
-            0.2f64.to_radians(),
-            -0.1f64.to_radians(),
-            45f64.to_radians(),
-        ),
-    )
-}
 
 fn tool_down() -> UnitQuaternion<f64> {
     rotation_from_fixed_xyz(0.0, 90f64.to_radians(), 0.0)

@@ -11,7 +11,7 @@ use robcal_sdk::kinematics::Chain;
 use robcal_sdk::kinematics::ik::{IkOptions, inverse_kinematics};
 use robcal_sdk::kinematics::rotation_from_fixed_xyz;
 use robcal_sdk::model::RobotModelFile;
-use robcal_tests::{nominal_path, robcal};
+use robcal_tests::{far_base, nominal_path, robcal};
 use robcal_virtual_cell::robot::ErrorSigma;
 use robcal_virtual_cell::synthetic::{CubeLayout, Scenario, cube_points, joints_for_points};
 
@@ -21,18 +21,6 @@ fn data(name: &str) -> String {
         .join(name)
         .display()
         .to_string()
-}
-
-/// The robot stands 2 m from the measuring device, turned 45° and slightly tilted.
-fn far_base() -> Isometry3<f64> {
-    Isometry3::from_parts(
-        Translation3::new(2000.0, 300.0, -400.0),
-        rotation_from_fixed_xyz(
-            0.2f64.to_radians(),
-            -0.1f64.to_radians(),
-            45f64.to_radians(),
-        ),
-    )
 }
 
 /// The work object of both test programs (RAPID's `wTable`, KRL's `$BASE`): 150, −100, −50 mm,
