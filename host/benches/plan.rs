@@ -22,7 +22,7 @@ use robcal::job::{CubePattern, Job};
 use robcal::plan::Criterion as Design;
 use robcal::plan::design::DesignSpace;
 use robcal::plan::feasibility::Feasibility;
-use robcal::plan::pool::{OrientationRange, candidates_at, tool_axis};
+use robcal::plan::pool::{OrientationRange, candidates_along, tool_axis};
 use robcal::plan::{Method, PlanningIk, cube_points, make_plan, make_plan_with};
 use robcal_sdk::kinematics::rotation_from_fixed_xyz;
 
@@ -68,27 +68,22 @@ fn bench(c: &mut Criterion) {
     let positions = cube_points([1100.0, 0.0, 900.0], 600.0, CubePattern::Grid27);
     let pool = || -> Vec<Vec<Vec<f64>>> {
         let mut rng = ChaCha8Rng::seed_from_u64(1);
-        let mut start = vec![0.0; 6];
         let mut ik = PlanningIk::new(chain);
-        positions
-            .iter()
-            .map(|p| {
-                let c = candidates_at(
-                    &mut ik,
-                    chain,
-                    *p,
-                    &range,
-                    &feasibility,
-                    20,
-                    80,
-                    &start,
-                    &mut rng,
-                )
-                .unwrap();
-                start = c[0].joints.clone();
-                c.into_iter().map(|c| c.joints).collect()
-            })
-            .collect()
+        candidates_along(
+            &mut ik,
+            chain,
+            &positions,
+            &range,
+            &feasibility,
+            20,
+            80,
+            &[0.0; 6],
+            &mut rng,
+        )
+        .unwrap()
+        .into_iter()
+        .map(|c| c.into_iter().map(|c| c.joints).collect())
+        .collect()
     };
     let baseline_pool = || -> Vec<Vec<Vec<f64>>> {
         let mut rng = ChaCha8Rng::seed_from_u64(1);

@@ -13,7 +13,7 @@ use robcal::job::PlanSection;
 use robcal::plan::accuracy::{predict, prior_magnitudes};
 use robcal::plan::design::DesignSpace;
 use robcal::plan::feasibility::Feasibility;
-use robcal::plan::pool::{OrientationRange, candidates_at, tool_axis};
+use robcal::plan::pool::{OrientationRange, candidates_along, tool_axis};
 use robcal::plan::{Criterion, Method, PlanningIk};
 use robcal_sdk::kinematics::ik::{MultiStartOptions, inverse_kinematics_nearest};
 use robcal_sdk::kinematics::rotation_from_fixed_xyz;
@@ -100,27 +100,22 @@ fn d_optimal_orientations_beat_random_feasible_ones() {
     let seeds = 8;
     for seed in 0..seeds {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
-        let mut start = vec![0.0, 0.0, 0.0, 0.0, 0.5, 0.0];
         let mut ik = PlanningIk::new(chain);
-        let pool: Vec<Vec<Vec<f64>>> = positions
-            .iter()
-            .map(|p| {
-                let c = candidates_at(
-                    &mut ik,
-                    chain,
-                    *p,
-                    &range,
-                    &feasibility,
-                    20,
-                    80,
-                    &start,
-                    &mut rng,
-                )
-                .unwrap();
-                start = c[0].joints.clone();
-                c.into_iter().map(|c| c.joints).collect()
-            })
-            .collect();
+        let pool: Vec<Vec<Vec<f64>>> = candidates_along(
+            &mut ik,
+            chain,
+            &positions,
+            &range,
+            &feasibility,
+            20,
+            80,
+            &[0.0, 0.0, 0.0, 0.0, 0.5, 0.0],
+            &mut rng,
+        )
+        .unwrap()
+        .into_iter()
+        .map(|c| c.into_iter().map(|c| c.joints).collect())
+        .collect();
         let candidates: usize = pool.iter().map(Vec::len).sum();
         assert!(candidates >= 500, "seed {seed}: {candidates} candidates");
         let space = DesignSpace::new(

@@ -25,7 +25,7 @@ use robcal_sdk::model::RobotModelFile;
 pub use crate::job::Criterion;
 use design::DesignSpace;
 use feasibility::Feasibility;
-use pool::{OrientationRange, candidates_at, tool_axis};
+use pool::{OrientationRange, candidates_along, tool_axis};
 
 use crate::job::{CubePattern, Job, Volume};
 use crate::role::Role;
@@ -453,34 +453,33 @@ fn plan_by(
         } else {
             let feasibility = Feasibility::new(chain, plan_section, true);
             let per_position = plan_section.pool.div_ceil(positions.len()).max(1);
-            let mut pool = Vec::with_capacity(positions.len());
-            let mut nominal_first = true;
-            for (k, position) in positions.iter().enumerate() {
-                let candidates = candidates_at(
-                    ik,
-                    chain,
-                    *position,
-                    &calibration_range,
-                    &feasibility,
-                    per_position,
-                    4 * per_position,
-                    &seed,
-                    &mut rng,
+            let pool = candidates_along(
+                ik,
+                chain,
+                &positions,
+                &calibration_range,
+                &feasibility,
+                per_position,
+                4 * per_position,
+                &seed,
+                &mut rng,
+            )
+            .map_err(|(k, e)| {
+                not_reachable(
+                    k,
+                    &positions[k],
+                    format!(
+                        "no feasible pose among {} orientations within {}° of the nominal \
+                         (last: {})",
+                        e.tried, plan_section.cone, e.reason
+                    ),
                 )
-                .map_err(|e| {
-                    not_reachable(
-                        k,
-                        position,
-                        format!(
-                            "no feasible pose among {} orientations within {}° of the nominal \
-                             (last: {})",
-                            e.tried, plan_section.cone, e.reason
-                        ),
-                    )
-                })?;
-                nominal_first &= candidates[0].target.rotation.angle_to(&nominal) < 1e-12;
-                seed = candidates[0].joints.clone();
-                pool.push(candidates);
+            })?;
+            let nominal_first = pool
+                .iter()
+                .all(|c| c[0].target.rotation.angle_to(&nominal) < 1e-12);
+            if let Some(last) = pool.last() {
+                seed.clone_from(&last[0].joints);
             }
             let joints: Vec<Vec<Vec<f64>>> = pool
                 .iter()

@@ -85,6 +85,42 @@ pub struct NoFeasiblePose {
     pub reason: String,
 }
 
+/// The candidates at each of `positions` in turn ([`candidates_at`]), each position's IK
+/// started from the first candidate of the one before (`start` at the first). An error names
+/// the index of the first position with no feasible pose.
+#[allow(clippy::too_many_arguments)]
+pub fn candidates_along(
+    ik: &mut super::PlanningIk,
+    chain: &Chain,
+    positions: &[Point3<f64>],
+    range: &OrientationRange,
+    feasibility: &Feasibility,
+    count: usize,
+    attempts: usize,
+    start: &[f64],
+    rng: &mut ChaCha8Rng,
+) -> Result<Vec<Vec<Candidate>>, (usize, NoFeasiblePose)> {
+    let mut seed = start.to_vec();
+    let mut pool = Vec::with_capacity(positions.len());
+    for (k, position) in positions.iter().enumerate() {
+        let candidates = candidates_at(
+            ik,
+            chain,
+            *position,
+            range,
+            feasibility,
+            count,
+            attempts,
+            &seed,
+            rng,
+        )
+        .map_err(|e| (k, e))?;
+        seed.clone_from(&candidates[0].joints);
+        pool.push(candidates);
+    }
+    Ok(pool)
+}
+
 /// Up to `count` feasible candidates at `position`: the nominal orientation first (when
 /// feasible), then random ones from `range`, each solved by `ik` (a [`super::PlanningIk`] of
 /// `chain`) from the previous solution, then `start`; at most `attempts` orientations are
